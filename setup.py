@@ -28,14 +28,14 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'design_controller = robust_tracker.design:main',
-            'tracker_node = robust_tracker.tracker_node:main',
-            'pioneer_sim_node = robust_tracker.pioneer_sim_node:main',
-            'leader_follower_node = robust_tracker.leader_follower_node:main',
-            'reference_publisher = robust_tracker.reference_publisher:main',
-            'bag_record = robust_tracker.bag_record:main',
-            'bag_play = robust_tracker.bag_play:main',
-            'bag_report = robust_tracker.bag_report:main',
+            'design_controller = robust_tracker.design.cli:main',
+            'tracker_node = robust_tracker.nodes.tracker_node:main',
+            'pioneer_sim_node = robust_tracker.nodes.pioneer_sim_node:main',
+            'leader_follower_node = robust_tracker.nodes.leader_follower_node:main',
+            'reference_publisher = robust_tracker.nodes.reference_publisher:main',
+            'bag_record = robust_tracker.bags.record:main',
+            'bag_play = robust_tracker.bags.play:main',
+            'bag_report = robust_tracker.bags.report:main',
         ],
     },
 )

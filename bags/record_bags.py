@@ -4,7 +4,7 @@
     .venv/bin/python bags/record_bags.py [NAME ...] [--domain N] [--output-dir DIR] [--quiet]
 
 NAME is one or more of the bags below (default: all). Every bag is recorded by starting the nodes
-and ``python -m robust_tracker.bag_record`` as subprocesses with loopback-only discovery
+and ``python -m robust_tracker.bags.record`` as subprocesses with loopback-only discovery
 (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``) and a private ``ROS_DOMAIN_ID`` (``--domain``,
 default 64), so nothing leaves this machine and nothing else on the machine is recorded. A bag is
 recorded into a temporary folder and moves into place only when it holds what it should, so a
@@ -23,7 +23,7 @@ Bags (mcap, rosbag2 metadata version 9, Jazzy message types):
 * ``leader_following``: ``pioneer_sim_node`` with a leader driving a built-in trajectory 1.5 m
   ahead + ``leader_follower_node`` + ``tracker_node`` following ``leader_reference``; ``odom``,
   ``scan``, ``leader_reference``, ``leader_distance``, ``leader_pose``, ``cmd_vel``,
-  ``leader/odom``. Needs ``robust_tracker.leader_follower_node``.
+  ``leader/odom``. Needs ``robust_tracker.nodes.leader_follower_node``.
 
 Progress goes to stdout, one line per step; each node's output is kept in the temporary folder
 and its last lines are printed when something fails. Exit status 0, or 1 with the reason.
@@ -185,7 +185,7 @@ def node_args(params_file=None, **params):
 
 
 def recorder(session, bag, topics):
-    child = session.start('bag_record', 'robust_tracker.bag_record', '-o', bag, '--topics',
+    child = session.start('bag_record', 'robust_tracker.bags.record', '-o', bag, '--topics',
                           *topics, '--progress-period', '5')
     child.wait_for('recording', timeout=30.0)
     return child
@@ -211,7 +211,7 @@ def finish_recording(child):
 def record_reference(trajectory):
     def record(session, bag):
         rec = recorder(session, bag, ['path'])
-        session.start('reference_publisher', 'robust_tracker.reference_publisher',
+        session.start('reference_publisher', 'robust_tracker.nodes.reference_publisher',
                       *node_args('reference_publisher.yaml', trajectory=trajectory))
         wait_subscribed(rec, ['path'])
         time.sleep(1.5)   # transient-local: the one message follows the match within ms
@@ -220,18 +220,18 @@ def record_reference(trajectory):
 
 
 def record_closed_loop(session, bag):
-    from robust_tracker.trajectories import builtin_trajectory
+    from robust_tracker.reference.trajectories import builtin_trajectory
     trajectory = 'abrupt'
     duration = builtin_trajectory(trajectory).duration
-    session.start('pioneer_sim_node', 'robust_tracker.pioneer_sim_node',
+    session.start('pioneer_sim_node', 'robust_tracker.nodes.pioneer_sim_node',
                         *node_args('pioneer_sim_node.yaml', start_at_trajectory=trajectory,
                                    publish_scan=False, seed=1, odom_rate=CLOSED_LOOP_ODOM_RATE))
-    tracker = session.start('tracker_node', 'robust_tracker.tracker_node',
+    tracker = session.start('tracker_node', 'robust_tracker.nodes.tracker_node',
                             *node_args('tracker_node.yaml'))
     rec = recorder(session, bag, CLOSED_LOOP_TOPICS)
     wait_subscribed(rec, ['odom', 'cmd_vel', 'tracking_error'])
     tracker.wait_for('waiting for a path', timeout=30.0)
-    session.start('reference_publisher', 'robust_tracker.reference_publisher',
+    session.start('reference_publisher', 'robust_tracker.nodes.reference_publisher',
                   *node_args('reference_publisher.yaml', trajectory=trajectory))
     wait_subscribed(rec, ['path'])
     tracker.wait_for('tracking timed path', timeout=30.0)
@@ -244,22 +244,22 @@ def record_closed_loop(session, bag):
 
 
 def leader_follower_available():
-    return importlib.util.find_spec('robust_tracker.leader_follower_node') is not None
+    return importlib.util.find_spec('robust_tracker.nodes.leader_follower_node') is not None
 
 
 def record_leader(session, bag):
     if not leader_follower_available():
-        raise RecordingError('robust_tracker.leader_follower_node does not exist yet')
+        raise RecordingError('robust_tracker.nodes.leader_follower_node does not exist yet')
     # recorder and follower nodes first, the simulator last: the bag then holds every scan and
     # odometry message from the simulation's start (but the few sent before the recorder has
     # matched the new publishers), so a replay feeds leader_follower_node what it saw live
     rec = recorder(session, bag, LEADER_TOPICS)
-    session.start('leader_follower_node', 'robust_tracker.leader_follower_node',
+    session.start('leader_follower_node', 'robust_tracker.nodes.leader_follower_node',
                   *node_args('leader_follower_node.yaml'))
-    session.start('tracker_node', 'robust_tracker.tracker_node',
+    session.start('tracker_node', 'robust_tracker.nodes.tracker_node',
                   *(node_args('tracker_node.yaml') + ['-r', 'path:=leader_reference']))
     wait_subscribed(rec, ['leader_reference', 'leader_distance', 'leader_pose', 'cmd_vel'])
-    session.start('pioneer_sim_node', 'robust_tracker.pioneer_sim_node',
+    session.start('pioneer_sim_node', 'robust_tracker.nodes.pioneer_sim_node',
                   *node_args('pioneer_sim_node.yaml', leader_mode='trajectory',
                              leader_trajectory=LEADER_TRAJECTORY,
                              leader_start_delay=LEADER_START_DELAY, seed=1))
@@ -283,7 +283,7 @@ BAGS = {
 
 def check_bag(path, minimum):
     """Raise RecordingError unless the bag opens and holds at least ``minimum`` per topic."""
-    from robust_tracker import bag_io
+    from robust_tracker.bags import storage as bag_io
     with bag_io.open_bag(path) as reader:
         counts = {name: info.count for name, info in reader.topics.items()}
     short = ['%s: %d < %d' % (t, counts.get(t, 0), n) for t, n in minimum.items()

@@ -19,9 +19,11 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from robust_tracker.laser import load_laser_config, simulate_scan  # noqa: E402
-from robust_tracker.leader_detection import (LeaderTracker, load_leader_follower_config,  # noqa: E402
-                                             read_scan_bag, segment_scan)
+from robust_tracker.sim.laser import load_laser_config, simulate_scan  # noqa: E402
+from robust_tracker.bags.scan_replay import read_scan_bag  # noqa: E402
+from robust_tracker.perception.config import load_leader_follower_config  # noqa: E402
+from robust_tracker.perception.leader_tracker import LeaderTracker  # noqa: E402
+from robust_tracker.perception.segmentation import segment_scan  # noqa: E402
 
 NEATO = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))),
                      'shared', 'data', 'neato_comprobo24', 'person_follower')

@@ -1,6 +1,6 @@
 """Latency and CPU share of tracker_node through real DDS.
 
-Starts ``python -m robust_tracker.tracker_node`` (TwistStamped commands, so each command carries
+Starts ``python -m robust_tracker.nodes.tracker_node`` (TwistStamped commands, so each command carries
 its publication time), publishes odometry at ``--rate`` Hz from a simulated unicycle driven by the
 received commands (so the node keeps tracking a long timed line), and prints:
 
@@ -53,8 +53,8 @@ def cpu_seconds(pid):
 
 
 def line_path(now, speed=0.2, length=40.0):
-    from robust_tracker.ros_conversions import trajectory_to_path
-    from robust_tracker.trajectories import Trajectory
+    from robust_tracker.nodes.conversions import trajectory_to_path
+    from robust_tracker.reference.trajectories import Trajectory
     x = np.arange(0.0, length, 0.1)
     return trajectory_to_path(Trajectory('line', x / speed, x, np.zeros(x.size)), 'odom', now)
 
@@ -76,11 +76,11 @@ def measure_dds(rate, seconds):
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import qos_profile_sensor_data
     from nav_msgs.msg import Odometry, Path
-    from robust_tracker.ros_conversions import stamp_to_seconds
-    from robust_tracker.tracker_node import PATH_QOS
+    from robust_tracker.nodes.conversions import stamp_to_seconds
+    from robust_tracker.nodes.tracker_node import PATH_QOS
 
     env = dict(os.environ, PYTHONUNBUFFERED='1')
-    proc = subprocess.Popen([sys.executable, '-m', 'robust_tracker.tracker_node', '--ros-args',
+    proc = subprocess.Popen([sys.executable, '-m', 'robust_tracker.nodes.tracker_node', '--ros-args',
                              '-p', 'use_stamped_cmd_vel:=true', '-p', 'shutdown_ack_timeout:=0.2',
                              '--log-level', 'warn'], env=env, cwd=REPO)
     context = rclpy.Context()
@@ -146,7 +146,7 @@ def measure_dds(rate, seconds):
 def measure_compute(cycles):
     """Wall time of TrackerNode._on_timer in this process (callbacks fed directly)."""
     import rclpy
-    from robust_tracker.tracker_node import TrackerNode
+    from robust_tracker.nodes.tracker_node import TrackerNode
     rclpy.init(args=['--ros-args', '--log-level', 'warn'])
     node = TrackerNode()
     try:

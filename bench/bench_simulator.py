@@ -18,9 +18,9 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 import numpy as np  # noqa: E402
 
-from robust_tracker.robot import load_odometry_noise, load_robot_limits  # noqa: E402
-from robust_tracker.simulator import PioneerSimulator  # noqa: E402
-from robust_tracker.trajectories import builtin_trajectory  # noqa: E402
+from robust_tracker.sim.robot import load_odometry_noise, load_robot_limits  # noqa: E402
+from robust_tracker.sim.simulator import PioneerSimulator  # noqa: E402
+from robust_tracker.reference.trajectories import builtin_trajectory  # noqa: E402
 
 
 def real_time_factor(dt, sim_seconds, varying, noise, repeats=5):

@@ -15,10 +15,10 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from robust_tracker.evaluate import CONTROLLERS, evaluate  # noqa: E402
-from robust_tracker.robot import load_robot_limits  # noqa: E402
-from robust_tracker.simulator import PioneerSimulator  # noqa: E402
-from robust_tracker.trajectories import BUILTIN_TRAJECTORIES, builtin_trajectory  # noqa: E402
+from robust_tracker.evaluate.closed_loop import CONTROLLERS, evaluate  # noqa: E402
+from robust_tracker.sim.robot import load_robot_limits  # noqa: E402
+from robust_tracker.sim.simulator import PioneerSimulator  # noqa: E402
+from robust_tracker.reference.trajectories import BUILTIN_TRAJECTORIES, builtin_trajectory  # noqa: E402
 
 
 def simulator_real_time_factor(limits, seconds=200.0, dt=0.02):

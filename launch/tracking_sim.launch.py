@@ -23,7 +23,7 @@ from launch_ros.parameter_descriptions import ParameterValue
 from launch_ros.substitutions import FindPackageShare
 
 PACKAGE = 'robust_tracker'
-# robust_tracker.trajectories.BUILTIN_TRAJECTORIES (test_launch_files checks they agree)
+# robust_tracker.reference.trajectories.BUILTIN_TRAJECTORIES (test_launch_files checks they agree)
 TRAJECTORIES = ('abrupt', 'sinusoid', 'line_offset', 'circle', 'figure_eight')
 
 

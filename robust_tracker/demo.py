@@ -8,7 +8,7 @@ import argparse
 import os
 import sys
 
-from . import design
+from .design import synthesis as design
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -26,9 +26,9 @@ def main(args=None):
     status = design.main(['--output', controller, '--plot-dir', options.output_dir])
     if status != 0:
         return status
-    from .evaluate import CONTROLLERS, evaluate, plot_run
-    from .robot import load_robot_limits
-    from .trajectories import builtin_trajectory
+    from .evaluate.closed_loop import CONTROLLERS, evaluate, plot_run
+    from .sim.robot import load_robot_limits
+    from .reference.trajectories import builtin_trajectory
     limits = load_robot_limits()
     print('\n== Closed loop in the Pioneer 2DX simulator: the tracker as configured (config/tracker.yaml)'
           ' against both baselines ==', flush=True)
@@ -58,9 +58,9 @@ def run_tracking_over_ros(output_dir, trajectory_name, timeout_margin=40.0):
     on loopback; then bag_report on the recorded bag. Returns an exit status."""
     import math
     import time
-    from . import bag_report
+    from .bags import report as bag_report
     from .processes import NodeProcess, loopback_environment, stop_all
-    from .trajectories import builtin_trajectory
+    from .reference.trajectories import builtin_trajectory
     trajectory = builtin_trajectory(trajectory_name)
     env = loopback_environment()
     os.environ.update({k: env[k] for k in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_DOMAIN_ID')})
@@ -125,8 +125,8 @@ def run_leader_following_over_ros(output_dir, leader_trajectory='figure_eight', 
     import math
     import shutil
     import time
-    from . import bag_report
-    from .leader_detection import load_leader_follower_config
+    from .bags import report as bag_report
+    from .perception.config import load_leader_follower_config
     from .processes import NodeProcess, loopback_environment, stop_all
     env = loopback_environment()
     os.environ.update({k: env[k] for k in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_DOMAIN_ID')})
@@ -180,7 +180,7 @@ class _GroundTruthMonitor:
         import rclpy
         from nav_msgs.msg import Odometry
         from rclpy.qos import qos_profile_sensor_data
-        from .ros_conversions import pose_from_odometry
+        from .nodes.conversions import pose_from_odometry
         self._rclpy = rclpy
         self._context = rclpy.context.Context()
         rclpy.init(context=self._context)

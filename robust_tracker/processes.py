@@ -10,6 +10,19 @@ import subprocess
 import sys
 import time
 
+# The executables (``ros2 run robust_tracker NAME``, setup.py's console_scripts) and the module
+# each runs; test_architecture checks this against setup.py.
+EXECUTABLE_MODULES = {
+    'design_controller': 'robust_tracker.design',
+    'tracker_node': 'robust_tracker.nodes.tracker_node',
+    'pioneer_sim_node': 'robust_tracker.nodes.pioneer_sim_node',
+    'leader_follower_node': 'robust_tracker.nodes.leader_follower_node',
+    'reference_publisher': 'robust_tracker.nodes.reference_publisher',
+    'bag_record': 'robust_tracker.bags.record',
+    'bag_play': 'robust_tracker.bags.play',
+    'bag_report': 'robust_tracker.bags.report',
+}
+
 
 def loopback_environment(domain_id=None):
     """A copy of the environment with loopback-only discovery and a private domain id."""
@@ -24,12 +37,13 @@ def loopback_environment(domain_id=None):
 
 
 class NodeProcess:
-    """One ``python -m robust_tracker.<module>`` child with its output in a log file."""
+    """One of the package's executables (a key of :data:`EXECUTABLE_MODULES`) as a
+    ``python -m`` child with its output in a log file."""
 
-    def __init__(self, module, arguments=(), parameters=None, remaps=None, env=None, log_dir='.',
-                 name=None):
-        self.name = name or module
-        command = [sys.executable, '-m', 'robust_tracker.' + module] + list(arguments)
+    def __init__(self, executable, arguments=(), parameters=None, remaps=None, env=None,
+                 log_dir='.', name=None):
+        self.name = name or executable
+        command = [sys.executable, '-m', EXECUTABLE_MODULES[executable]] + list(arguments)
         ros_args = []
         for key, value in (parameters or {}).items():
             if isinstance(value, bool):

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from ruamel.yaml import YAML
 
-from robust_tracker import bag_io
-from robust_tracker.bag_io import BagError, BagReader, BagWriter
+from robust_tracker.bags import storage as bag_io
+from robust_tracker.bags.storage import BagError, BagReader, BagWriter
 
 TS = bag_io.jazzy_typestore()
 T = TS.types

@@ -10,8 +10,9 @@ import time
 import numpy as np
 import pytest
 
-from robust_tracker import bag_io
-from robust_tracker.bag_io import BagReader, BagWriter
+from robust_tracker.bags import storage as bag_io
+from robust_tracker.processes import EXECUTABLE_MODULES
+from robust_tracker.bags.storage import BagReader, BagWriter
 
 from test_bag_io import TS, T, _header, _pose, cdr, odometry, write_sample_bag
 
@@ -80,8 +81,8 @@ PUBLISHER = textwrap.dedent('''
 ''')
 
 
-def _cli(module, *args):
-    return [sys.executable, '-m', 'robust_tracker.%s' % module] + [str(a) for a in args]
+def _cli(executable, *args):
+    return [sys.executable, '-m', EXECUTABLE_MODULES[executable]] + [str(a) for a in args]
 
 
 class Proc:
@@ -348,7 +349,7 @@ def test_report_synthetic_run_metrics(tmp_path, ros_env):
 
 
 def test_report_aligns_a_shifted_path_like_the_tracker(tmp_path):
-    from robust_tracker import bag_report
+    from robust_tracker.bags import report as bag_report
     bag = tmp_path / 'late'
     t0, _ = _write_run_bag(bag, delay=2.0, tracker_errors=True)
     with BagReader(bag) as reader:

@@ -1,4 +1,4 @@
-"""Tests of robust_tracker.baselines: Kanayama (1990) and Nav2 Regulated Pure Pursuit, their
+"""Tests of robust_tracker.control.baselines: Kanayama (1990) and Nav2 Regulated Pure Pursuit, their
 bad-input handling, closed-loop runs on the Pioneer simulator, and the tuning routine."""
 import dataclasses
 import math
@@ -6,16 +6,16 @@ import math
 import numpy as np
 import pytest
 
-from robust_tracker.baselines import (KanayamaController, PurePursuitController,
-                                      approach_velocity_constraint, circle_segment_intersection,
-                                      curvature_constraint, load_baseline_config, tune,
-                                      tuning_budget, tuning_grid)
+from robust_tracker.control.baselines import load_baseline_config
+from robust_tracker.control.kanayama import KanayamaController
+from robust_tracker.control.pure_pursuit import PurePursuitController, approach_velocity_constraint, circle_segment_intersection, curvature_constraint
+from robust_tracker.evaluate.tuning import tune, tuning_budget, tuning_grid
 from robust_tracker.config import ConfigError
-from robust_tracker.evaluate import run_closed_loop, run_metrics
-from robust_tracker.robot import load_robot_limits
-from robust_tracker.simulator import arc_step
-from robust_tracker.tracking import TrackingInputError
-from robust_tracker.trajectories import BUILTIN_TRAJECTORIES, Trajectory, builtin_trajectory
+from robust_tracker.evaluate.closed_loop import run_closed_loop, run_metrics
+from robust_tracker.sim.robot import load_robot_limits
+from robust_tracker.sim.simulator import arc_step
+from robust_tracker.control.interface import TrackingInputError
+from robust_tracker.reference.trajectories import BUILTIN_TRAJECTORIES, Trajectory, builtin_trajectory
 
 
 @pytest.fixture(scope='module')
@@ -460,7 +460,7 @@ def test_tune_ranks_configurations(limits):
                                                  ('pure_pursuit', PurePursuitController)])
 def test_configured_parameters_are_the_tuning_winner(limits, config, name, controller_cls):
     """config/baselines.yaml holds the best configuration of its own search space (re-run
-    ``python -m robust_tracker.baselines NAME`` and update it and docs/baseline_tuning.md if
+    ``python -m robust_tracker.evaluate.tuning NAME`` and update it and docs/baseline_tuning.md if
     the simulator or the trajectories change)."""
     rows = tune(controller_cls, tuning_grid(name, config), budget=tuning_budget(config),
                 limits=limits)

@@ -5,13 +5,13 @@ import math
 import numpy as np
 import pytest
 
-from robust_tracker.control_law import (ControllerFileError, HinfTracker, load_controller,
-                                        load_tracker_settings, make_hinf_tracker)
+from robust_tracker.control.controller_file import ControllerFileError, load_controller
+from robust_tracker.control.hinf import HinfTracker, load_tracker_settings, make_hinf_tracker
 from robust_tracker.config import config_path
-from robust_tracker.evaluate import run_closed_loop, run_metrics
-from robust_tracker.robot import load_odometry_noise, load_robot_limits
-from robust_tracker.tracking import TrackingInputError
-from robust_tracker.trajectories import BUILTIN_TRAJECTORIES, Trajectory, builtin_trajectory
+from robust_tracker.evaluate.closed_loop import run_closed_loop, run_metrics
+from robust_tracker.sim.robot import load_odometry_noise, load_robot_limits
+from robust_tracker.control.interface import TrackingInputError
+from robust_tracker.reference.trajectories import BUILTIN_TRAJECTORIES, Trajectory, builtin_trajectory
 
 LIMITS = load_robot_limits()
 
@@ -304,7 +304,7 @@ def test_bad_optional_settings_are_clear_errors(key, value):
 
 
 def test_default_controller_is_the_one_named_in_tracker_yaml():
-    from robust_tracker.control_law import resolve_controller_file
+    from robust_tracker.control.hinf import resolve_controller_file
     settings = load_tracker_settings()
     path = resolve_controller_file(settings)
     assert path == config_path(settings.controller_file or 'controller.yaml')

@@ -9,9 +9,11 @@ import numpy as np
 import pytest
 import yaml
 
-from robust_tracker import design
+from robust_tracker.design import synthesis as design
+from robust_tracker.design.cli import main as design_main
+from robust_tracker.design.output import controller_yaml_text
 from robust_tracker.config import config_path
-from robust_tracker.model import controllability_matrix, linearize
+from robust_tracker.design.model import controllability_matrix, linearize
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -173,7 +175,7 @@ def test_malformed_yaml_exits_2(tmp_path):
 def test_committed_controller_equals_a_fresh_run_and_runs_are_byte_identical(tmp_path):
     first, second = tmp_path / 'a.yaml', tmp_path / 'b.yaml'
     for output in (first, second):
-        assert design.main(['--quiet', '--output', str(output)]) == 0
+        assert design_main(['--quiet', '--output', str(output)]) == 0
     assert first.read_bytes() == second.read_bytes()
     with open(config_path('controller.yaml'), 'rb') as handle:
         assert handle.read() == first.read_bytes(), (
@@ -181,7 +183,7 @@ def test_committed_controller_equals_a_fresh_run_and_runs_are_byte_identical(tmp
 
 
 def test_controller_yaml_is_a_ros2_parameter_file(default_result):
-    data = yaml.safe_load(design.controller_yaml_text(default_result))
+    data = yaml.safe_load(controller_yaml_text(default_result))
     params = data['/**']['ros__parameters']
     ctrl = params['controller']
     n, m, p = ctrl['states'], ctrl['inputs'], ctrl['outputs']

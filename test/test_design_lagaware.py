@@ -2,10 +2,11 @@
 import numpy as np
 import pytest
 
-from robust_tracker import design
+from robust_tracker.design import synthesis as design
+from robust_tracker.design.cli import main as design_main
 from robust_tracker.config import config_path
-from robust_tracker.control_law import load_controller
-from robust_tracker.robot import load_robot_limits
+from robust_tracker.control.controller_file import load_controller
+from robust_tracker.sim.robot import load_robot_limits
 
 LAGAWARE = config_path('design_lagaware.yaml')
 
@@ -23,7 +24,7 @@ def test_time_constant_is_the_robots():
 
 def test_committed_file_equals_a_fresh_run(tmp_path):
     output = tmp_path / 'controller_lagaware.yaml'
-    assert design.main(['--quiet', '--config', LAGAWARE, '--output', str(output)]) == 0
+    assert design_main(['--quiet', '--config', LAGAWARE, '--output', str(output)]) == 0
     with open(config_path('controller_lagaware.yaml'), 'rb') as handle:
         assert handle.read() == output.read_bytes(), 'controller_lagaware.yaml is stale'
 

@@ -1,4 +1,4 @@
-"""Simulated laser scans (robust_tracker.laser): exact geometry, field of view, conventions, noise."""
+"""Simulated laser scans (robust_tracker.sim.laser): exact geometry, field of view, conventions, noise."""
 import dataclasses
 import math
 
@@ -6,8 +6,7 @@ import numpy as np
 import pytest
 
 from robust_tracker.config import ConfigError
-from robust_tracker.laser import (LaserConfig, LaserInputError, box_corners, load_laser_config,
-                                  simulate_scan)
+from robust_tracker.sim.laser import LaserConfig, LaserInputError, box_corners, load_laser_config, simulate_scan
 
 
 @pytest.fixture

@@ -8,8 +8,8 @@ import os
 
 import pytest
 
-from robust_tracker.pioneer_sim_node import PARAMETER_SPECS
-from robust_tracker.trajectories import BUILTIN_TRAJECTORIES
+from robust_tracker.nodes.pioneer_sim_node import PARAMETER_SPECS
+from robust_tracker.reference.trajectories import BUILTIN_TRAJECTORIES
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 LAUNCH_DIR = os.path.join(REPO, 'launch')

@@ -1,6 +1,6 @@
-"""Leader detection, tracking and breadcrumb reference (robust_tracker.leader_detection).
+"""Leader detection, tracking and breadcrumb reference (robust_tracker.perception).
 
-Synthetic scenes come from robust_tracker.laser (the packaged SICK-like laser with its range noise);
+Synthetic scenes come from robust_tracker.sim.laser (the packaged SICK-like laser with its range noise);
 the real-data test replays the Neato person-following bag.
 """
 import dataclasses
@@ -10,10 +10,12 @@ import numpy as np
 import pytest
 
 from robust_tracker.config import ConfigError
-from robust_tracker.laser import load_laser_config, simulate_scan
-from robust_tracker.leader_detection import (BreadcrumbReference, DetectionInputError, LeaderState,
-                                             LeaderTracker, load_leader_follower_config,
-                                             person_lock_share, replay_bag, segment_scan)
+from robust_tracker.sim.laser import load_laser_config, simulate_scan
+from robust_tracker.bags.scan_replay import person_lock_share, replay_bag
+from robust_tracker.perception.config import DetectionInputError, load_leader_follower_config
+from robust_tracker.perception.follow_reference import BreadcrumbReference
+from robust_tracker.perception.leader_tracker import LeaderState, LeaderTracker
+from robust_tracker.perception.segmentation import segment_scan
 
 DT = 0.1   # s, scan period of the packaged laser (10 Hz)
 

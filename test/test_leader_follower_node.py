@@ -1,7 +1,7 @@
-"""Tests of robust_tracker.leader_follower_node: the pure helpers offline, then the node as a
+"""Tests of robust_tracker.nodes.leader_follower_node: the pure helpers offline, then the node as a
 subprocess over real DDS (loopback, this run's ROS_DOMAIN_ID from conftest) against a test-side
 rclpy node that publishes synthetic odometry and laser scans of a leader box driving ahead
-(robust_tracker.laser.simulate_scan): references follow_distance behind the leader, distances
+(robust_tracker.sim.laser.simulate_scan): references follow_distance behind the leader, distances
 matching the geometry, the empty path once the leader is gone, bad scans and stale odometry
 survived, bad parameters rejected with a reason."""
 import math
@@ -15,11 +15,11 @@ import pytest
 import yaml
 
 from robust_tracker.processes import stop_process  # noqa: E402
-from robust_tracker import leader_follower_node as lfn
-from robust_tracker.laser import load_laser_config, simulate_scan
-from robust_tracker.leader_detection import (BreadcrumbReference, FollowReference,
-                                             load_leader_follower_config)
-from robust_tracker.trajectories import Trajectory
+from robust_tracker.nodes import leader_follower_node as lfn
+from robust_tracker.sim.laser import load_laser_config, simulate_scan
+from robust_tracker.perception.config import load_leader_follower_config
+from robust_tracker.perception.follow_reference import BreadcrumbReference, FollowReference
+from robust_tracker.reference.trajectories import Trajectory
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PARAM_FILE = os.path.join(REPO, 'config', 'leader_follower_node.yaml')
@@ -256,7 +256,7 @@ class World:
 @pytest.fixture
 def running(ros_env, ros_context):
     proc = subprocess.Popen(
-        [sys.executable, '-m', 'robust_tracker.leader_follower_node', '--ros-args',
+        [sys.executable, '-m', 'robust_tracker.nodes.leader_follower_node', '--ros-args',
          '-p', 'lost_timeout:=%.1f' % LOST_TIMEOUT], env=ros_env,
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     world = World(ros_context)

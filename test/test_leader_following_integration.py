@@ -47,14 +47,14 @@ def system(ros_env):
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import qos_profile_sensor_data
     from std_msgs.msg import Float64
-    from robust_tracker.leader_follower_node import PATH_QOS
+    from robust_tracker.nodes.leader_follower_node import PATH_QOS
 
     commands = {
-        'sim': ['robust_tracker.pioneer_sim_node', '-p', 'leader_mode:=trajectory',
+        'sim': ['robust_tracker.nodes.pioneer_sim_node', '-p', 'leader_mode:=trajectory',
                 '-p', 'leader_trajectory:=%s' % LEADER, '-p', 'leader_start_delay:=%.1f' % START_DELAY,
                 '-p', 'seed:=7'],
-        'follower': ['robust_tracker.leader_follower_node'],
-        'tracker': ['robust_tracker.tracker_node', '-r', 'path:=leader_reference',
+        'follower': ['robust_tracker.nodes.leader_follower_node'],
+        'tracker': ['robust_tracker.nodes.tracker_node', '-r', 'path:=leader_reference',
                     '-p', 'shutdown_ack_timeout:=0.2'],
     }
     procs = {}

@@ -1,12 +1,12 @@
-"""Tests of robust_tracker.metrics on synthetic runs with known answers."""
+"""Tests of robust_tracker.evaluate.metrics on synthetic runs with known answers."""
 import math
 
 import numpy as np
 import pytest
 
 from robust_tracker.config import config_path, load_yaml
-from robust_tracker.metrics import MetricsError, default_goal_tolerance, tracking_metrics
-from robust_tracker.trajectories import Trajectory, builtin_trajectory
+from robust_tracker.evaluate.metrics import MetricsError, default_goal_tolerance, tracking_metrics
+from robust_tracker.reference.trajectories import Trajectory, builtin_trajectory
 
 SPEED = 0.5
 LINE = Trajectory('line', [0.0, 10.0], [0.0, 5.0], [0.0, 0.0])   # 0.5 m/s along +x for 10 s

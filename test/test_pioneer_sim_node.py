@@ -1,4 +1,4 @@
-"""Tests of robust_tracker.pioneer_sim_node: its pure helpers offline, then the node itself as a
+"""Tests of robust_tracker.nodes.pioneer_sim_node: its pure helpers offline, then the node itself as a
 subprocess over real DDS (loopback discovery, this run's ROS_DOMAIN_ID from conftest) against a
 test-side rclpy node: cmd_vel -> odom consistent with the core simulator run offline, timeout, NaN
 commands, covariance and frames, best-effort QoS, the leader and the laser scan (Sect. 6.1), the
@@ -14,11 +14,11 @@ import numpy as np
 import pytest
 import yaml
 
-from robust_tracker import pioneer_sim_node as sim_node
-from robust_tracker.laser import load_laser_config, simulate_scan
-from robust_tracker.robot import load_robot_limits
-from robust_tracker.simulator import PioneerSimulator
-from robust_tracker.trajectories import builtin_trajectory
+from robust_tracker.nodes import pioneer_sim_node as sim_node
+from robust_tracker.sim.laser import load_laser_config, simulate_scan
+from robust_tracker.sim.robot import load_robot_limits
+from robust_tracker.sim.simulator import PioneerSimulator
+from robust_tracker.reference.trajectories import builtin_trajectory
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PARAM_FILE = os.path.join(REPO, 'config', 'pioneer_sim_node.yaml')
@@ -181,7 +181,7 @@ def start_sim(ros_env, tmp_path):
     procs = []
 
     def _start(*params):
-        args = [sys.executable, '-m', 'robust_tracker.pioneer_sim_node', '--ros-args',
+        args = [sys.executable, '-m', 'robust_tracker.nodes.pioneer_sim_node', '--ros-args',
                 '--params-file', PARAM_FILE]
         for item in params:
             args += ['-p', item]

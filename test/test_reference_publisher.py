@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from robust_tracker.processes import stop_process
-from robust_tracker.ros_conversions import path_to_trajectory, stamp_to_seconds
-from robust_tracker.trajectories import builtin_trajectory
+from robust_tracker.nodes.conversions import path_to_trajectory, stamp_to_seconds
+from robust_tracker.reference.trajectories import builtin_trajectory
 
 
 @pytest.fixture
@@ -19,7 +19,7 @@ def start_publisher(ros_env):
 
     def _start(*ros_args):
         proc = subprocess.Popen(
-            [sys.executable, '-m', 'robust_tracker.reference_publisher', '--ros-args', *ros_args],
+            [sys.executable, '-m', 'robust_tracker.nodes.reference_publisher', '--ros-args', *ros_args],
             env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         started.append(proc)
         return proc
@@ -50,7 +50,7 @@ def receive_path(context, timeout=10.0, count=1):
     import rclpy
     from nav_msgs.msg import Path
     from rclpy.executors import SingleThreadedExecutor
-    from robust_tracker.reference_publisher import PATH_QOS
+    from robust_tracker.nodes.reference_publisher import PATH_QOS
     node = rclpy.create_node('late_subscriber', context=context)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)

@@ -16,8 +16,8 @@ import time
 import numpy as np
 import pytest
 
-from robust_tracker import bag_io
-from robust_tracker.trajectories import builtin_trajectory
+from robust_tracker.bags import storage as bag_io
+from robust_tracker.reference.trajectories import builtin_trajectory
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BAGS = os.path.join(REPO, 'bags')
@@ -182,9 +182,9 @@ def test_replayed_reference_path_closes_the_loop(children, observer):
     name = 'sinusoid'
     trajectory = builtin_trajectory(name)
     goal = np.array(trajectory.final_pose()[:2])
-    children.start('pioneer_sim_node', 'robust_tracker.pioneer_sim_node',
+    children.start('pioneer_sim_node', 'robust_tracker.nodes.pioneer_sim_node',
                    *ros_args(start_at_trajectory=name, publish_scan=False, seed=1))
-    children.start('tracker_node', 'robust_tracker.tracker_node',
+    children.start('tracker_node', 'robust_tracker.nodes.tracker_node',
                    *ros_args(shutdown_ack_timeout=0.2))
     # odometry flowing and the tracker idling with zero commands: the graph is connected
     assert observer.spin_until(lambda: len(observer.odom) >= 5 and len(observer.cmds) >= 3, 30.0), \
@@ -192,7 +192,7 @@ def test_replayed_reference_path_closes_the_loop(children, observer):
     start = np.array(observer.odom[-1])
     assert np.hypot(*(start - trajectory.initial_pose()[:2])) < 1e-6
     assert all(v == 0.0 and w == 0.0 for v, w in observer.cmds), 'moved without a path'
-    player = children.start('bag_play', 'robust_tracker.bag_play',
+    player = children.start('bag_play', 'robust_tracker.bags.play',
                             os.path.join(BAGS, 'reference_' + name), '--wait-for-subscribers', '10')
 
     def at_goal():
@@ -232,10 +232,10 @@ def _png_ok(path):
 
 def test_report_of_closed_loop_bag_agrees_with_the_evaluator(tmp_path):
     bag = os.path.join(BAGS, 'closed_loop_abrupt')
-    text = _python('robust_tracker.bag_report', bag, '--output', str(tmp_path / 'text'))
+    text = _python('robust_tracker.bags.report', bag, '--output', str(tmp_path / 'text'))
     assert text.returncode == 0, text.stderr
     assert re.search(r'^rms_position_error_m\s+\d', text.stdout, re.MULTILINE), text.stdout
-    result = _python('robust_tracker.bag_report', bag, '--json', '--output', str(tmp_path / 'r'))
+    result = _python('robust_tracker.bags.report', bag, '--json', '--output', str(tmp_path / 'r'))
     assert result.returncode == 0, result.stderr
     report = json.loads(result.stdout)
     names = sorted(os.path.basename(p) for p in report['figures'])
@@ -280,7 +280,7 @@ def test_replayed_scans_reproduce_the_leader_reference(children, ros_context):
     import rclpy
     from nav_msgs.msg import Path
     from rclpy.executors import SingleThreadedExecutor
-    from robust_tracker.leader_follower_node import PATH_QOS
+    from robust_tracker.nodes.leader_follower_node import PATH_QOS
     with bag_io.open_bag(LEADER_BAG) as reader:
         recorded = _references(reader.deserialize('nav_msgs/msg/Path', raw) for _, _, raw in
                                reader.messages(['/leader_reference']))
@@ -293,10 +293,10 @@ def test_replayed_scans_reproduce_the_leader_reference(children, ros_context):
     received = []
     node.create_subscription(Path, 'leader_reference', received.append, PATH_QOS)
     try:
-        children.start('leader_follower_node', 'robust_tracker.leader_follower_node',
+        children.start('leader_follower_node', 'robust_tracker.nodes.leader_follower_node',
                        '--ros-args', '--params-file',
                        os.path.join(REPO, 'config', 'leader_follower_node.yaml'))
-        player = children.start('bag_play', 'robust_tracker.bag_play', LEADER_BAG,
+        player = children.start('bag_play', 'robust_tracker.bags.play', LEADER_BAG,
                                 '--topics', 'scan', 'odom', '--wait-for-subscribers', '15')
         end = time.monotonic() + duration + 30.0
         while player.poll() is None and time.monotonic() < end:
@@ -358,7 +358,7 @@ def _filter_l1_gain(config, period):
 def _pose_jitter_bound(path):
     """Bound [m] on the reference-point deviation between two runs on the same scans (see the
     test): gain * (v T + |w| T r) + s^2 / (8 R)."""
-    from robust_tracker.leader_detection import load_leader_follower_config
+    from robust_tracker.perception.config import load_leader_follower_config
     config = load_leader_follower_config()
 
     def series(topic, msgtype, values):

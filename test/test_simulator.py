@@ -1,4 +1,4 @@
-"""Tests of robust_tracker.simulator: exact integration of eq. (1), velocity loop, limits, timeout,
+"""Tests of robust_tracker.sim.simulator: exact integration of eq. (1), velocity loop, limits, timeout,
 odometry noise, and the velocity-lag fit on the real Neato bag."""
 import dataclasses
 import math
@@ -7,9 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from robust_tracker.robot import OdometryNoise, load_odometry_noise, load_robot_limits
-from robust_tracker.simulator import (PioneerSimulator, SimulatorError, arc_step,
-                                      fit_velocity_lag, velocity_lag_response)
+from robust_tracker.sim.robot import OdometryNoise, load_odometry_noise, load_robot_limits
+from robust_tracker.sim.simulator import PioneerSimulator, SimulatorError, arc_step, fit_velocity_lag, velocity_lag_response
 
 
 @pytest.fixture

@@ -1,6 +1,6 @@
 """tracker_node: pure conversions and decisions (no DDS), then the node over real DDS.
 
-The DDS tests start ``python -m robust_tracker.tracker_node`` as a subprocess (``ros_env``:
+The DDS tests start ``python -m robust_tracker.nodes.tracker_node`` as a subprocess (``ros_env``:
 loopback discovery, this run's domain) and talk to it from a test-side rclpy node in its own
 context. A static odometry pose with a reference running away from it makes the tracker command
 a non-zero velocity, so "zero" below always means the node chose to stop.
@@ -21,16 +21,13 @@ from nav_msgs.msg import Path
 
 from robust_tracker.processes import stop_process  # noqa: E402
 from robust_tracker.config import config_path
-from robust_tracker.control_law import load_controller
-from robust_tracker.robot import load_robot_limits
-from robust_tracker.ros_conversions import (path_stamps_are_timed, path_to_trajectory,
-                                            quaternion_from_yaw, seconds_to_stamp,
-                                            stamp_to_seconds, trajectory_to_path,
-                                            velocity_command, yaw_from_quaternion)
-from robust_tracker.tracker_node import (control_state, cross_track_error, frame_problem,
+from robust_tracker.control.controller_file import load_controller
+from robust_tracker.sim.robot import load_robot_limits
+from robust_tracker.nodes.conversions import path_stamps_are_timed, path_to_trajectory, quaternion_from_yaw, seconds_to_stamp, stamp_to_seconds, trajectory_to_path, velocity_command, yaw_from_quaternion
+from robust_tracker.nodes.tracker_node import (control_state, cross_track_error, frame_problem,
                                          odometry_stale, path_start_time, same_path,
                                          tracking_errors)
-from robust_tracker.trajectories import Trajectory, TrajectoryError, builtin_trajectory
+from robust_tracker.reference.trajectories import Trajectory, TrajectoryError, builtin_trajectory
 
 
 def make_path(points, stamps=None, frame='odom', yaws=None):
@@ -238,7 +235,7 @@ class Harness:
         from nav_msgs.msg import Odometry
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import qos_profile_sensor_data
-        from robust_tracker.tracker_node import PATH_QOS
+        from robust_tracker.nodes.tracker_node import PATH_QOS
         self.node = rclpy.create_node('tracker_test_%d' % os.getpid(), context=context)
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
@@ -334,7 +331,7 @@ def start_tracker(ros_env, ros_context):
 
     def _start(*ros_args, stamped=False):
         proc = subprocess.Popen(
-            [sys.executable, '-m', 'robust_tracker.tracker_node', '--ros-args',
+            [sys.executable, '-m', 'robust_tracker.nodes.tracker_node', '--ros-args',
              '-p', 'shutdown_ack_timeout:=0.2', *ros_args],
             env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         harness = Harness(ros_context, stamped=stamped)
@@ -541,7 +538,7 @@ def test_sigint_publishes_zero_last(start_tracker):
 
 
 def test_predict_pose_advances_odometry_along_eq1():
-    from robust_tracker.tracker_node import predict_pose
+    from robust_tracker.nodes.tracker_node import predict_pose
     assert predict_pose((1.0, 2.0, 0.5), 0.3, 0.2, 0.0) == (1.0, 2.0, 0.5)
     x, y, theta = predict_pose((0.0, 0.0, 0.0), 0.5, 0.0, 0.04)
     assert (x, y, theta) == pytest.approx((0.02, 0.0, 0.0))

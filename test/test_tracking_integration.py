@@ -11,11 +11,11 @@ from geometry_msgs.msg import Twist  # noqa: E402
 from nav_msgs.msg import Odometry, Path  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data  # noqa: E402
 
-from robust_tracker.evaluate import evaluate  # noqa: E402
-from robust_tracker.metrics import tracking_metrics  # noqa: E402
+from robust_tracker.evaluate.closed_loop import evaluate  # noqa: E402
+from robust_tracker.evaluate.metrics import tracking_metrics  # noqa: E402
 from robust_tracker.processes import NodeProcess, stop_all  # noqa: E402
-from robust_tracker.ros_conversions import pose_from_odometry, stamp_to_seconds  # noqa: E402
-from robust_tracker.trajectories import builtin_trajectory  # noqa: E402
+from robust_tracker.nodes.conversions import pose_from_odometry, stamp_to_seconds  # noqa: E402
+from robust_tracker.reference.trajectories import builtin_trajectory  # noqa: E402
 
 TRAJECTORY = 'abrupt'   # the paper's path; starts on it, so no start transient for timing to amplify
 START_DELAY = 2.0       # s from publication to the first pose: longer than the tracker's preview

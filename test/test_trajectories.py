@@ -1,13 +1,11 @@
-"""Tests of robust_tracker.trajectories: validation, sampling, built-ins, CSV, projection."""
+"""Tests of robust_tracker.reference.trajectories: validation, sampling, built-ins, CSV, projection."""
 import math
 
 import numpy as np
 import pytest
 
 from robust_tracker.config import ConfigError, config_path, load_yaml
-from robust_tracker.trajectories import (BUILTIN_TRAJECTORIES, Trajectory, TrajectoryError,
-                                         builtin_trajectory, load_csv, project_onto_polyline,
-                                         save_csv)
+from robust_tracker.reference.trajectories import BUILTIN_TRAJECTORIES, Trajectory, TrajectoryError, builtin_trajectory, load_csv, project_onto_polyline, save_csv
 
 CONFIG = load_yaml(config_path('trajectories.yaml'))
 

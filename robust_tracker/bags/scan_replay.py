@@ -1,0 +1,155 @@
+"""Replaying a real robot bag's scans through the leader tracker (rosbags, no ROS needed)."""
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..perception.config import DetectionInputError, load_leader_follower_config
+from ..perception.leader_tracker import LeaderState, LeaderTracker
+
+
+def _yaw(q):
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
+def _stamp(header):
+    return header.stamp.sec + 1e-9 * header.stamp.nanosec
+
+
+@dataclass(frozen=True)
+class BagReplay:
+    """Result of :func:`replay_bag`: one entry per scan (odom-frame ego poses, tracker outputs)."""
+
+    stamps: np.ndarray          # (n,) s, scan header stamps
+    ego_poses: np.ndarray       # (n, 3) odometry pose of the robot at each scan
+    estimates: tuple            # (n,) LeaderEstimate
+    laser_mount: tuple          # (x, y, yaw) laser in the odometry child frame, from /tf_static
+
+
+def _laser_mount_from_tf(static, base_frame, laser_frame):
+    """Compose the planar transform base_frame -> laser_frame from /tf_static edges."""
+    x, y, yaw = 0.0, 0.0, 0.0
+    frame = laser_frame
+    chain = []
+    for _ in range(len(static) + 1):
+        if frame == base_frame:
+            break
+        if frame not in static:
+            raise DetectionInputError('no /tf_static path from %r to %r' % (base_frame, laser_frame))
+        parent, edge = static[frame]
+        chain.append(edge)
+        frame = parent
+    for ex, ey, eyaw in reversed(chain):      # base -> ... -> laser
+        c, s = math.cos(yaw), math.sin(yaw)
+        x, y, yaw = x + c * ex - s * ey, y + s * ex + c * ey, yaw + eyaw
+    return (x, y, yaw)
+
+
+@dataclass(frozen=True)
+class ScanRecord:
+    """One ``LaserScan`` of a bag with the robot's odometry pose at its stamp."""
+
+    stamp: float                # s
+    ego_pose: tuple             # (x, y, theta) odometry frame
+    ranges: np.ndarray
+    angle_min: float
+    angle_increment: float
+    range_min: float
+    range_max: float
+    angle_max: float
+
+    def tracker_args(self):
+        """Arguments for :meth:`LeaderTracker.update`."""
+        return (self.stamp, self.ego_pose, self.ranges, self.angle_min, self.angle_increment,
+                self.range_min, self.range_max, self.angle_max)
+
+
+def read_scan_bag(bag_path, scan_topic='/scan', odom_topic='/odom', scan_latency=0.0):
+    """Scans of a rosbag2 folder with interpolated odometry poses, and the laser mounting.
+
+    Read with ``rosbags`` (no ROS needed). Only the scan, odometry and ``/tf_static`` topics are
+    deserialised, so bags with custom message types on other topics can be read. The robot pose
+    at each scan stamp (minus ``scan_latency`` [s], for drivers that stamp a scan when it has
+    been read rather than when it was taken) is linearly interpolated from the
+    ``nav_msgs/Odometry`` messages, heading unwrapped; the laser mounting (x, y, yaw) is the
+    static transform from the odometry child frame to the scan's frame. Returns
+    ``(list of ScanRecord, laser_mount or None when /tf_static lacks the chain)``.
+    """
+    from pathlib import Path
+
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    scans, odom, static = [], [], {}
+    odom_child = scan_frame = None
+    with AnyReader([Path(bag_path)], default_typestore=typestore) as reader:
+        wanted = [c for c in reader.connections if c.topic in (scan_topic, odom_topic, '/tf_static')]
+        if not any(c.topic == scan_topic for c in wanted) or not any(c.topic == odom_topic for c in wanted):
+            raise DetectionInputError('%s: needs topics %s and %s' % (bag_path, scan_topic, odom_topic))
+        for connection, _, raw in reader.messages(connections=wanted):
+            msg = reader.deserialize(raw, connection.msgtype)
+            if connection.topic == scan_topic:
+                scan_frame = msg.header.frame_id
+                scans.append((_stamp(msg.header), np.asarray(msg.ranges, dtype=float), msg.angle_min,
+                              msg.angle_increment, msg.range_min, msg.range_max, msg.angle_max))
+            elif connection.topic == odom_topic:
+                odom_child = msg.child_frame_id
+                pose = msg.pose.pose
+                odom.append((_stamp(msg.header), pose.position.x, pose.position.y, _yaw(pose.orientation)))
+            else:
+                for tf in msg.transforms:
+                    t = tf.transform
+                    static[tf.child_frame_id] = (tf.header.frame_id,
+                                                 (t.translation.x, t.translation.y, _yaw(t.rotation)))
+    if not odom:
+        raise DetectionInputError('%s: no messages on %s' % (bag_path, odom_topic))
+    try:
+        mount = _laser_mount_from_tf(static, odom_child, scan_frame)
+    except DetectionInputError:
+        mount = None
+    odom = np.array(sorted(odom))
+    yaw = np.unwrap(odom[:, 3])
+    records = []
+    for stamp, ranges, angle_min, inc, rmin, rmax, angle_max in scans:
+        when = stamp - scan_latency
+        pose = (float(np.interp(when, odom[:, 0], odom[:, 1])),
+                float(np.interp(when, odom[:, 0], odom[:, 2])),
+                float(np.interp(when, odom[:, 0], yaw)))
+        records.append(ScanRecord(stamp, pose, ranges, float(angle_min), float(inc), float(rmin),
+                                  float(rmax), float(angle_max)))
+    return records, mount
+
+
+def replay_bag(bag_path, config=None, scan_topic='/scan', odom_topic='/odom', laser_mount=None,
+               scan_latency=0.0):
+    """Run :class:`LeaderTracker` over the scans of a rosbag2 folder (see :func:`read_scan_bag`).
+
+    ``config`` defaults to the ``person`` profile (the bags at hand follow a walking person); the
+    laser mounting comes from the bag's ``/tf_static`` unless ``laser_mount`` is given.
+    """
+    config = config or load_leader_follower_config(profile='person')
+    records, mount = read_scan_bag(bag_path, scan_topic, odom_topic, scan_latency)
+    if laser_mount is None:
+        if mount is None:
+            raise DetectionInputError('%s: /tf_static has no transform to the scan frame; pass laser_mount'
+                                      % bag_path)
+        laser_mount = mount
+    tracker = LeaderTracker(config, laser_mount=laser_mount)
+    estimates = tuple(tracker.update(*record.tracker_args()) for record in records)
+    return BagReplay(np.array([r.stamp for r in records]), np.array([r.ego_pose for r in records]),
+                     estimates, tuple(laser_mount))
+
+
+def person_lock_share(bag_path, config=None):
+    """Share of the scans of a real bag in which the tracker holds a measured lock on its leader.
+
+    The bag (rosbag2 folder with ``/scan``, ``/odom`` and ``/tf_static``) is replayed through
+    :func:`replay_bag` (``config`` defaults to the ``person`` profile). A scan counts as locked
+    when the tracker is TRACKING and a cluster was associated with the track in that very scan;
+    predicted-only OCCLUDED scans do not count. Returns ``(share, n_scans)``.
+    """
+    replay = replay_bag(bag_path, config)
+    n = len(replay.estimates)
+    locked = sum(1 for e in replay.estimates if e.state == LeaderState.TRACKING and e.detected)
+    return (locked / n if n else 0.0), n

@@ -1,0 +1,55 @@
+"""The interface every path-tracking controller of the package implements.
+
+The H-infinity tracker (:mod:`robust_tracker.control.hinf`) and the baselines
+(:mod:`robust_tracker.control.kanayama`, :mod:`robust_tracker.control.pure_pursuit`) share it, so the evaluator, the benchmark and the tracker node
+drive them the same way: ``reset`` once with a trajectory, then ``step`` every sample time.
+"""
+import math
+
+
+class TrackingInputError(ValueError):
+    """A pose, time or trajectory handed to a controller is unusable (NaN, inf, wrong shape)."""
+
+
+def check_pose(pose):
+    """Return ``pose`` as a tuple of three finite floats (x [m], y [m], theta [rad])."""
+    try:
+        x, y, theta = (float(value) for value in pose)
+    except (TypeError, ValueError):
+        raise TrackingInputError('pose must be three numbers (x, y, theta), got %r' % (pose,)) from None
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(theta)):
+        raise TrackingInputError('pose must be finite, got (%r, %r, %r)' % (x, y, theta))
+    return x, y, theta
+
+
+def clamp(value, limit):
+    """``value`` limited to [-limit, limit]."""
+    return max(-limit, min(limit, value))
+
+
+class TrackingController:
+    """Base class: a discrete-time tracking law run every ``sample_time`` seconds.
+
+    Subclasses implement :meth:`reset` and :meth:`step`; ``step`` returns the commanded
+    (V [m/s], W [rad/s]), finite and within the robot's speed limits, and sets ``goal_reached``
+    once the robot has arrived at the final point (it then commands zero).
+    """
+
+    name = 'controller'
+
+    def __init__(self, limits, sample_time):
+        if not sample_time > 0:
+            raise TrackingInputError('sample_time must be > 0 s, got %r' % (sample_time,))
+        self.limits = limits
+        self.sample_time = float(sample_time)
+        self.goal_reached = False
+        self.trajectory = None
+
+    def reset(self, trajectory, pose, time=0.0):
+        """Start tracking ``trajectory`` (a :class:`robust_tracker.reference.trajectories.Trajectory`)
+        from ``pose`` at ``time`` [s] (the trajectory's own time origin is aligned with it)."""
+        raise NotImplementedError
+
+    def step(self, time, pose):
+        """One control sample at ``time`` [s] for the measured ``pose``; returns (V, W)."""
+        raise NotImplementedError

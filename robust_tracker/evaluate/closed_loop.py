@@ -1,0 +1,178 @@
+"""Closed-loop evaluator: one controller, one trajectory, the Pioneer simulator, the metrics.
+
+    python -m robust_tracker.evaluate --controller {hinf,kanayama,pure_pursuit}
+        (--trajectory NAME | --trajectory-file CSV) [--robot YAML] [--seed N] [--noise]
+        [--json] [--plot PNG]
+
+The controller runs every sample time on the simulator's odometry; the simulator integrates
+eq. (1) exactly behind its velocity lag. Metrics are taken on the true pose against the
+time-indexed reference and the path geometry. ``controller_step_us`` is the mean wall time of
+one ``step`` call.
+"""
+import argparse
+import json
+import math
+import sys
+import time as _time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..config import ConfigError
+from ..control.hinf import make_hinf_tracker
+from ..control.kanayama import KanayamaController
+from ..control.pure_pursuit import PurePursuitController
+from ..reference.trajectories import BUILTIN_TRAJECTORIES, TrajectoryError, builtin_trajectory, load_csv
+from ..sim.robot import load_odometry_noise, load_robot_limits
+from ..sim.simulator import PioneerSimulator
+from .metrics import tracking_metrics
+from .plotting import RunTrace, draw_run_figure
+
+CONTROLLERS = ('hinf', 'kanayama', 'pure_pursuit')
+
+
+def make_controller(name, limits, **overrides):
+    """A fresh controller of the given name with its configured parameters."""
+    if name == 'hinf':
+        return make_hinf_tracker(limits, **overrides)
+    if name == 'kanayama':
+        return KanayamaController(limits, **overrides)
+    if name == 'pure_pursuit':
+        return PurePursuitController(limits, **overrides)
+    raise ConfigError('unknown controller %r (choose from %s)' % (name, ', '.join(CONTROLLERS)))
+
+
+@dataclass
+class ClosedLoopRun:
+    """Sampled record of one closed-loop run (one row per control sample)."""
+
+    times: np.ndarray       # s, on the trajectory's clock
+    poses: np.ndarray       # (N, 3) true pose x [m], y [m], theta [rad]
+    odom: np.ndarray        # (N, 3) odometry pose the controller saw
+    commands: np.ndarray    # (N, 2) V [m/s], W [rad/s]
+    step_seconds: np.ndarray
+    goal_time: float        # s, when the controller declared the goal reached (inf: never)
+
+
+def run_closed_loop(controller, trajectory, limits, seed=None, odom_noise=None, substeps=5,
+                    settle_time=20.0, hold_time=5.0, start_pose=None, lead_time=0.0):
+    """Drive ``controller`` along ``trajectory`` on a :class:`PioneerSimulator`.
+
+    Runs until ``hold_time`` seconds after the controller reports the goal reached, or
+    ``settle_time`` seconds after the reference ends. The simulator takes ``substeps`` exact
+    steps per control sample. ``lead_time`` [s]: the controller already runs this long before
+    the trajectory's first point is due (as tracker_node does with a path whose first stamp lies
+    in the future), so it may see the start coming through its feed-forward preview.
+    """
+    period = controller.sample_time
+    pose0 = start_pose or trajectory.initial_pose()
+    simulator = PioneerSimulator(limits, pose=pose0, seed=seed, odom_noise=odom_noise)
+    t0 = float(trajectory.t[0])
+    controller.reset(trajectory, simulator.odom_pose, t0)
+    end = t0 + (trajectory.duration if trajectory.timed else
+                trajectory.length / max(getattr(controller.settings, 'path_speed', 0.1), 0.05)
+                if hasattr(controller, 'settings') else trajectory.length / 0.1)
+    samples = int(math.ceil((end - t0 + settle_time + lead_time) / period)) + 1
+    times = np.empty(samples)
+    poses = np.empty((samples, 3))
+    odom = np.empty((samples, 3))
+    commands = np.empty((samples, 2))
+    step_seconds = np.empty(samples)
+    goal_time = math.inf
+    sub_dt = period / substeps
+    count = 0
+    for k in range(samples):
+        now = t0 - lead_time + k * period
+        seen = simulator.odom_pose
+        started = _time.perf_counter()
+        v, w = controller.step(now, seen)
+        step_seconds[k] = _time.perf_counter() - started
+        times[k] = now
+        poses[k] = simulator.pose
+        odom[k] = seen
+        commands[k] = (v, w)
+        count = k + 1
+        if controller.goal_reached and goal_time == math.inf:
+            goal_time = now
+        if now - goal_time >= hold_time:
+            break
+        simulator.command(v, w, simulator.time)
+        for _ in range(substeps):
+            simulator.step(sub_dt)
+    return ClosedLoopRun(times[:count], poses[:count], odom[:count], commands[:count],
+                         step_seconds[:count], goal_time)
+
+
+def run_metrics(run, trajectory):
+    """:func:`tracking_metrics` of a run (from the trajectory's first point on) plus the
+    controller's mean step time."""
+    due = run.times >= float(trajectory.t[0]) - 1e-9
+    metrics = tracking_metrics(run.times[due], run.poses[due, 0], run.poses[due, 1], trajectory,
+                               v_cmd=run.commands[:, 0], w_cmd=run.commands[:, 1])
+    metrics['controller_step_us'] = float(1e6 * np.mean(run.step_seconds))
+    metrics['controller_goal_time_s'] = (run.goal_time - float(trajectory.t[0])
+                                         if math.isfinite(run.goal_time) else math.inf)
+    return metrics
+
+
+def evaluate(controller_name, trajectory, limits=None, seed=None, noise=False, lead_time=0.0,
+             **overrides):
+    """Run one controller on one trajectory; returns (run, metrics)."""
+    limits = limits or load_robot_limits()
+    odom_noise = None
+    if noise:
+        odom_noise = load_odometry_noise()
+    controller = make_controller(controller_name, limits, **overrides)
+    run = run_closed_loop(controller, trajectory, limits, seed=seed, odom_noise=odom_noise,
+                          lead_time=lead_time)
+    return run, run_metrics(run, trajectory)
+
+
+def plot_run(run, trajectory, path, title=None):
+    """The paper's figure layout of a simulated run in one PNG (:mod:`.plotting`)."""
+    trace = RunTrace(run.times, run.poses[:, 0], run.poses[:, 1], trajectory)
+    return draw_run_figure(trace, path, title or trajectory.name)
+
+
+def _json_ready(metrics):
+    return {key: (None if isinstance(value, float) and not math.isfinite(value) else value)
+            for key, value in metrics.items()}
+
+
+def main(args=None):
+    parser = argparse.ArgumentParser(prog='python -m robust_tracker.evaluate',
+                                     description=__doc__.splitlines()[0])
+    parser.add_argument('--controller', choices=CONTROLLERS, default='hinf')
+    source = parser.add_mutually_exclusive_group(required=True)
+    source.add_argument('--trajectory', choices=BUILTIN_TRAJECTORIES)
+    source.add_argument('--trajectory-file', metavar='CSV', help='CSV with header t,x,y[,theta]')
+    parser.add_argument('--robot', metavar='YAML', help='robot limits (default: Pioneer 2DX)')
+    parser.add_argument('--seed', type=int, default=None, help='seed for the odometry noise')
+    parser.add_argument('--noise', action='store_true', help='simulate odometry noise and drift')
+    parser.add_argument('--json', action='store_true', help='print one JSON object')
+    parser.add_argument('--plot', metavar='PNG', help='write the paper-style figure here')
+    options = parser.parse_args(args)
+    try:
+        limits = load_robot_limits(options.robot)
+        trajectory = (builtin_trajectory(options.trajectory) if options.trajectory
+                      else load_csv(options.trajectory_file))
+        run, metrics = evaluate(options.controller, trajectory, limits, seed=options.seed,
+                                noise=options.noise or options.seed is not None)
+    except (ConfigError, TrajectoryError) as error:
+        print('evaluate: error: %s' % error, file=sys.stderr)
+        return 2
+    metrics = dict(controller=options.controller, trajectory=trajectory.name, **metrics)
+    if options.plot:
+        plot_run(run, trajectory, options.plot, '%s on %s' % (options.controller, trajectory.name))
+    if options.json:
+        print(json.dumps(_json_ready(metrics), sort_keys=True))
+    else:
+        for key, value in metrics.items():
+            print('%-28s %s' % (key, '%.4f' % value if isinstance(value, float) else value))
+        if options.plot:
+            print('%-28s %s' % ('plot', options.plot))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,528 @@
+"""leader_follower_node: the follower's reference from its own laser (seed paper Sect. 6.1, Fig. 13).
+
+The paper's follower must "follow a leader, keeping a predetermined distance", the relative
+position of the leader being obtained through a laser; the same H-infinity tracker then tracks
+that reference. This node is the glue: it runs :class:`~robust_tracker.perception.LeaderTracker`
+on every scan (with the odometry pose at the scan's stamp), feeds
+:class:`~robust_tracker.perception.BreadcrumbReference`, and publishes the result as a
+``nav_msgs/Path`` that ``tracker_node`` follows (its ``path`` remapped to ``leader_reference``).
+
+Topics (relative names)
+  ``scan`` (sub, sensor_msgs/LaserScan, sensor-data QoS): the follower's laser, mounted as in
+           ``laser_file`` (no tf2 here).
+  ``odom`` (sub, nav_msgs/Odometry, sensor-data QoS): the follower's odometry; poses are buffered
+           and interpolated to each scan's stamp. A scan with no odometry within ``odom_timeout``
+           of its stamp is skipped (throttled warning).
+  ``leader_reference`` (pub, nav_msgs/Path, reliable + transient-local, depth 1, frame = the
+           odometry's): a short *timed* path, see :func:`timed_reference`: the leader's own track
+           from the point ``follow_distance`` (arc length) behind the leader onwards, timed at the
+           leader's estimated speed over ``reference_horizon`` seconds, so the tracker gets both
+           the reference point and its feed-forward velocities (eq. (54) at n and n+1); a standing
+           reference when the follower holds. An **empty path** (the tracker's stop) once the
+           leader is LOST (unseen for ``lost_timeout``) or scans stop coming; logged once.
+  ``leader_distance`` (pub, std_msgs/Float64): Euclidean leader-follower distance [m] of the
+           estimate (the "relative distance" of Fig. 13b; bag_report reads this topic).
+  ``leader_pose`` (pub, geometry_msgs/PointStamped): the tracked leader's centre in the odom frame.
+
+Parameters (descriptors with ranges, validated in an on-set callback, settable at run time)
+  ``config_file`` ('' = config/leader_follower.yaml), ``config_profile`` ('' or e.g. ``person``),
+  ``laser_file`` ('' = config/laser.yaml, the mounting pose), ``follow_distance`` (m, 0 = the
+  YAML's ``reference.follow_distance``), ``lost_timeout`` (s, 0 = the YAML's
+  ``tracker.lost_timeout``), ``odom_timeout`` (s), ``reference_rate`` (Hz, 0 = every scan),
+  ``reference_horizon`` (s).
+
+Every leader state change (SEARCHING -> TRACKING -> OCCLUDED -> LOST) is logged once; steady
+state is quiet. Bad scans (wrong beam count, malformed fields, stamps going backwards) are
+skipped with a throttled warning; NaN ranges are ignored beams.
+"""
+import bisect
+import collections
+import dataclasses
+import math
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import PointStamped
+from nav_msgs.msg import Odometry, Path
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import LaserScan
+from std_msgs.msg import Float64
+
+from ..config import ConfigError
+from ..sim.laser import load_laser_config
+from ..perception.config import DetectionInputError, load_leader_follower_config
+from ..perception.follow_reference import BreadcrumbReference
+from ..perception.leader_tracker import LeaderTracker
+from .conversions import pose_from_odometry, seconds_to_stamp, stamp_to_seconds, trajectory_to_path
+from ..reference.trajectories import Trajectory
+
+NODE_NAME = 'leader_follower_node'
+# the same profile as tracker_node's path subscription (reliable + transient-local, depth 1)
+PATH_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+ODOM_BUFFER_S = 2.0          # s of odometry kept for interpolation to scan stamps
+REFERENCE_STEP = 0.1         # s between the poses of the timed reference
+STANDING_LENGTH = 1e-3       # m, length of a "standing" reference (a Trajectory needs length > 0)
+CLOCK_JUMP_S = 1.0           # s, a scan this much older than the previous one restarts tracking
+_WARN_PERIOD_S = 2.0         # s, throttle of repeated warnings
+
+
+class FollowerInputError(ValueError):
+    """A pose buffer query, polyline or reference request of this node is unusable."""
+
+
+# ---------------------------------------------------------------------------------------------
+# pure helpers (no ROS graph): unit-tested in test/test_leader_follower_node.py
+# ---------------------------------------------------------------------------------------------
+class PoseBuffer:
+    """Recent odometry poses (stamp [s], x, y, theta), for the pose at a scan's stamp."""
+
+    def __init__(self, span=ODOM_BUFFER_S):
+        self.span = float(span)
+        self._stamps = collections.deque()
+        self._poses = collections.deque()
+
+    def __len__(self):
+        return len(self._stamps)
+
+    def clear(self):
+        self._stamps.clear()
+        self._poses.clear()
+
+    @property
+    def latest_stamp(self):
+        return self._stamps[-1] if self._stamps else None
+
+    def add(self, stamp, pose):
+        """Append a pose; an older stamp than the newest one (a restarted clock) clears the buffer."""
+        stamp = float(stamp)
+        if self._stamps and stamp < self._stamps[-1]:
+            self.clear()
+        self._stamps.append(stamp)
+        self._poses.append(tuple(float(v) for v in pose))
+        while self._stamps and self._stamps[0] < stamp - self.span:
+            self._stamps.popleft()
+            self._poses.popleft()
+
+    def pose_at(self, stamp, timeout):
+        """Pose at ``stamp``: linear interpolation between the bracketing poses (heading along
+        the shorter turn); outside the buffer the nearest pose, but only if it is at most
+        ``timeout`` s away, else None (stale odometry)."""
+        if not self._stamps:
+            return None
+        stamps = self._stamps
+        if stamp >= stamps[-1]:
+            return self._poses[-1] if stamp - stamps[-1] <= timeout else None
+        if stamp <= stamps[0]:
+            return self._poses[0] if stamps[0] - stamp <= timeout else None
+        i = bisect.bisect_right(stamps, stamp)
+        t0, t1 = stamps[i - 1], stamps[i]
+        if min(stamp - t0, t1 - stamp) > timeout:
+            return None
+        (x0, y0, th0), (x1, y1, th1) = self._poses[i - 1], self._poses[i]
+        u = (stamp - t0) / (t1 - t0) if t1 > t0 else 1.0
+        dth = math.atan2(math.sin(th1 - th0), math.cos(th1 - th0))
+        return (x0 + u * (x1 - x0), y0 + u * (y1 - y0), th0 + u * dth)
+
+
+def _arc(points):
+    return np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(points, axis=0).T))))
+
+
+def _point_at(points, arc, s):
+    s = min(max(float(s), 0.0), float(arc[-1]))
+    j = min(max(int(np.searchsorted(arc, s, side='right')) - 1, 0), len(points) - 2)
+    seg = arc[j + 1] - arc[j]
+    u = 0.0 if seg <= 0.0 else (s - arc[j]) / seg
+    return points[j] + u * (points[j + 1] - points[j])
+
+
+def leader_track(crumbs, leader_xy):
+    """The leader's track as an (n, 2) polyline ending at the leader, the way
+    :class:`BreadcrumbReference` sees it: its ``crumbs`` (oldest first) extended by the leader
+    position when it lies beyond the last crumb, or ended at the leader's projection on the last
+    segment when it lies behind it (a stopped leader's jitter never folds the track back)."""
+    pts = np.asarray(crumbs, dtype=float).reshape(-1, 2)
+    lead = np.asarray(leader_xy, dtype=float).reshape(2)
+    if not (np.all(np.isfinite(pts)) and np.all(np.isfinite(lead))):
+        raise FollowerInputError('leader_track: crumbs and leader position must be finite')
+    if pts.shape[0] == 0:
+        return lead[None, :]
+    if pts.shape[0] >= 2:
+        d = pts[-1] - pts[-2]
+        length2 = float(d @ d)
+        if length2 > 0.0:
+            u = float((lead - pts[-2]) @ d) / length2
+            if u <= 1.0:
+                return np.vstack([pts[:-1], (pts[-2] + max(u, 0.0) * d)[None, :]])
+    if float(np.hypot(*(lead - pts[-1]))) > 1e-9:
+        pts = np.vstack([pts, lead[None, :]])
+    return pts
+
+
+def timed_reference(track, arc_gap, speed, horizon, step=REFERENCE_STEP, heading=0.0,
+                    smoothing=0.2):
+    """The follower's timed reference along the leader's ``track`` (from :func:`leader_track`).
+
+    Starts at the reference point, ``arc_gap`` [m] of track behind its end (the leader), and
+    advances along the track at ``speed`` [m/s] (the leader's: the point a fixed arc length
+    behind a leader moving at that speed moves along its track at the same speed), over
+    ``horizon`` [s] in steps of ``step``, never beyond the leader. Returns ``(t, x, y, theta)``
+    arrays with t from 0. Each heading is the direction of the chord between the track points
+    ``smoothing`` [m] behind and ahead (centred, so it is the tangent on a curve; the raw crumb
+    polyline kinks at every crumb), which keeps the feed-forward turn rate w_r smooth. A
+    standing reference (speed 0: the follower holds) is a :data:`STANDING_LENGTH` segment along
+    the track (along ``heading`` when the track has no length ahead), as a timed Trajectory
+    needs a non-zero length.
+    """
+    pts = np.asarray(track, dtype=float).reshape(-1, 2)
+    arc_gap, speed, horizon, step = float(arc_gap), float(speed), float(horizon), float(step)
+    if pts.shape[0] == 0 or not np.all(np.isfinite(pts)):
+        raise FollowerInputError('timed_reference: the track must hold finite points')
+    if not (math.isfinite(arc_gap) and arc_gap >= 0.0):
+        raise FollowerInputError('timed_reference: arc_gap must be finite and >= 0, got %r' % arc_gap)
+    if not (math.isfinite(speed) and speed >= 0.0):
+        raise FollowerInputError('timed_reference: speed must be finite and >= 0, got %r' % speed)
+    if not (math.isfinite(horizon) and horizon > 0.0 and math.isfinite(step) and step > 0.0):
+        raise FollowerInputError('timed_reference: horizon and step must be > 0 s')
+    arc = _arc(pts) if pts.shape[0] >= 2 else np.zeros(1)
+    start = float(arc[-1]) - min(arc_gap, float(arc[-1]))
+    if arc[-1] - start < STANDING_LENGTH:
+        # nothing ahead (the follower is at the leader's end of the track): extend along heading
+        tip = pts[-1] + STANDING_LENGTH * np.array([math.cos(heading), math.sin(heading)])
+        pts = np.vstack([pts, tip[None, :]])
+        arc = np.append(arc, arc[-1] + STANDING_LENGTH)
+    end = float(arc[-1])
+    n = max(2, int(math.ceil(horizon / step - 1e-9)) + 1)
+    t = np.arange(n) * (horizon / (n - 1))
+    s = np.minimum(start + speed * t, end)
+    if s[-1] - start < STANDING_LENGTH:
+        s = start + t / t[-1] * STANDING_LENGTH
+    xy = np.array([_point_at(pts, arc, si) for si in s])
+    chord = (np.array([_point_at(pts, arc, si + smoothing) for si in s])
+             - np.array([_point_at(pts, arc, si - smoothing) for si in s]))
+    theta = np.arctan2(chord[:, 1], chord[:, 0])
+    return t, xy[:, 0], xy[:, 1], theta
+
+
+def reference_motion(ref, leader_speed, reference_config, min_leader_speed):
+    """(speed [m/s], arc gap to the leader [m]) of the timed reference for a FollowReference.
+
+    Following (not holding): from the reference point (``ref.arc_gap`` = follow_distance behind
+    the leader) at the leader's speed. Holding while the leader is still moving (at least
+    ``min_leader_speed``) and not nearer than ``min_separation``: the follower has merely edged
+    ahead of the point follow_distance behind the leader; the reference still starts at that point
+    (just behind the follower) and moves at the leader's speed, so the tracker eases off instead
+    of the follower stopping dead and lurching on after ``resume_distance`` (a stop-and-go limit
+    cycle, measured: follower speed 0..0.6 m/s, distance 0.78..1.24 m on the figure eight).
+    Holding otherwise (leader stopped, or too near): a standing reference at the follower's own
+    place on the track (``ref.arc_gap``), speed 0.
+    """
+    if not ref.holding:
+        return float(leader_speed), float(ref.arc_gap)
+    if leader_speed >= min_leader_speed and ref.distance >= reference_config.min_separation:
+        return float(leader_speed), float(reference_config.follow_distance)
+    return 0.0, float(ref.arc_gap)
+
+
+def check_parameters(values, config_loader=load_leader_follower_config):
+    """Why the parameter set ``values`` (name -> value) is unusable, or None.
+
+    Builds the detection configuration (which raises for an unusable file) and checks the
+    overrides against it: ``follow_distance`` must exceed the breadcrumb spacing and the
+    minimum separation, ``lost_timeout`` must not be shorter than the occlusion timeout.
+    """
+    try:
+        build_config(values, config_loader)
+    except (ConfigError, ValueError) as error:
+        return str(error)
+    return None
+
+
+def build_config(values, config_loader=load_leader_follower_config):
+    """(LeaderFollowerConfig with the overrides applied, laser mount (x, y, yaw))."""
+    config = config_loader(values['config_file'] or None, values['config_profile'] or None)
+    follow = float(values['follow_distance'])
+    if follow > 0.0:
+        ref = config.reference
+        if not follow > ref.crumb_spacing:
+            raise ConfigError('follow_distance %g m must exceed reference.crumb_spacing %g m'
+                              % (follow, ref.crumb_spacing))
+        if not follow > ref.min_separation:
+            raise ConfigError('follow_distance %g m must exceed reference.min_separation %g m '
+                              '(the follower would never move)' % (follow, ref.min_separation))
+        config = dataclasses.replace(config, reference=dataclasses.replace(ref, follow_distance=follow))
+    lost = float(values['lost_timeout'])
+    if lost > 0.0:
+        trk = config.tracker
+        if lost < trk.occlusion_timeout:
+            raise ConfigError('lost_timeout %g s must be >= tracker.occlusion_timeout %g s'
+                              % (lost, trk.occlusion_timeout))
+        config = dataclasses.replace(config, tracker=dataclasses.replace(trk, lost_timeout=lost))
+    laser = load_laser_config(values['laser_file'] or None)
+    return config, laser.mount
+
+
+# ---------------------------------------------------------------------------------------------
+# node
+# ---------------------------------------------------------------------------------------------
+def _descriptor(description, low=None, high=None):
+    descriptor = ParameterDescriptor(description=description)
+    if low is not None:
+        descriptor.floating_point_range = [FloatingPointRange(from_value=low, to_value=high, step=0.0)]
+    return descriptor
+
+
+# name: (default, descriptor)
+PARAMETERS = {
+    'config_file': ('', _descriptor(
+        "leader detection/tracking/reference YAML; '' = the packaged config/leader_follower.yaml")),
+    'config_profile': ('', _descriptor(
+        "profile of config_file's profiles: section ('' = none, 'person' for a walking person)")),
+    'laser_file': ('', _descriptor(
+        "laser YAML giving the sensor's mounting on the follower; '' = config/laser.yaml")),
+    'follow_distance': (0.0, _descriptor(
+        'arc length [m] kept behind the leader along its track; 0 = reference.follow_distance '
+        'of config_file', 0.0, 20.0)),
+    'lost_timeout': (0.0, _descriptor(
+        'leader unseen this long [s] -> LOST -> empty path (stop); 0 = tracker.lost_timeout of '
+        'config_file', 0.0, 60.0)),
+    'odom_timeout': (0.2, _descriptor(
+        'a scan without odometry within this many seconds of its stamp is skipped [s]',
+        0.01, 5.0)),
+    'reference_rate': (0.0, _descriptor(
+        'maximum rate [Hz] of leader_reference; 0 = one path per processed scan', 0.0, 100.0)),
+    'min_leader_speed': (0.05, _descriptor(
+        'a follower that has caught up (holding) keeps a moving reference while the leader is '
+        'faster than this [m/s]; a slower leader gets a standing reference', 0.0, 2.0)),
+    'reference_horizon': (2.0, _descriptor(
+        'duration [s] of the timed reference path (must outlast the gap between paths)',
+        0.2, 20.0)),
+}
+
+
+class LeaderFollowerNode(Node):
+    """scan + odom -> LeaderTracker -> BreadcrumbReference -> leader_reference (nav_msgs/Path)."""
+
+    def __init__(self):
+        super().__init__(NODE_NAME)
+        self._params = {}
+        for name, (default, descriptor) in PARAMETERS.items():
+            self._params[name] = self._declare(name, default, descriptor)
+        self._odom = PoseBuffer()
+        self._odom_frame = None
+        self._tracker = None
+        self._reference = None
+        self._following = False       # a non-empty reference is out
+        self._stopped_sent = False    # the empty path was published for the current loss
+        self._last_publish = None     # stamp of the last reference published
+        self._last_scan_wall = None   # node clock at the last processed scan
+        self._last_scan_stamp = None  # its stamp
+        self._waiting_logged = False
+        self._holding = None
+        self._candidate = None
+        try:
+            self._install(build_config(self._params))
+        except (ConfigError, ValueError) as error:
+            self.get_logger().error('configuration unusable: %s; using the packaged defaults' % error)
+            for name in ('config_file', 'config_profile', 'laser_file', 'follow_distance',
+                         'lost_timeout'):
+                self._params[name] = PARAMETERS[name][0]
+            self._install(build_config(self._params))
+
+        self._path_pub = self.create_publisher(Path, 'leader_reference', PATH_QOS)
+        self._distance_pub = self.create_publisher(Float64, 'leader_distance', 10)
+        self._pose_pub = self.create_publisher(PointStamped, 'leader_pose', 10)
+        self.create_subscription(Odometry, 'odom', self._on_odom, qos_profile_sensor_data)
+        self.create_subscription(LaserScan, 'scan', self._on_scan, qos_profile_sensor_data)
+        self.add_on_set_parameters_callback(self._validate_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+        self.create_timer(0.25, self._watchdog)
+        self.get_logger().info(
+            'following the leader seen in %s: reference %g m behind it on %s, lost after %g s'
+            % (self.resolve_topic_name('scan'), self._config.reference.follow_distance,
+               self.resolve_topic_name('leader_reference'), self._config.tracker.lost_timeout))
+
+    # -- parameters --------------------------------------------------------------------------
+    def _declare(self, name, default, descriptor):
+        """Declare a parameter; a wrong-typed or out-of-range override is reported and the
+        default used instead."""
+        try:
+            return self.declare_parameter(name, default, descriptor).value
+        except (InvalidParameterTypeException, InvalidParameterValueException) as error:
+            self.get_logger().error('parameter %s: %s; using the default %r' % (name, error, default))
+            return self.declare_parameter(name, default, descriptor, ignore_override=True).value
+
+    def _validate_parameters(self, parameters):
+        values = dict(self._params)
+        for parameter in parameters:
+            if parameter.name in PARAMETERS:
+                values[parameter.name] = parameter.value
+        self._candidate = None
+        if {p.name for p in parameters} & set(PARAMETERS):
+            try:
+                self._candidate = build_config(values)
+            except (ConfigError, ValueError) as error:
+                return SetParametersResult(successful=False, reason=str(error))
+        return SetParametersResult(successful=True)
+
+    def _apply_parameters(self, parameters):
+        names = {p.name for p in parameters if p.name in PARAMETERS}
+        for parameter in parameters:
+            if parameter.name in PARAMETERS:
+                self._params[parameter.name] = parameter.value
+        if self._candidate is None or not names & {'config_file', 'config_profile', 'laser_file',
+                                                   'follow_distance', 'lost_timeout'}:
+            return
+        config, mount = self._candidate
+        self._candidate = None
+        if names <= {'follow_distance'}:
+            # keeps the leader's track: the reference just moves along it
+            self._config = config
+            self._reference.config = config.reference
+        else:
+            self._install((config, mount))
+            self.get_logger().info('configuration reloaded: tracking restarted')
+        self.get_logger().info('follow_distance %g m, lost_timeout %g s' % (
+            config.reference.follow_distance, config.tracker.lost_timeout))
+
+    def _install(self, built):
+        config, mount = built
+        self._config = config
+        self._tracker = LeaderTracker(config, laser_mount=mount)
+        self._reference = BreadcrumbReference(config)
+        self._holding = None
+
+    # -- input -------------------------------------------------------------------------------
+    def _now(self):
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_odom(self, msg):
+        pose = pose_from_odometry(msg)
+        if not all(math.isfinite(v) for v in pose):
+            self.get_logger().warning('ignoring odometry with NaN/inf pose',
+                                      throttle_duration_sec=_WARN_PERIOD_S)
+            return
+        self._odom.add(stamp_to_seconds(msg.header.stamp), pose)
+        self._odom_frame = msg.header.frame_id
+
+    def _on_scan(self, msg):
+        stamp = stamp_to_seconds(msg.header.stamp)
+        if not len(self._odom):
+            if not self._waiting_logged:
+                self.get_logger().info('waiting for odometry on %s' % self.resolve_topic_name('odom'))
+                self._waiting_logged = True
+            return
+        pose = self._odom.pose_at(stamp, self._params['odom_timeout'])
+        if pose is None:
+            self.get_logger().warning(
+                'skipping scan at t=%.3f s: no odometry within odom_timeout = %g s (latest %.3f s)'
+                % (stamp, self._params['odom_timeout'], self._odom.latest_stamp),
+                throttle_duration_sec=_WARN_PERIOD_S)
+            return
+        last = self._last_scan_stamp
+        if last is not None and stamp < last - CLOCK_JUMP_S:
+            self.get_logger().warning('scan stamps jumped back by %.2f s: tracking restarted'
+                                      % (last - stamp))
+            self._tracker.reset()
+            self._reference.reset()
+            self._last_scan_stamp = None
+        try:
+            estimate = self._tracker.update(stamp, pose, msg.ranges, msg.angle_min,
+                                            msg.angle_increment, msg.range_min, msg.range_max,
+                                            msg.angle_max)
+        except DetectionInputError as error:
+            self.get_logger().warning('skipping bad scan: %s' % error,
+                                      throttle_duration_sec=_WARN_PERIOD_S)
+            return
+        self._last_scan_wall = self._now()
+        self._last_scan_stamp = stamp
+        if estimate.event is not None:
+            self.get_logger().info(str(estimate.event))
+        if not estimate.valid:
+            self._reference.reset()
+            self._stop('leader %s: publishing an empty path (stop)' % estimate.state.value)
+            return
+        self._follow(stamp, pose, estimate)
+
+    # -- output ------------------------------------------------------------------------------
+    def _follow(self, stamp, pose, estimate):
+        lx, ly = estimate.position
+        ref = self._reference.update((lx, ly), pose)
+        header_frame = self._odom_frame or 'odom'
+        point = PointStamped()
+        point.header.stamp = seconds_to_stamp(stamp)
+        point.header.frame_id = header_frame
+        point.point.x, point.point.y = float(lx), float(ly)
+        self._pose_pub.publish(point)
+        self._distance_pub.publish(Float64(data=float(ref.distance)))
+        if ref.holding != self._holding:
+            self.get_logger().debug('%s (leader %.2f m away, %.2f m ahead along its track)' % (
+                'holding' if ref.holding else 'following', ref.distance, ref.arc_gap))
+            self._holding = ref.holding
+        rate = self._params['reference_rate']
+        if rate > 0.0 and self._following and self._last_publish is not None \
+                and stamp - self._last_publish < 1.0 / rate - 1e-6:
+            return
+        speed, gap = reference_motion(ref, math.hypot(*estimate.velocity),
+                                      self._reference.config, self._params['min_leader_speed'])
+        track = leader_track(self._reference.crumbs, (lx, ly))
+        t, x, y, theta = timed_reference(track, gap, speed, self._params['reference_horizon'],
+                                         heading=ref.heading,
+                                         smoothing=self._config.reference.crumb_spacing)
+        trajectory = Trajectory('leader_reference', t, x, y, theta, timed=True)
+        self._path_pub.publish(trajectory_to_path(trajectory, header_frame, stamp))
+        self._last_publish = stamp
+        if not self._following:
+            self.get_logger().info('following: reference %.2f m behind the leader (%.2f m away)'
+                                   % (self._reference.config.follow_distance, ref.distance))
+        self._following = True
+        self._stopped_sent = False
+
+    def _stop(self, text):
+        """Publish the empty path (the tracker's stop) once per loss of the leader."""
+        if self._stopped_sent or not self._following:
+            return
+        msg = Path()
+        msg.header.frame_id = self._odom_frame or 'odom'
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self._path_pub.publish(msg)
+        self._following = False
+        self._stopped_sent = True
+        self._last_publish = None
+        self.get_logger().warning(text)
+
+    def _watchdog(self):
+        """Scans stopped altogether (laser dead): stop after lost_timeout too."""
+        if not self._following or self._last_scan_wall is None:
+            return
+        silent = self._now() - self._last_scan_wall
+        if silent > self._config.tracker.lost_timeout:
+            self._tracker.reset()
+            self._reference.reset()
+            self._stop('no usable scan for %.2f s > lost_timeout %g s: publishing an empty path '
+                       '(stop)' % (silent, self._config.tracker.lost_timeout))
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = LeaderFollowerNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,579 @@
+"""ROS 2 node running the robust H-infinity path tracker (seed paper §5-6, Fig. 9) on a robot.
+
+Topics
+  ``odom``  (sub, nav_msgs/Odometry, sensor-data QoS): the measured pose (x_n, y_n, theta_n).
+  ``path``  (sub, nav_msgs/Path, reliable + transient-local, depth 1): the reference. Strictly
+            increasing pose stamps make it timed (t = stamps), equal or zero stamps an untimed
+            geometric path (see :func:`robust_tracker.nodes.conversions.path_to_trajectory`).
+            An empty path stops the robot.
+  ``cmd_vel`` (pub, geometry_msgs/Twist, or TwistStamped with ``use_stamped_cmd_vel``; reliable):
+            (V, W) every controller sample T0 while tracking, zero in every other state.
+  ``tracking_error`` (pub, geometry_msgs/Vector3Stamped, frame = the path's): x = position error
+            [m] to the current reference point (timed: the reference at the node's time; untimed:
+            the tracker's virtual-time reference), y = signed cross-track error [m] to the path
+            (positive: robot left of the path), z = heading error [rad] (reference - robot).
+
+Parameters (declared with descriptions and ranges; see config/tracker_node.yaml):
+  ``controller_file``, ``robot_file``, ``tracker_file`` (paths, default the packaged
+  tracker.yaml's controller, pioneer2dx.yaml, tracker.yaml; an unusable file at startup is logged and
+  zero velocity published until a parameter change supplies a good one, an unusable file set at
+  run time is rejected with the reason), ``feedforward`` (bool), ``odom_timeout`` (s, 0.01-10),
+  ``use_stamped_cmd_vel`` (bool, read-only), ``cmd_vel_frame_id``, ``check_frame_id`` (bool),
+  ``frame_id`` ('' = the odometry's frame), ``ignore_path_stamps`` (bool),
+  ``shutdown_ack_timeout`` (s, 0-10).
+
+Timing of a timed path: the trajectory starts when the node accepts it (the first control sample
+with the path and valid odometry, i.e. within T0 of its arrival when odometry is flowing). If
+the first pose stamp lies in the future the start waits until that stamp (the reference holds at
+the first point meanwhile); if it lies in the past (a latched path, a clock offset) the path is
+shifted to start now from its first point rather than jumping into the middle.
+
+The robot is stopped (zero command) when no controller is loaded, before a path and odometry
+have arrived, on stale odometry (``odom_timeout``), on non-finite odometry, after a rejected
+path (NaN, bad stamps, wrong frame), on an empty path, at the goal, and on shutdown (SIGINT or
+SIGTERM: the zero is published and acknowledged before the context goes down).
+
+Only message conversion, parameters and state changes live here; the control law is
+:class:`robust_tracker.control.hinf.HinfTracker`, eqs. (54)-(55).
+"""
+import math
+import signal
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import Twist, TwistStamped, Vector3Stamped
+from nav_msgs.msg import Odometry, Path
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rclpy.duration import Duration
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import qos_profile_sensor_data
+from rclpy.signals import SignalHandlerOptions
+
+from ..config import ConfigError, config_path
+from ..control.controller_file import load_controller
+from ..control.hinf import HinfTracker, load_tracker_settings, resolve_controller_file
+from ..sim.robot import load_robot_limits
+from .conversions import odometry_is_finite, path_to_trajectory, pose_from_odometry, stamp_to_seconds, tracking_error_message, velocity_command
+from ..sim.simulator import arc_step
+from ..control.interface import TrackingInputError
+from ..reference.angles import wrap_angle
+from ..reference.trajectories import TrajectoryError
+
+PATH_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+FALLBACK_PERIOD = 0.1     # s, timer period while no controller (hence no T0) is loaded
+
+
+# ---------------------------------------------------------------------------------------------
+# pure decisions (no ROS): unit-tested in test/test_tracker_node.py
+# ---------------------------------------------------------------------------------------------
+def path_start_time(trajectory, now):
+    """Clock time [s] at which ``trajectory``'s first point becomes the reference.
+
+    Timed: ``max(now, t[0])`` (a future first stamp delays the start, a past one is shifted to
+    now). Untimed: ``now``.
+    """
+    if trajectory.timed:
+        return max(float(now), float(trajectory.t[0]))
+    return float(now)
+
+
+def predict_pose(pose, linear, angular, age):
+    """``pose`` advanced by eq. (1) for ``age`` seconds at constant (``linear``, ``angular``)."""
+    if not age > 0.0:
+        return pose
+    return arc_step(pose[0], pose[1], pose[2], linear * age, angular * age)
+
+
+def odometry_age(now, received):
+    """Seconds since the last valid odometry was received (inf if none yet)."""
+    return math.inf if received is None else float(now) - float(received)
+
+
+def odometry_stale(now, received, timeout):
+    """True when no valid odometry arrived within ``timeout`` [s] before ``now``."""
+    return not odometry_age(now, received) <= timeout
+
+
+def frame_problem(path_frame, odom_frame, check, expected=''):
+    """Why a path in ``path_frame`` cannot be tracked with odometry in ``odom_frame`` (no tf2 in
+    this node: both must be the same frame), or None when it can. ``expected`` non-empty fixes
+    the frame both must be in."""
+    if not check:
+        return None
+    if expected:
+        if path_frame != expected:
+            return 'path frame %r is not the expected frame %r' % (path_frame, expected)
+        if odom_frame != expected:
+            return 'odometry frame %r is not the expected frame %r' % (odom_frame, expected)
+        return None
+    if path_frame != odom_frame:
+        return ('path frame %r differs from the odometry frame %r (no tf2 here: publish the '
+                'path in the odometry frame or set check_frame_id false)' % (path_frame, odom_frame))
+    return None
+
+
+def control_state(configured, have_path, terminal, odom_received, odom_valid, now, timeout):
+    """The node's state for this sample: 'tracking' (run the controller) or why it stops.
+
+    Priority: 'not_configured' > 'waiting_for_path' > a terminal path state ('goal_reached',
+    'gave_up', 'stopped', 'rejected_path') > 'waiting_for_odom' > 'invalid_odom' > 'stale_odom'.
+    """
+    if not configured:
+        return 'not_configured'
+    if terminal is not None:
+        return terminal
+    if not have_path:
+        return 'waiting_for_path'
+    if odom_received is None:
+        return 'waiting_for_odom'
+    if not odom_valid:
+        return 'invalid_odom'
+    if odometry_stale(now, odom_received, timeout):
+        return 'stale_odom'
+    return 'tracking'
+
+
+def cross_track_error(trajectory, x, y, hint=None):
+    """(signed cross-track distance [m], arc length of the foot [m], segment index) of (x, y)
+    to ``trajectory``: positive when the point lies left of the path direction."""
+    arc, distance, segment, fx, fy = trajectory.project(x, y, hint=hint)
+    dx = float(trajectory.x[segment + 1] - trajectory.x[segment])
+    dy = float(trajectory.y[segment + 1] - trajectory.y[segment])
+    side = dx * (y - fy) - dy * (x - fx)
+    return (-distance if side < 0.0 else distance), arc, segment
+
+
+def tracking_errors(trajectory, pose, reference, hint=None):
+    """(position error [m], signed cross-track error [m], heading error [rad], segment) of the
+    robot ``pose`` (x, y, theta) against the reference point ``reference`` (x, y, theta)."""
+    x, y, theta = pose
+    xr, yr, thr = reference
+    cross, _, segment = cross_track_error(trajectory, x, y, hint)
+    return math.hypot(xr - x, yr - y), cross, wrap_angle(thr - theta), segment
+
+
+def same_path(a, b):
+    """True when two trajectories hold the same points, times and timing (a re-delivered or
+    republished path, which must not restart tracking)."""
+    if a is None or b is None or a.timed != b.timed or len(a) != len(b):
+        return False
+    return bool((a.t == b.t).all() and (a.x == b.x).all() and (a.y == b.y).all())
+
+
+# ---------------------------------------------------------------------------------------------
+# node
+# ---------------------------------------------------------------------------------------------
+def _descriptor(description, low=None, high=None, read_only=False):
+    descriptor = ParameterDescriptor(description=description, read_only=read_only)
+    if low is not None:
+        descriptor.floating_point_range = [FloatingPointRange(from_value=low, to_value=high,
+                                                              step=0.0)]
+    return descriptor
+
+
+# name: (default, descriptor, (low, high) for doubles)
+PARAMETERS = {
+    'controller_file': ('', _descriptor(
+        'ROS 2 parameter file of the discrete controller K_rd and its sample time T0 '
+        '(generated by design_controller); empty = the controller_file named in tracker_file, '
+        'as make_hinf_tracker')),
+    'robot_file': (config_path('pioneer2dx.yaml'), _descriptor(
+        'robot YAML with the speed and acceleration limits the commands are saturated to')),
+    'tracker_file': (config_path('tracker.yaml'), _descriptor(
+        'run-time settings of the tracker (feed-forward, arrival, virtual-time speed)')),
+    'feedforward': (True, _descriptor(
+        'add the reference velocities (v_r cos(e_theta), w_r) to the H-infinity feedback')),
+    'odom_timeout': (0.5, _descriptor(
+        'odometry older than this [s] stops the robot', 0.01, 10.0)),
+    'use_stamped_cmd_vel': (False, _descriptor(
+        'publish geometry_msgs/TwistStamped (Jazzy diff_drive_controller) instead of Twist; '
+        'read-only, set at startup', read_only=True)),
+    'cmd_vel_frame_id': ('base_link', _descriptor(
+        'header.frame_id of TwistStamped commands')),
+    'check_frame_id': (True, _descriptor(
+        'reject paths whose frame_id differs from the odometry frame (there is no tf2 here)')),
+    'frame_id': ('', _descriptor(
+        "if non-empty, the frame path and odometry must both be in; '' = the odometry's frame")),
+    'shutdown_ack_timeout': (1.0, _descriptor(
+        'on shutdown, wait up to this long [s] for reliable subscribers to acknowledge the '
+        'final zero command (Fast DDS acknowledges with its heartbeat, ~3 s)', 0.0, 10.0)),
+    'ignore_path_stamps': (False, _descriptor(
+        'follow every path as an untimed geometric path, whatever its pose stamps')),
+    'latency_compensation': (True, _descriptor(
+        'advance the odometry pose to the control instant with its own twist (eq. (1) over the '
+        "odometry's age): the controller acts on where the robot is, not where it was")),
+}
+_RANGES = {name: (d.floating_point_range[0].from_value, d.floating_point_range[0].to_value)
+           for name, (_, d) in PARAMETERS.items() if d.floating_point_range}
+
+
+class TrackerNode(Node):
+    """Thin wrapper: Odometry + Path -> :class:`HinfTracker` -> cmd_vel every T0."""
+
+    def __init__(self):
+        super().__init__('tracker_node')
+        self._params = {}
+        for name, (default, descriptor) in PARAMETERS.items():
+            self._params[name] = self._declare(name, default, descriptor)
+        self._stamped = self._params['use_stamped_cmd_vel']
+        self._cmd_pub = self.create_publisher(TwistStamped if self._stamped else Twist,
+                                              'cmd_vel', 10)
+        self._error_pub = self.create_publisher(Vector3Stamped, 'tracking_error', 10)
+        self.create_subscription(Odometry, 'odom', self._on_odom, qos_profile_sensor_data)
+        self.create_subscription(Path, 'path', self._on_path, PATH_QOS)
+
+        self._state = None
+        self._tracker = None
+        self._controller = self._limits = self._settings = None
+        self._config_error = None
+        self._trajectory = None       # accepted path (Trajectory) and its frame
+        self._path_frame = ''
+        self._terminal = None         # terminal path state, see control_state()
+        self._start = None            # clock time of the path's first point, once reset
+        self._needs_reset = True
+        self._bumpless = False
+        self._hint = None
+        self._pose = None
+        self._odom_twist = (0.0, 0.0)
+        self._odom_stamp = -math.inf
+        self._odom_frame = ''
+        self._odom_received = None
+        self._odom_valid = True
+        self._timer = None
+        self._candidate = None
+
+        self._load_all()
+        self.add_on_set_parameters_callback(self._validate_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+        self._timer = self.create_timer(self._period(), self._on_timer)
+        self._on_timer()  # report the initial state at once
+
+    # -- parameters --------------------------------------------------------------------------
+    def _declare(self, name, default, descriptor):
+        """Declare a parameter; an override of the wrong type or out of range is reported and
+        the default used instead (the node never fails to start over a parameter value)."""
+        try:
+            return self.declare_parameter(name, default, descriptor).value
+        except (InvalidParameterTypeException, InvalidParameterValueException) as error:
+            self.get_logger().error('parameter %s: %s; using the default %r' % (name, error, default))
+            return self.declare_parameter(name, default, descriptor, ignore_override=True).value
+
+    def _build(self, params):
+        """(controller, limits, settings) from parameter values; raises ConfigError (with the
+        file and the reason) when one of the files is unusable."""
+        settings = load_tracker_settings(params['tracker_file'], feedforward=params['feedforward'])
+        controller_file = resolve_controller_file(settings, params['controller_file'])
+        controller = load_controller(controller_file)
+        limits = load_robot_limits(params['robot_file'])
+        try:
+            tracker = HinfTracker(controller, limits, settings)
+        except (ValueError, ArithmeticError, np.linalg.LinAlgError) as error:
+            raise ConfigError('%s: controller unusable (%s)' % (controller_file, error)) from None
+        return controller, limits, settings, tracker
+
+    def _load_all(self):
+        try:
+            built = self._build(self._params)
+        except ConfigError as error:
+            self._config_error = str(error)
+            self._controller = self._tracker = None
+            return
+        self._install(built)
+
+    def _install(self, built):
+        self._controller, self._limits, self._settings, self._tracker = built
+        self._config_error = None
+        self._needs_reset = True
+        self._bumpless = False
+        if self._timer is not None and self._timer.timer_period_ns != int(self._period() * 1e9):
+            self._timer.timer_period_ns = int(self._period() * 1e9)
+
+    def _period(self):
+        return self._controller.sample_time if self._controller is not None else FALLBACK_PERIOD
+
+    def _validate_parameters(self, parameters):
+        """Reject out-of-range values and unusable files with the reason (the old values stay)."""
+        params = dict(self._params)
+        for parameter in parameters:
+            if parameter.name not in PARAMETERS:
+                continue
+            value = parameter.value
+            if parameter.name in _RANGES:
+                low, high = _RANGES[parameter.name]
+                if not (isinstance(value, float) and math.isfinite(value) and low <= value <= high):
+                    return SetParametersResult(successful=False, reason='%s must be a finite '
+                                               'number in [%g, %g], got %r' % (
+                                                   parameter.name, low, high, value))
+            params[parameter.name] = value
+        names = {p.name for p in parameters}
+        self._candidate = None
+        if names & {'controller_file', 'robot_file', 'tracker_file', 'feedforward'}:
+            try:
+                self._candidate = self._build(params)
+            except ConfigError as error:
+                return SetParametersResult(successful=False, reason=str(error))
+        return SetParametersResult(successful=True)
+
+    def _apply_parameters(self, parameters):
+        for parameter in parameters:
+            if parameter.name in PARAMETERS:
+                self._params[parameter.name] = parameter.value
+        if getattr(self, '_candidate', None) is not None:
+            self._install(self._candidate)
+            self._candidate = None
+            self.get_logger().info('configuration reloaded (controller %s, T0 = %g s)' % (
+                self._params['controller_file'], self._controller.sample_time))
+
+    # -- subscriptions -----------------------------------------------------------------------
+    def _now(self):
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_odom(self, msg):
+        if not odometry_is_finite(msg):
+            if self._odom_valid:
+                self._publish_zero()   # do not wait for the next sample
+            self._odom_valid = False
+            return
+        if not self._odom_valid or self._state in ('stale_odom', 'invalid_odom'):
+            # resuming after a stop: restart the controller from rest, same time origin
+            self._needs_reset = True
+            self._bumpless = False
+        self._odom_valid = True
+        self._pose = pose_from_odometry(msg)
+        self._odom_twist = (msg.twist.twist.linear.x, msg.twist.twist.angular.z)
+        self._odom_stamp = stamp_to_seconds(msg.header.stamp)
+        self._odom_frame = msg.header.frame_id
+        self._odom_received = self._now()
+
+    def _on_path(self, msg):
+        if not msg.poses:
+            self._set_path(None, '', 'stopped', 'empty path received: stopping')
+            return
+        try:
+            trajectory = path_to_trajectory(msg, ignore_stamps=self._params['ignore_path_stamps'])
+        except ValueError as error:   # TrajectoryError: NaN, bad stamps, degenerate path
+            self.get_logger().warning('rejected path: %s' % error, throttle_duration_sec=2.0)
+            self._set_path(None, '', 'rejected_path', None)
+            return
+        if same_path(trajectory, self._trajectory) and msg.header.frame_id == self._path_frame:
+            return   # re-delivery (republish) of the current path: does not restart it
+        self._set_path(trajectory, msg.header.frame_id, None, None)
+
+    def _set_path(self, trajectory, frame, terminal, text):
+        # a path replacing the one being tracked switches bumplessly (K_rd state and the last
+        # command carried over); after any stop the tracker starts from rest
+        # (_bumpless stays set when a second path arrives before the first replacement took)
+        self._bumpless = terminal is None and (self._state == 'tracking' or self._bumpless)
+        self._trajectory = trajectory
+        self._path_frame = frame
+        self._terminal = terminal
+        self._start = None
+        self._needs_reset = True
+        self._hint = None
+        if terminal is not None:
+            self._publish_zero()
+            self._enter(terminal, text, force=True)
+        elif not self._bumpless:
+            self._state = None   # a new path after a stop: report the next state; a bumpless
+            #                      replacement (e.g. every scan while following) stays quiet
+
+    # -- control -----------------------------------------------------------------------------
+    def _on_timer(self):
+        try:
+            self._tick()
+        except Exception as error:  # noqa: BLE001 - a robot must not keep its last command
+            self._needs_reset = True
+            self.get_logger().error('control sample failed (%s: %s): zero velocity' % (
+                type(error).__name__, error), throttle_duration_sec=5.0)
+            self._publish_zero()
+
+    def _tick(self):
+        now = self._now()
+        state = control_state(self._tracker is not None, self._trajectory is not None,
+                              self._terminal, self._odom_received, self._odom_valid, now,
+                              self._params['odom_timeout'])
+        if state == 'tracking':
+            problem = frame_problem(self._path_frame, self._odom_frame,
+                                    self._params['check_frame_id'], self._params['frame_id'])
+            if problem is not None:
+                self.get_logger().warning('rejected path: %s' % problem,
+                                          throttle_duration_sec=2.0)
+                self._set_path(None, '', 'rejected_path', None)
+                return
+        if state != 'tracking':
+            self._publish_zero()
+            self._enter(state)
+            return
+        try:
+            v, w = self._step(now)
+        except (TrackingInputError, TrajectoryError, ValueError, ArithmeticError) as error:
+            self._publish_zero()
+            self.get_logger().error('tracker failed (%s): zero velocity' % error,
+                                    throttle_duration_sec=5.0)
+            self._needs_reset = True
+            return
+        if self._tracker.goal_reached:
+            self._terminal = 'goal_reached'
+            self._enter('goal_reached')
+        elif self._tracker.mode == 'stopped':
+            self._terminal = 'gave_up'
+            self._enter('gave_up')
+        self._publish(v, w)
+
+    def _control_pose(self, now):
+        """The odometry pose, advanced to ``now`` when latency compensation is on (an odometry
+        stamp from the future or older than odom_timeout is not extrapolated)."""
+        if not self._params['latency_compensation']:
+            return self._pose
+        age = now - self._odom_stamp
+        if not 0.0 < age <= self._params['odom_timeout']:
+            return self._pose
+        return predict_pose(self._pose, self._odom_twist[0], self._odom_twist[1], age)
+
+    def _step(self, now):
+        tracker, trajectory = self._tracker, self._trajectory
+        pose = self._control_pose(now)
+        if self._needs_reset:
+            if self._start is None:
+                self._start = path_start_time(trajectory, now)
+            # keeps the time origin (start - t[0]) of a path already under way
+            tracker.reset(trajectory, pose, self._start, keep_state=self._bumpless)
+            self._needs_reset = self._bumpless = False
+            self._hint = None
+            self._enter('tracking')
+        v, w = tracker.step(now, pose)
+        if not (math.isfinite(v) and math.isfinite(w)):
+            raise ValueError('controller produced a non-finite command (%r, %r)' % (v, w))
+        if trajectory.timed:
+            xr, yr, thr, _, _ = trajectory.sample(now - self._start + float(trajectory.t[0]))
+        else:
+            arc = tracker.reference_arc
+            if arc is None:
+                arc = trajectory.project(pose[0], pose[1], hint=self._hint)[0]
+            xr, yr, thr = trajectory.sample_arc(float(arc))
+        position, cross, heading, self._hint = tracking_errors(
+            trajectory, pose, (xr, yr, thr), self._hint)
+        self._error_pub.publish(tracking_error_message(
+            self.get_clock().now().to_msg(), self._path_frame, position, cross, heading))
+        return v, w
+
+    # -- output ------------------------------------------------------------------------------
+    def _publish(self, v, w):
+        stamp = self.get_clock().now().to_msg() if self._stamped else None
+        self._cmd_pub.publish(velocity_command(v, w, self._stamped, stamp,
+                                               self._params['cmd_vel_frame_id']))
+
+    def _publish_zero(self):
+        self._publish(0.0, 0.0)
+
+    def stop_robot(self):
+        """Publish a zero command and wait (at most ``shutdown_ack_timeout``) until reliable
+        subscribers acknowledge it. The publisher is synchronous (rmw_fastrtps default): the
+        sample is on the wire when publish() returns; the wait covers a retransmission."""
+        self._publish_zero()
+        timeout = self._params['shutdown_ack_timeout']
+        acked = self._cmd_pub.wait_for_all_acked(Duration(nanoseconds=int(timeout * 1e9)))
+        self.get_logger().info('shutdown: zero velocity published%s' % (
+            '' if acked else ' (not yet acknowledged after %g s)' % timeout))
+
+    def _enter(self, state, text=None, force=False):
+        """Log one line when the state changes (quiet in steady state)."""
+        if state == self._state and not force:
+            return
+        self._state = state
+        if text is None:
+            text = self._describe(state)
+        if text is None:
+            return
+        # one call site per severity: rclpy refuses a severity change at the same call site
+        if state == 'not_configured':
+            self.get_logger().error(text)
+        elif state in ('stale_odom', 'invalid_odom', 'gave_up', 'rejected_path'):
+            self.get_logger().warning(text)
+        else:
+            self.get_logger().info(text)
+
+    def _describe(self, state):
+        if state == 'not_configured':
+            return ('configuration unusable: %s; publishing zero velocity until a parameter '
+                    'change fixes it' % self._config_error)
+        if state == 'waiting_for_path':
+            return 'waiting for a path on %s' % self.resolve_topic_name('path')
+        if state == 'waiting_for_odom':
+            return 'waiting for odometry on %s' % self.resolve_topic_name('odom')
+        if state == 'invalid_odom':
+            return 'odometry holds NaN/inf: zero velocity until a valid pose arrives'
+        if state == 'stale_odom':
+            return 'odometry stale (none for more than odom_timeout = %g s): zero velocity' % (
+                self._params['odom_timeout'])
+        if state == 'tracking':
+            trajectory = self._trajectory
+            if trajectory.timed:
+                delay = self._start - self._now()
+                return 'tracking timed path: %d poses, %.1f s, %.2f m in frame %r%s' % (
+                    len(trajectory), trajectory.duration, trajectory.length, self._path_frame,
+                    ' (starts in %.1f s)' % delay if delay > 0.05 else '')
+            return 'tracking untimed path: %d poses, %.2f m in frame %r' % (
+                len(trajectory), trajectory.length, self._path_frame)
+        if state == 'goal_reached':
+            x, y, _ = self._trajectory.final_pose()
+            return 'goal reached: (%.3f, %.3f), robot %.3f m from it' % (
+                x, y, math.hypot(x - self._pose[0], y - self._pose[1]))
+        if state == 'gave_up':
+            return 'reference ended and the goal was not reached within goal_timeout: stopped'
+        return None
+
+
+def _raise_interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def spin_resilient(node):
+    """rclpy.spin, except that a message the middleware fails to hand over (seen once under load:
+    a RuntimeError from take_message) is logged and dropped instead of ending the node: a robot
+    must not lose its tracker, and zero velocity is published meanwhile."""
+    executor = rclpy.get_global_executor()
+    executor.add_node(node)
+    try:
+        while rclpy.ok():
+            try:
+                executor.spin_once()
+            except RuntimeError as error:
+                node.get_logger().error('dropped a message the middleware could not hand over '
+                                        '(%s): zero velocity' % error, throttle_duration_sec=5.0)
+                node._publish_zero()
+    finally:
+        executor.remove_node(node)
+
+
+def main(args=None):
+    # rclpy's own SIGINT handler shuts the context down before our `finally` could publish the
+    # final zero command; Python's KeyboardInterrupt (and SIGTERM mapped onto it) keeps the
+    # context alive until the robot has been stopped.
+    # Installed explicitly, so an inherited "ignore SIGINT" (a background job) does not apply.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, _raise_interrupt)
+    signal.signal(signal.SIGTERM, _raise_interrupt)
+    node = None
+    try:
+        node = TrackerNode()
+        spin_resilient(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        if node is not None:
+            if rclpy.ok():
+                node.stop_robot()
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,225 @@
+"""The leader follower's configuration (``config/leader_follower.yaml``) and the input checks
+every perception stage shares. Paper, section 6.1."""
+import functools
+import math
+from dataclasses import dataclass
+
+from ..config import ConfigError, config_path, load_yaml, require, require_section
+
+
+class DetectionInputError(ValueError):
+    """A scan, pose, time or position handed to the detector/tracker/reference is unusable."""
+
+
+@dataclass(frozen=True)
+class SegmentationConfig:
+    """Scan clustering thresholds (section ``segmentation:``)."""
+
+    jump_distance: float             # m
+    max_gap_beams: int               # beams
+    min_points: int                  # returns
+
+
+@dataclass(frozen=True)
+class GateConfig:
+    """Which cluster may be the leader, in the follower's base frame (section ``gate:``)."""
+
+    min_range: float                 # m
+    max_range: float                 # m
+    bearing_half_width: float        # rad
+    min_width: float                 # m
+    max_width: float                 # m
+
+
+@dataclass(frozen=True)
+class TrackerConfig:
+    """Constant-velocity Kalman filter and state machine (section ``tracker:``)."""
+
+    center_offset: float             # m
+    measurement_std: float           # m
+    accel_psd: float                 # m^2/s^3
+    initial_velocity_std: float      # m/s
+    max_speed: float                 # m/s
+    gate_chi2: float                 # -
+    association_distance: float      # m
+    group_radius: float              # m
+    track_max_range: float           # m
+    acquire_scans: int               # scans
+    acquire_min_displacement: float  # m
+    acquire_window: float            # s
+    acquire_motion_z: float          # -
+    occlusion_timeout: float         # s
+    lost_timeout: float              # s
+
+
+@dataclass(frozen=True)
+class BackgroundConfig:
+    """Static-background map in the odometry frame (section ``background:``)."""
+
+    cell_size: float                 # m
+    grid_cells: int                  # cells per side
+    time_constant: float             # s
+    min_time: float                  # s
+    max_scan_interval: float         # s
+    cluster_fraction: float          # -
+    leader_radius: float             # m
+
+
+@dataclass(frozen=True)
+class ReferenceConfig:
+    """Breadcrumb reference (section ``reference:``)."""
+
+    follow_distance: float           # m
+    crumb_spacing: float             # m
+    min_separation: float            # m
+    resume_distance: float           # m
+    max_crumbs: int                  # crumbs
+
+
+@dataclass(frozen=True)
+class LeaderFollowerConfig:
+    """Everything of ``config/leader_follower.yaml`` (build it with :func:`load_leader_follower_config`)."""
+
+    segmentation: SegmentationConfig
+    gate: GateConfig
+    tracker: TrackerConfig
+    background: BackgroundConfig
+    reference: ReferenceConfig
+    leader_length: float             # m, leader footprint along its heading (Pioneer 2DX)
+    leader_width: float              # m, across
+
+
+def load_leader_follower_config(path=None, profile=None):
+    """Read ``config/leader_follower.yaml`` (or ``path``) into a :class:`LeaderFollowerConfig`.
+
+    The top-level sections describe the paper's set-up (a Pioneer 2DX leader). ``profile`` names
+    an entry of the file's ``profiles:`` mapping whose sections override individual keys, e.g.
+    ``'person'`` for a walking person seen at leg height. Every value is range-checked; a missing
+    or invalid one raises :class:`ConfigError` naming the file and the key.
+    """
+    path = path or config_path('leader_follower.yaml')
+    data = load_yaml(path)
+    if profile is not None:
+        profiles = data.get('profiles')
+        if not isinstance(profiles, dict) or not isinstance(profiles.get(profile), dict):
+            raise ConfigError('%s: no profile %r under profiles:' % (path, profile))
+        merged = {key: dict(value) if isinstance(value, dict) else value for key, value in data.items()}
+        for section, overrides in profiles[profile].items():
+            if not isinstance(overrides, dict) or not isinstance(merged.get(section), dict):
+                raise ConfigError('%s: profile %r overrides unknown section %r' % (path, profile, section))
+            unknown = set(overrides) - set(merged[section])
+            if unknown:
+                raise ConfigError('%s: profile %r sets unknown keys %s.%s'
+                                  % (path, profile, section, ', '.join(sorted(unknown))))
+            merged[section].update(overrides)
+        data = merged
+    for name in ('segmentation', 'gate', 'tracker', 'background', 'reference', 'leader'):
+        require_section(data, name, path)
+
+    def num(key, **kw):
+        return require(data, key, path, **kw)
+
+    def integer(key, minimum):
+        return require(data, key, path, kind=int, minimum=minimum)
+
+    segmentation = SegmentationConfig(
+        jump_distance=num('segmentation.jump_distance', positive=True),
+        max_gap_beams=integer('segmentation.max_gap_beams', 0),
+        min_points=integer('segmentation.min_points', 1))
+    gate = GateConfig(
+        min_range=num('gate.min_range', minimum=0.0),
+        max_range=num('gate.max_range', positive=True),
+        bearing_half_width=math.radians(num('gate.bearing_half_width_deg', positive=True, maximum=180.0)),
+        min_width=num('gate.min_width', minimum=0.0),
+        max_width=num('gate.max_width', positive=True))
+    if not gate.min_range < gate.max_range:
+        raise ConfigError('%s: gate.min_range must be < gate.max_range' % path)
+    if not gate.min_width < gate.max_width:
+        raise ConfigError('%s: gate.min_width must be < gate.max_width' % path)
+    tracker = TrackerConfig(
+        center_offset=num('tracker.center_offset', minimum=0.0),
+        measurement_std=num('tracker.measurement_std', positive=True),
+        accel_psd=num('tracker.accel_psd', positive=True),
+        initial_velocity_std=num('tracker.initial_velocity_std', positive=True),
+        max_speed=num('tracker.max_speed', positive=True),
+        gate_chi2=num('tracker.gate_chi2', positive=True),
+        association_distance=num('tracker.association_distance', positive=True),
+        group_radius=num('tracker.group_radius', minimum=0.0),
+        track_max_range=num('tracker.track_max_range', positive=True),
+        acquire_scans=integer('tracker.acquire_scans', 1),
+        acquire_min_displacement=num('tracker.acquire_min_displacement', minimum=0.0),
+        acquire_window=num('tracker.acquire_window', positive=True),
+        acquire_motion_z=num('tracker.acquire_motion_z', minimum=0.0),
+        occlusion_timeout=num('tracker.occlusion_timeout', minimum=0.0),
+        lost_timeout=num('tracker.lost_timeout', positive=True))
+    if tracker.occlusion_timeout > tracker.lost_timeout:
+        raise ConfigError('%s: tracker.occlusion_timeout must be <= tracker.lost_timeout' % path)
+    if tracker.track_max_range < gate.max_range:
+        raise ConfigError('%s: tracker.track_max_range must be >= gate.max_range' % path)
+    background = BackgroundConfig(
+        cell_size=num('background.cell_size', positive=True),
+        grid_cells=integer('background.grid_cells', 16),
+        time_constant=num('background.time_constant', positive=True),
+        min_time=num('background.min_time', positive=True),
+        max_scan_interval=num('background.max_scan_interval', positive=True),
+        cluster_fraction=num('background.cluster_fraction', positive=True, maximum=1.0),
+        leader_radius=num('background.leader_radius', minimum=0.0))
+    if background.cell_size * background.grid_cells < 4.0 * tracker.track_max_range:
+        raise ConfigError('%s: background grid (cell_size * grid_cells) must span >= 4 * tracker.track_max_range'
+                          % path)
+    reference = ReferenceConfig(
+        follow_distance=num('reference.follow_distance', positive=True),
+        crumb_spacing=num('reference.crumb_spacing', positive=True),
+        min_separation=num('reference.min_separation', minimum=0.0),
+        resume_distance=num('reference.resume_distance', minimum=0.0),
+        max_crumbs=integer('reference.max_crumbs', 2))
+    if reference.crumb_spacing >= reference.follow_distance:
+        raise ConfigError('%s: reference.crumb_spacing must be < reference.follow_distance' % path)
+    return LeaderFollowerConfig(
+        segmentation=segmentation, gate=gate, tracker=tracker, background=background, reference=reference,
+        leader_length=num('leader.footprint_length', positive=True),
+        leader_width=num('leader.footprint_width', positive=True))
+
+
+@functools.lru_cache(maxsize=1)
+def default_config():
+    return load_leader_follower_config()
+
+
+def finite_number(value, what):
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise DetectionInputError('%s must be a number, got %r' % (what, value)) from None
+    if not math.isfinite(value):
+        raise DetectionInputError('%s must be finite, got %r' % (what, value))
+    return value
+
+
+def check_pose(pose, what='pose', allow_xy=False):
+    """``pose`` as finite floats (x, y, theta); with ``allow_xy`` a 2-vector gives theta = None."""
+    try:
+        values = [float(v) for v in pose]
+    except (TypeError, ValueError):
+        raise DetectionInputError('%s must be numbers (x, y, theta), got %r' % (what, pose)) from None
+    if len(values) == 2 and allow_xy:
+        values.append(0.0)
+        heading = None
+    elif len(values) == 3:
+        heading = values[2]
+    else:
+        raise DetectionInputError('%s must be (x, y, theta)%s, got %r'
+                                  % (what, ' or (x, y)' if allow_xy else '', pose))
+    if not all(math.isfinite(v) for v in values):
+        raise DetectionInputError('%s must be finite, got %r' % (what, pose))
+    return values[0], values[1], (heading if allow_xy else values[2])
+
+
+def check_point(point, what):
+    try:
+        x, y = (float(v) for v in point)
+    except (TypeError, ValueError):
+        raise DetectionInputError('%s must be two numbers (x, y), got %r' % (what, point)) from None
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise DetectionInputError('%s must be finite, got %r' % (what, point))
+    return x, y

@@ -1,0 +1,179 @@
+"""Scan segmentation: a ``sensor_msgs/LaserScan``'s ranges split into clusters of neighbouring
+returns (centroid in the sensor frame, width, point count), inf/NaN/out-of-range readings
+ignored. The first stage of leader detection (paper, section 6.1)."""
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .config import DetectionInputError, default_config, finite_number
+
+_TWO_PI = 2.0 * math.pi
+
+
+@dataclass(frozen=True)
+class Cluster:
+    """A group of neighbouring laser returns.
+
+    ``x, y``: centroid of the returns in the sensor frame [m]; ``width``: distance between the first
+    and the last return [m]; ``n_points``: number of returns; ``first_index``/``last_index``: beam
+    indices of the first and last return (``last_index < first_index`` for a cluster that wraps
+    around the end of a 360 deg scan); ``min_range``: nearest return [m].
+    """
+
+    x: float
+    y: float
+    width: float
+    n_points: int
+    first_index: int
+    last_index: int
+    min_range: float
+
+    @property
+    def range(self):
+        """Distance from the sensor to the centroid [m]."""
+        return math.hypot(self.x, self.y)
+
+    @property
+    def bearing(self):
+        """Direction of the centroid in the sensor frame [rad]."""
+        return math.atan2(self.y, self.x)
+
+
+class Segments:
+    """Cluster arrays (internal, vectorised form of a list of :class:`Cluster`).
+
+    ``px, py``: every valid return (sensor frame) in cluster order; cluster ``k`` owns the returns
+    ``starts[k]:ends[k]`` (returns of clusters dropped by ``min_points`` belong to none).
+    """
+
+    __slots__ = ('x', 'y', 'width', 'count', 'first', 'last', 'min_range', 'px', 'py', 'starts', 'ends')
+
+    def __init__(self, x, y, width, count, first, last, min_range, px=None, py=None, starts=None, ends=None):
+        self.x, self.y, self.width, self.count = x, y, width, count
+        self.first, self.last, self.min_range = first, last, min_range
+        empty_i = np.zeros(0, int)
+        self.px = np.zeros(0) if px is None else px
+        self.py = np.zeros(0) if py is None else py
+        self.starts = empty_i if starts is None else starts
+        self.ends = empty_i if ends is None else ends
+
+    def __len__(self):
+        return self.x.shape[0]
+
+    def cluster(self, k):
+        return Cluster(float(self.x[k]), float(self.y[k]), float(self.width[k]), int(self.count[k]),
+                       int(self.first[k]), int(self.last[k]), float(self.min_range[k]))
+
+
+def check_scan(ranges, angle_min, angle_increment, range_min, range_max, angle_max=None):
+    """Validated ``(ranges array, angle_min, angle_increment, range_min, range_max)``."""
+    try:
+        r = np.asarray(ranges, dtype=float)
+    except (TypeError, ValueError):
+        raise DetectionInputError('ranges must be a sequence of numbers') from None
+    if r.ndim != 1 or r.shape[0] == 0:
+        raise DetectionInputError('ranges must be a non-empty 1-D sequence, got shape %s' % (r.shape,))
+    angle_min = finite_number(angle_min, 'angle_min')
+    angle_increment = finite_number(angle_increment, 'angle_increment')
+    if not angle_increment > 0.0:
+        raise DetectionInputError('angle_increment must be > 0 rad, got %r' % (angle_increment,))
+    if r.shape[0] * angle_increment > _TWO_PI + 1.5 * angle_increment:
+        raise DetectionInputError('%d beams of %r rad cover more than 360 deg'
+                                  % (r.shape[0], angle_increment))
+    range_min = finite_number(range_min, 'range_min')
+    range_max = finite_number(range_max, 'range_max')
+    if not 0.0 <= range_min < range_max:
+        raise DetectionInputError('need 0 <= range_min < range_max, got %r, %r' % (range_min, range_max))
+    if angle_max is not None:
+        angle_max = finite_number(angle_max, 'angle_max')
+        expected = int(round((angle_max - angle_min) / angle_increment)) + 1
+        if r.shape[0] != expected:
+            raise DetectionInputError(
+                'ranges has %d beams but angle_min=%r, angle_max=%r, angle_increment=%r imply %d'
+                % (r.shape[0], angle_min, angle_max, angle_increment, expected))
+    return r, angle_min, angle_increment, range_min, range_max
+
+
+def segment_arrays(r, angle_min, angle_increment, range_min, range_max, jump_distance, max_gap_beams,
+             min_points):
+    """Vectorised clustering of a validated scan; returns :class:`Segments`."""
+    n = r.shape[0]
+    period = int(round(_TWO_PI / angle_increment))
+    full_circle = n >= period            # the scan closes on itself: last beam neighbours the first
+    if full_circle:
+        n = period                       # a 361st beam repeats the first direction: drop it
+        r = r[:n]
+    with np.errstate(invalid='ignore'):
+        valid = np.isfinite(r) & (r >= range_min) & (r <= range_max)
+    idx = np.flatnonzero(valid)
+    empty = np.zeros(0)
+    if idx.shape[0] == 0:
+        return Segments(empty, empty, empty, np.zeros(0, int), np.zeros(0, int), np.zeros(0, int), empty)
+    rv = r[idx]
+    ang = angle_min + idx * angle_increment
+    px, py = rv * np.cos(ang), rv * np.sin(ang)
+    step = np.hypot(np.diff(px), np.diff(py))
+    joined = (np.diff(idx) - 1 <= max_gap_beams) & (step <= jump_distance)
+    breaks = np.flatnonzero(~joined) + 1
+    starts = np.concatenate(([0], breaks))
+    ends = np.concatenate((breaks, [idx.shape[0]]))            # exclusive
+    order = np.arange(idx.shape[0])
+    if full_circle and starts.shape[0] > 1:
+        gap = idx[0] + n - idx[-1] - 1
+        wrap_step = math.hypot(px[0] - px[-1], py[0] - py[-1])
+        if gap <= max_gap_beams and wrap_step <= jump_distance:
+            # the last cluster continues into the first: rotate the points so it comes first
+            shift = starts[-1]
+            order = np.concatenate((order[shift:], order[:shift]))
+            px, py, rv, idx = px[order], py[order], rv[order], idx[order]
+            count_last = ends[-1] - starts[-1]
+            starts = np.concatenate(([0], starts[1:-1] + count_last))
+            ends = np.concatenate((ends[:1] + count_last, ends[1:-1] + count_last))
+    count = ends - starts
+    keep = count >= min_points
+    starts, ends, count = starts[keep], ends[keep], count[keep]
+    if starts.shape[0] == 0:
+        return Segments(empty, empty, empty, np.zeros(0, int), np.zeros(0, int), np.zeros(0, int), empty,
+                         px, py)
+    csx = np.concatenate(([0.0], np.cumsum(px)))
+    csy = np.concatenate(([0.0], np.cumsum(py)))
+    sx = csx[ends] - csx[starts]
+    sy = csy[ends] - csy[starts]
+    last = ends - 1
+    width = np.hypot(px[last] - px[starts], py[last] - py[starts])
+    # minimum over [start, end) of each cluster: reduceat over interleaved bounds, every other slice
+    bounds = np.stack((starts, ends), axis=1).ravel()
+    min_range = np.minimum.reduceat(np.append(rv, np.inf), bounds)[::2]
+    return Segments(sx / count, sy / count, width, count, idx[starts], idx[last], min_range,
+                     px, py, starts, ends)
+
+
+def segment_scan(ranges, angle_min, angle_increment, range_min, range_max, jump_distance=None,
+                 max_gap_beams=None, min_points=None, angle_max=None):
+    """Split one laser scan into clusters of neighbouring returns.
+
+    Beam ``i`` lies at ``angle_min + i * angle_increment`` [rad] in the sensor frame
+    (``sensor_msgs/LaserScan``). Readings that are inf, NaN, below ``range_min`` or above
+    ``range_max`` are ignored. Consecutive valid returns belong to the same cluster when at most
+    ``max_gap_beams`` invalid beams lie between them and they are at most ``jump_distance`` [m]
+    apart (a range jump or a wide gap starts a new cluster); clusters with fewer than
+    ``min_points`` returns are dropped. A scan that covers 360 deg closes on itself (a cluster
+    across the seam is one cluster). Unset thresholds come from ``config/leader_follower.yaml``.
+    With ``angle_max`` given, the number of ranges must match it.
+
+    Returns a list of :class:`Cluster` in beam order. Raises :class:`DetectionInputError` for a
+    malformed scan (wrong shape or length, non-positive increment, bad range limits).
+    """
+    defaults = default_config().segmentation
+    jump_distance = defaults.jump_distance if jump_distance is None else finite_number(jump_distance, 'jump_distance')
+    max_gap_beams = defaults.max_gap_beams if max_gap_beams is None else int(max_gap_beams)
+    min_points = defaults.min_points if min_points is None else int(min_points)
+    if not jump_distance > 0 or max_gap_beams < 0 or min_points < 1:
+        raise DetectionInputError('need jump_distance > 0, max_gap_beams >= 0, min_points >= 1, got %r, %r, %r'
+                                  % (jump_distance, max_gap_beams, min_points))
+    r, angle_min, angle_increment, range_min, range_max = check_scan(
+        ranges, angle_min, angle_increment, range_min, range_max, angle_max)
+    seg = segment_arrays(r, angle_min, angle_increment, range_min, range_max, jump_distance,
+                   max_gap_beams, min_points)
+    return [seg.cluster(k) for k in range(len(seg))]

@@ -1,0 +1,3 @@
+"""The simulated plant: the robot's limits (:mod:`.robot`), the kinematic Pioneer behind its
+velocity lag (:mod:`.simulator`), the laser ray-caster (:mod:`.laser`). Imports ``config`` and
+``reference``; knows nothing of the controllers."""
