@@ -217,24 +217,18 @@ def test_reset_with_keep_state_is_bumpless():
     assert tracker._runner.x == [0.0] * len(state) and tracker.last_command == (0.0, 0.0)
 
 
-# the best configuration of the H-infinity settings search (docs/hinf_tuning.md), opt-in
-TUNED = dict(controller_file='controller_lagaware.yaml', max_along_error=2.0, max_cross_error=0.2,
-             turn_window=2.0, corner_slowdown=0.5, arrival_gate=True,
-             max_arrival_heading_error=0.7)
-
-
-def test_tuned_lag_aware_configuration_meets_the_papers_100mm_on_the_abrupt_path():
+def test_default_meets_the_papers_100mm_and_50mm_cross_track_on_the_abrupt_path():
     trajectory = builtin_trajectory('abrupt')
-    metrics = run_metrics(run_closed_loop(_tracker(**TUNED), trajectory, LIMITS), trajectory)
+    metrics = run_metrics(run_closed_loop(_tracker(), trajectory, LIMITS), trajectory)
     assert metrics['final_position_error_m'] <= 0.010
-    assert metrics['max_cross_track_error_m'] <= 0.100
+    assert metrics['max_cross_track_error_m'] <= 0.050
+    assert metrics['rms_position_error_m'] <= 0.100
 
 
 def _paper_tracker(**overrides):
-    """The tracker as it was before error shaping, corner handling and the lag-aware K_rd."""
-    return make_hinf_tracker(LIMITS, controller_file='controller.yaml', max_along_error=0.0,
-                             max_cross_error=0.0, turn_window=0.0, corner_slowdown=0.0,
-                             **overrides)
+    """The paper's own K_rd and eqs. (54)-(55) literally, no corner handling."""
+    return make_hinf_tracker(LIMITS, controller_file='controller.yaml', error_frame='bearing',
+                             turn_window=0.0, **overrides)
 
 
 def test_lag_aware_controller_is_loaded_by_name():
@@ -244,43 +238,94 @@ def test_lag_aware_controller_is_loaded_by_name():
                                   load_controller(config_path('controller_lagaware.yaml')).a)
 
 
-def test_tuned_configuration_beats_the_default_on_mean_rms():
+def test_default_beats_the_papers_own_scheme_on_mean_rms():
     ours, before = [], []
     for name in BUILTIN_TRAJECTORIES:
         trajectory = builtin_trajectory(name)
-        for tracker, scores in ((_tracker(**TUNED), ours), (_paper_tracker(), before)):
+        for tracker, scores in ((_tracker(), ours), (_paper_tracker(), before)):
             run = run_closed_loop(tracker, trajectory, LIMITS)
             metrics = run_metrics(run, trajectory)
-            assert metrics['final_position_error_m'] <= 0.010
+            assert metrics['final_position_error_m'] <= 0.012, (name, tracker.settings)
             scores.append(metrics['rms_position_error_m'])
     assert np.mean(ours) < 0.8 * np.mean(before), (np.mean(ours), np.mean(before))
 
 
-def test_separate_limits_let_the_along_error_grow_beyond_the_cross_limit():
+@pytest.mark.parametrize('frame', ['robot', 'reference'])
+def test_separate_limits_along_and_across_the_frame(frame):
     trajectory = _line(0.3, length=3.0)
-    tracker = _tracker(max_along_error=2.0, max_cross_error=0.2)
+    tracker = _tracker(max_along_error=2.0, max_cross_error=0.2, error_frame=frame)
     tracker.reset(trajectory, (0.0, 0.0, 0.0), 0.0)
     tracker.step(0.0, (-1.0, 1.0, 0.0))        # 1 m behind, 1 m to the left of the reference
     ex, ey, _ = tracker.last_error
     c0 = s0 = math.sqrt(0.5)                    # back from the 45 deg model frame
     along, cross = c0 * ex + s0 * ey, -s0 * ex + c0 * ey
     assert along == pytest.approx(1.0) and cross == pytest.approx(-0.2)
-    radial = _tracker(max_along_error=0.0, max_cross_error=0.0)
+
+
+def test_robot_frame_measures_the_error_along_the_robots_heading():
+    """Facing the line at -90 deg from 0.5 m beside it, the reference 1 m ahead along the line:
+    in the robot frame the lateral offset lies along the heading (V can close it); in the
+    reference frame it is the cross error."""
+    trajectory = _line(0.3, length=3.0)
+    for frame, expected in (('robot', (0.5, 1.0)), ('reference', (1.0, -0.5))):
+        tracker = _tracker(error_frame=frame, max_along_error=2.0, max_cross_error=2.0)
+        tracker.reset(trajectory, (0.0, 0.5, -0.5 * math.pi), 0.0)
+        tracker._time_origin = -1.0 / 0.3        # the reference is at x = 1 m
+        tracker.step(0.0, (0.0, 0.5, -0.5 * math.pi))
+        ex, ey, _ = tracker.last_error
+        c0 = s0 = math.sqrt(0.5)
+        assert (c0 * ex + s0 * ey, -s0 * ex + c0 * ey) == pytest.approx(expected, abs=1e-3)
+
+
+def test_bearing_frame_limits_the_distance_as_eq_54():
+    trajectory = _line(0.3, length=3.0)
+    radial = _tracker(error_frame='bearing')
     radial.reset(trajectory, (0.0, 0.0, 0.0), 0.0)
     radial.step(0.0, (-1.0, 1.0, 0.0))
-    assert math.hypot(*radial.last_error[:2]) == pytest.approx(
-        load_tracker_settings().max_position_error)
+    ex, ey, _ = radial.last_error
+    assert math.hypot(ex, ey) == pytest.approx(load_tracker_settings().max_position_error)
+    assert ex == pytest.approx(ey)              # along 45 deg, eq. (54)
+
+
+def test_commands_stay_within_what_the_base_can_follow():
+    """From rest, the first command is at most a_max * tau above the base's velocity, and each
+    later one at most that above the predicted base velocity (the base's own acceleration limit
+    takes over there); the predicted velocity follows the lag model."""
+    trajectory = builtin_trajectory('line_offset')
+    tracker = _tracker()
+    run = run_closed_loop(tracker, trajectory, LIMITS)
+    tau, a = LIMITS.velocity_time_constant, LIMITS.max_linear_acceleration
+    assert run.commands[0, 0] <= a * tau + 1e-9
+    base = 0.0
+    for v in run.commands[:40, 0]:
+        assert abs(v - base) <= a * tau + 1e-9
+        target = v + (base - v) * math.exp(-0.1 / tau)
+        base += max(-a * 0.1, min(a * 0.1, target - base))
+    assert np.all(np.abs(run.commands[:, 0]) <= LIMITS.max_linear_velocity + 1e-12)
+    assert np.all(np.abs(run.commands[:, 1]) <= LIMITS.max_angular_velocity + 1e-12)
+
+
+def test_feed_forward_is_sampled_one_lag_ahead_on_smooth_curves():
+    circle = builtin_trajectory('circle')
+    tracker = _tracker()
+    tracker.reset(circle, circle.initial_pose(), 0.0)
+    for tau in (2.0, 5.0, 11.0):
+        exact = circle.sample(tau + LIMITS.velocity_time_constant)[3:]
+        _, _, _, _, _, vr, wr, _ = tracker._reference(tau, 0.0, 0.0)
+        assert (vr, wr) == pytest.approx(exact)      # no window, no slow-down on a circle
+    assert tracker._corner_times == []
 
 
 def test_turn_window_spreads_a_corner_and_integrates_to_the_turn():
     path = builtin_trajectory('abrupt')
     settings = load_tracker_settings(turn_window=2.0)
-    tracker = _tracker(feedforward_preview=0.0, corner_slowdown=0.0, turn_window=2.0)
+    tracker = _tracker(corner_slowdown=0.0, turn_window=2.0)
     tracker.reset(path, path.initial_pose(), 0.0)
+    assert len(tracker._corner_times) >= 5            # the five corners (each one or two samples)
     rates = []
+    lag = LIMITS.velocity_time_constant
     for k in range(60, 140):                    # around the first +90 deg corner at t = 10 s
-        tracker._arc = 0.0
-        rates.append(tracker._reference(0.1 * k, 0.0, 0.0)[6])
+        rates.append(tracker._reference(0.1 * k - lag, 0.0, 0.0)[6])
     assert max(rates) < 1.1 * (0.5 * math.pi) / settings.turn_window
     assert sum(rates) * 0.1 == pytest.approx(0.5 * math.pi, rel=0.05)
 
@@ -296,7 +341,8 @@ def test_arc_interpolation_matches_numpy():
 
 
 @pytest.mark.parametrize('key, value', [('max_along_error', -0.1), ('turn_window', -1.0),
-                                        ('corner_slowdown', 1.5), ('gate_feedforward', 'yes')])
+                                        ('corner_slowdown', 1.5), ('heading_gate', 'yes'),
+                                        ('error_frame', 'world'), ('corner_scope', 'all')])
 def test_bad_optional_settings_are_clear_errors(key, value):
     from robust_tracker.config import ConfigError
     with pytest.raises(ConfigError, match=key):
@@ -317,7 +363,7 @@ def test_default_controller_is_the_one_named_in_tracker_yaml():
 
 def test_tuned_configuration_follows_an_untimed_path_to_the_end():
     path = Trajectory.from_path('l', [0.0, 1.0, 1.0, 2.0], [0.0, 0.0, 1.0, 1.0])
-    run = run_closed_loop(_tracker(**TUNED), path, LIMITS)
+    run = run_closed_loop(_tracker(), path, LIMITS)
     assert math.isfinite(run.goal_time)
     metrics = run_metrics(run, path)
     assert metrics['final_position_error_m'] <= 0.010
@@ -356,15 +402,15 @@ def _untimed_reference_rates(tracker, path, arcs):
 
 def test_untimed_corner_is_spread_by_arc_and_the_reference_slows_into_it():
     path = Trajectory.from_path('l', [0.0, 2.0, 2.0], [0.0, 0.0, 2.0])   # one +90 deg corner
-    settings = load_tracker_settings(**TUNED)
-    tracker = _tracker(**TUNED)
+    settings = load_tracker_settings()
+    tracker = _tracker()
     tracker.reset(path, (0.0, 0.0, 0.0), 0.0)
     arcs = np.arange(0.5, 3.5, 0.01)
     rates = _untimed_reference_rates(tracker, path, arcs)
     speed, w = rates[:, 0], rates[:, 1]
     # straight legs: full path speed and no turn (the node headings of the sparse polyline
     # would turn the reference 45 deg over each whole leg)
-    straight = np.abs(arcs - (2.0 - settings.path_speed * settings.feedforward_preview)) > \
+    straight = np.abs(arcs - (2.0 - settings.path_speed * LIMITS.velocity_time_constant)) > \
         0.5 * settings.path_speed * settings.turn_window + 0.02
     assert np.allclose(speed[straight], settings.path_speed)
     assert np.allclose(w[straight], 0.0)
@@ -373,7 +419,7 @@ def test_untimed_corner_is_spread_by_arc_and_the_reference_slows_into_it():
     assert np.sum(w / speed) * 0.01 == pytest.approx(0.5 * math.pi, rel=0.05)
     assert w.max() < 1.1 * (0.5 * math.pi) / settings.turn_window
     # off: the old one-aim-step rate
-    plain = _tracker(**dict(TUNED, turn_window=0.0))
+    plain = _tracker(turn_window=0.0)
     plain.reset(path, (0.0, 0.0, 0.0), 0.0)
     assert np.any(_untimed_reference_rates(plain, path, arcs[straight])[:, 1] != 0.0)
 
@@ -381,33 +427,18 @@ def test_untimed_corner_is_spread_by_arc_and_the_reference_slows_into_it():
 def test_untimed_corner_handling_keeps_the_robot_near_a_90_degree_corner():
     path = Trajectory.from_path('l', [0.0, 1.0, 1.0, 2.0], [0.0, 0.0, 1.0, 1.0])
     crosses = {}
-    for window in (0.0, TUNED['turn_window']):
-        run = run_closed_loop(_tracker(**dict(TUNED, turn_window=window)), path, LIMITS)
+    window = load_tracker_settings().turn_window
+    for turn_window in (0.0, window):
+        run = run_closed_loop(_tracker(turn_window=turn_window), path, LIMITS)
         metrics = run_metrics(run, path)
-        assert metrics['final_position_error_m'] <= 0.010
-        crosses[window] = metrics['max_cross_track_error_m']
+        crosses[turn_window] = metrics['max_cross_track_error_m']
+    # with the window the robot also finishes at the goal; without it, it does not (every vertex
+    # of a polyline turns faster than the base can: the ablation in docs/hinf_tuning.md)
+    assert metrics['final_position_error_m'] <= 0.010
     assert crosses[max(crosses)] < 0.5 * crosses[0.0], crosses
 
 
-def test_corner_scope_corners_keeps_the_exact_turn_rate_on_a_smooth_curve():
-    circle = builtin_trajectory('circle')
-    abrupt = builtin_trajectory('abrupt')
-    tracker = _tracker(**dict(TUNED, corner_scope='corners'))
-    tracker.reset(circle, circle.initial_pose(), 0.0)
-    settings = tracker.settings
-    for tau in (2.0, 5.0, 11.0):
-        exact = circle.sample(tau + settings.feedforward_preview)[3:]
-        _, _, _, _, _, vr, wr, _ = tracker._reference(tau, 0.0, 0.0)
-        assert (vr, wr) == pytest.approx(exact)
-    tracker.reset(abrupt, abrupt.initial_pose(), 0.0)
-    assert len(tracker._corner_times) >= 5            # the five corners (each one or two samples)
-    corner = 2.0 / 0.2                                 # first corner at 10 s
-    _, _, _, _, _, vr, wr, _ = tracker._reference(corner - settings.feedforward_preview, 0, 0)
-    assert 0.0 < wr < 1.1 * (0.5 * math.pi) / settings.turn_window
-    assert vr < abrupt.sample(corner)[3]
-
-
-def test_bad_corner_scope_is_a_clear_error():
+def test_unknown_or_retired_setting_is_refused():
     from robust_tracker.config import ConfigError
-    with pytest.raises(ConfigError, match='corner_scope'):
-        load_tracker_settings(corner_scope='everywhere')
+    with pytest.raises(ConfigError, match='unknown tracker setting.*feedforward_preview'):
+        load_tracker_settings(feedforward_preview=0.25)

@@ -2,21 +2,30 @@
 
 Every sample T0 the tracker
 
-1. takes the reference at sample n and the aim point at n+1 (by time for a timed trajectory, by
-   "virtual time" progress along an untimed path, §1); near a corner the feed-forward turn rate
-   is the mean over a window (by time, or by arc length on an untimed path) and the speed
-   (on an untimed path the reference's progress) slows into the turn;
-2. translates and rotates the error so that the controller always sees the 45 deg operating
-   point it was designed for: x_d, y_d of eq. (54) and the model orientation theta_0n of eq. (55);
-3. runs K_rd (state carried across samples), adds the reference's own velocities when
-   feed-forward is on (a two-degree-of-freedom structure), saturates (V, W) to the robot's speed
-   and acceleration limits and conditions the controller state on the command actually applied
-   (anti-windup);
-4. at the end, changes the desired orientation rather than the controller (§1): the orientation is
-   frozen and only the error along the robot's heading is regulated, until the robot rests on the
-   final point.
+1. takes the reference at this sample (by time for a timed trajectory, by "virtual time" progress
+   along an untimed path, §1) and the feed-forward velocities one velocity-lag time constant
+   ahead, so that they act through the base's lag on time. Only where the reference turns faster
+   than the base can (a corner of the abrupt path; every vertex of an untimed polyline) is the
+   feed-forward turn rate the mean over a window and the speed slowed into the turn;
+2. translates and rotates the error so that the controller sees the operating point theta0 it was
+   designed for (eq. (7)). ``error_frame: robot`` (default) rotates the world so that the robot's
+   own heading lies at theta0, the point the model of eq. (3) is linearised at, whatever the
+   heading error; ``reference`` puts the reference heading there; ``bearing`` is eqs. (54)-(55)
+   literally (the distance along 45 deg, the orientation towards the reference at n+1);
+3. runs K_rd (state carried across samples), adds the feed-forward velocities (a
+   two-degree-of-freedom structure) and limits (V, W) to what the base can follow: the speed
+   limits, and a command no further from the base's predicted velocity than its acceleration
+   limit times its lag time constant, which is where the base's own acceleration limit takes
+   over (the base then accelerates at its limit, no faster and no later). The controller state
+   is conditioned on the command actually applied (anti-windup);
+4. at the end, changes the desired orientation rather than the controller (§1): the robot faces
+   the final point, within ``freeze_radius`` the orientation is frozen and only the error along
+   the robot's heading is regulated, until the robot rests on the final point.
 
-No rclpy here: the tracker node only converts messages and calls :class:`HinfTracker`.
+Every number that reaches the command is checked: a non-finite reference, error, controller
+state or command stops the robot (zero command) and sets :attr:`HinfTracker.fault`; the
+controller state is then reset. No rclpy here: the tracker node only converts messages and calls
+:class:`HinfTracker`.
 """
 import math
 import os
@@ -30,17 +39,22 @@ from ..reference.angles import wrap_angle
 from .controller_file import load_controller
 from .interface import TrackingController, TrackingInputError, check_pose, clamp
 
+ERROR_FRAMES = ('robot', 'reference', 'bearing')
+
 
 @dataclass(frozen=True)
 class TrackerSettings:
     """The ``tracker:`` section of config/tracker.yaml (SI units)."""
 
     feedforward: bool
-    feedforward_preview: float
     error_frame: str
     aim_samples: int
     max_position_error: float
+    max_along_error: float
+    max_cross_error: float
     heading_gate: bool
+    turn_window: float
+    corner_slowdown: float
     freeze_radius: float
     max_arrival_heading_error: float
     goal_tolerance: float
@@ -49,50 +63,50 @@ class TrackerSettings:
     path_speed: float
     wait_start: float
     wait_stop: float
-    # error shaping and corner handling (optional keys; the defaults are the previous behaviour)
-    max_along_error: float = 0.0      # [m] limit on the along-reference error; 0: max_position_error
-    max_cross_error: float = 0.0      # [m] limit on the cross-reference error; 0: max_position_error
-    gate_feedforward: bool = True     # heading gate also scales the feed-forward v_r cos(e_theta)
-    turn_window: float = 0.0          # [s] feed-forward w averaged over this window (0: w_r)
-    corner_slowdown: float = 0.0      # [-] feed-forward v scaled by cos(k * turn within window)
     controller_file: str = ''         # K_rd file used by make_hinf_tracker ('' = controller.yaml)
-    arrival_gate: bool = False        # while arriving, V scaled by cos^2 of the turn to the goal
-    corner_scope: str = 'all'         # timed: turn_window acts everywhere or only near 'corners'
 
 
-_OPTIONAL_SETTINGS = {
-    'max_along_error': dict(minimum=0.0), 'max_cross_error': dict(minimum=0.0),
-    'gate_feedforward': dict(kind=bool), 'turn_window': dict(minimum=0.0),
-    'corner_slowdown': dict(minimum=0.0, maximum=1.0), 'controller_file': dict(kind=str),
-    'arrival_gate': dict(kind=bool), 'corner_scope': dict(kind=str)}
+_SETTINGS = {
+    'feedforward': dict(kind=bool),
+    'error_frame': dict(kind=str),
+    'aim_samples': dict(kind=int, minimum=1, maximum=50),
+    'max_position_error': dict(positive=True),
+    'max_along_error': dict(positive=True),
+    'max_cross_error': dict(positive=True),
+    'heading_gate': dict(kind=bool),
+    'turn_window': dict(minimum=0.0),
+    'corner_slowdown': dict(minimum=0.0, maximum=1.0),
+    'freeze_radius': dict(positive=True),
+    'max_arrival_heading_error': dict(positive=True),
+    'goal_tolerance': dict(positive=True),
+    'goal_speed': dict(positive=True),
+    'goal_timeout': dict(positive=True),
+    'path_speed': dict(positive=True),
+    'wait_start': dict(minimum=0.0),
+    'wait_stop': dict(positive=True),
+    'controller_file': dict(kind=str),
+}
 
 
 def load_tracker_settings(path=None, **overrides):
-    """Read config/tracker.yaml; keyword arguments override single settings."""
+    """Read config/tracker.yaml; keyword arguments override single settings. An unknown key
+    (in the file or the overrides) is refused, so a misspelt or retired setting is never
+    silently ignored."""
     path = path or config_path('tracker.yaml')
     section = dict(require_section(load_yaml(path), 'tracker', path), **overrides)
-    settings = TrackerSettings(
-        feedforward=require(section, 'feedforward', path, kind=bool),
-        error_frame=require(section, 'error_frame', path, kind=str),
-        feedforward_preview=require(section, 'feedforward_preview', path, minimum=0.0),
-        aim_samples=require(section, 'aim_samples', path, kind=int, minimum=1, maximum=50),
-        max_position_error=require(section, 'max_position_error', path, positive=True),
-        heading_gate=require(section, 'heading_gate', path, kind=bool),
-        freeze_radius=require(section, 'freeze_radius', path, positive=True),
-        max_arrival_heading_error=require(section, 'max_arrival_heading_error', path,
-                                          positive=True),
-        goal_tolerance=require(section, 'goal_tolerance', path, positive=True),
-        goal_speed=require(section, 'goal_speed', path, positive=True),
-        goal_timeout=require(section, 'goal_timeout', path, positive=True),
-        path_speed=require(section, 'path_speed', path, positive=True),
-        wait_start=require(section, 'wait_start', path, minimum=0.0),
-        wait_stop=require(section, 'wait_stop', path, positive=True),
-        **{key: require(section, key, path, **options)
-           for key, options in _OPTIONAL_SETTINGS.items() if key in section})
-    if settings.corner_scope not in ('all', 'corners'):
-        raise ConfigError("%s: corner_scope must be 'all' or 'corners'" % path)
-    if settings.error_frame not in ('bearing', 'reference'):
-        raise ConfigError("%s: error_frame must be 'bearing' or 'reference'" % path)
+    unknown = sorted(set(section) - set(_SETTINGS))
+    if unknown:
+        raise ConfigError('%s: unknown tracker setting(s) %s (known: %s)' % (
+            path, ', '.join(unknown), ', '.join(sorted(_SETTINGS))))
+    values = {}
+    for key, options in _SETTINGS.items():
+        if key == 'controller_file' and key not in section:
+            continue
+        values[key] = require(section, key, path, **options)
+    settings = TrackerSettings(**values)
+    if settings.error_frame not in ERROR_FRAMES:
+        raise ConfigError('%s: error_frame must be one of %s, got %r' % (
+            path, ', '.join(ERROR_FRAMES), settings.error_frame))
     if settings.wait_stop <= settings.wait_start:
         raise ConfigError('%s: wait_stop must exceed wait_start' % path)
     if not settings.goal_tolerance < settings.freeze_radius:
@@ -130,8 +144,10 @@ class _StateSpaceRunner:
                   for ai, bi in zip(self.a, self.b)]
 
 
+
 class HinfTracker(TrackingController):
-    """The robust tracker of Fig. 9: eqs. (54)-(55) around K_rd, with feed-forward and arrival."""
+    """The robust tracker of Fig. 9: K_rd in the rotated error frame of eqs. (54)-(55), with
+    feed-forward, limits the base can follow, and arrival by a change of desired orientation."""
 
     name = 'hinf'
 
@@ -142,9 +158,14 @@ class HinfTracker(TrackingController):
         self._runner = _StateSpaceRunner(controller)
         self._cos0 = math.cos(controller.operating_heading)
         self._sin0 = math.sin(controller.operating_heading)
+        self._lag = float(limits.velocity_time_constant)
+        # exp(-T0 / tau): the base's first-order velocity lag over one sample
+        self._lag_decay = math.exp(-self.sample_time / self._lag) if self._lag > 0.0 else 0.0
         self.mode = 'idle'
         self.last_command = (0.0, 0.0)
         self.last_error = None
+        self.fault = None
+        self._base_velocity = (0.0, 0.0)
 
     @property
     def reference_arc(self):
@@ -157,16 +178,18 @@ class HinfTracker(TrackingController):
 
     # -- reference ---------------------------------------------------------------------------
     def reset(self, trajectory, pose, time=0.0, keep_state=False):
-        """Start tracking ``trajectory``; ``keep_state`` carries K_rd's state and the last command
-        over (bumpless switch when a new reference replaces the current one, e.g. every scan
-        while following a leader)."""
+        """Start tracking ``trajectory``; ``keep_state`` carries K_rd's state, the last command
+        and the base's predicted velocity over (bumpless switch when a new reference replaces the
+        current one, e.g. every scan while following a leader)."""
         x, y, _ = check_pose(pose)
         if not math.isfinite(time):
             raise TrackingInputError('time must be finite, got %r' % (time,))
-        last_command = self.last_command if keep_state else (0.0, 0.0)
-        self.trajectory = trajectory
-        if not keep_state:
+        if keep_state and self.fault is None:
+            last_command, base_velocity = self.last_command, self._base_velocity
+        else:
+            last_command = base_velocity = (0.0, 0.0)
             self._runner.reset()
+        self.trajectory = trajectory
         self._time_origin = float(time) - float(trajectory.t[0])
         if trajectory.timed:
             # plain-Python copies for the per-step arc-length interpolation (cheaper than np.interp)
@@ -188,37 +211,38 @@ class HinfTracker(TrackingController):
         self._end_time = None
         self._frozen_heading = None
         self._previous_pose = None
+        self._at_rest = False
         self.goal_reached = False
         self.mode = 'tracking'
+        self.fault = None
         self.last_command = last_command
+        self._base_velocity = base_velocity
         self.last_error = None
 
     def _reference(self, time, x, y):
-        """(ref x, ref y, ref heading, aim x, aim y, v_r, w_r, ended) at this sample."""
+        """(ref x, ref y, ref heading, aim x, aim y, feed-forward v, feed-forward w, ended)."""
         trajectory = self.trajectory
         settings = self.settings
         if trajectory.timed:
             tau = time - self._time_origin
-            xr, yr, thr, vr, wr = trajectory.sample(tau)
+            xr, yr, thr, _, _ = trajectory.sample(tau)
             if settings.error_frame == 'bearing':
                 aim = trajectory.sample(tau + settings.aim_samples * self.sample_time)
             else:
                 aim = (xr, yr)          # the aim point of eq. (55) is only used by 'bearing'
-            if settings.feedforward_preview > 0.0:
-                _, _, _, vr, wr = trajectory.sample(tau + settings.feedforward_preview)
-            if settings.turn_window > 0.0 and vr != 0.0 and (
-                    settings.corner_scope != 'corners' or self._near_corner(tau)):
-                # the reference's mean turn rate over a window: a corner's turn spread over the
-                # window instead of the two 0.05 s segments next to it
+            # the feed-forward one lag time constant ahead: through 1/(tau s + 1) it arrives on
+            # time (to first order in tau)
+            ahead = tau + self._lag
+            _, _, _, vr, wr = trajectory.sample(ahead)
+            if settings.turn_window > 0.0 and vr != 0.0 and self._near_corner(ahead):
+                # a turn faster than the base can: its mean rate over the window, so the base
+                # starts turning before the corner and cuts it by little, slowing into it
                 half = 0.5 * settings.turn_window
-                centre = tau + settings.feedforward_preview
-                before = trajectory.sample(max(centre - half, float(trajectory.t[0])))[2]
-                after = trajectory.sample(centre + half)[2]
+                before = trajectory.sample(max(ahead - half, float(trajectory.t[0])))[2]
+                after = trajectory.sample(ahead + half)[2]
                 turn = wrap_angle(after - before)
                 wr = turn / settings.turn_window
-                if settings.corner_slowdown > 0.0:
-                    # slow down through a sharp turn so the base can turn it near the path
-                    vr *= max(0.0, math.cos(settings.corner_slowdown * turn))
+                vr *= max(0.0, math.cos(settings.corner_slowdown * turn))
             return xr, yr, thr, aim[0], aim[1], vr, wr, tau >= self._times[-1]
         # virtual time: advance along the path only as fast as the robot keeps up
         xr, yr, _ = trajectory.sample_arc(self._arc)
@@ -227,14 +251,13 @@ class HinfTracker(TrackingController):
                         1.0)
         speed = settings.path_speed * max(0.0, keep_up)
         if settings.turn_window > 0.0:
-            # corner handling by arc length: the path's turn over the stretch the reference
-            # covers in turn_window at path_speed, centred feedforward_preview ahead; the
-            # reference itself slows into a sharp turn (virtual time slows at corners)
+            # every vertex of a polyline turns faster than any base can: the path's turn over
+            # the stretch the reference covers in turn_window at path_speed, centred one lag
+            # ahead; the reference itself slows into a sharp turn (virtual time slows at corners)
             half = 0.5 * settings.path_speed * settings.turn_window
-            centre = self._arc + settings.path_speed * settings.feedforward_preview
+            centre = self._arc + settings.path_speed * self._lag
             turn = self._path_heading(centre + half) - self._path_heading(centre - half)
-            if settings.corner_slowdown > 0.0:
-                speed *= max(0.0, math.cos(settings.corner_slowdown * turn))
+            speed *= max(0.0, math.cos(settings.corner_slowdown * turn))
             self._arc = min(trajectory.length, self._arc + speed * self.sample_time)
             xr, yr, _ = trajectory.sample_arc(self._arc)
             thr = wrap_angle(self._path_heading(self._arc))
@@ -272,10 +295,9 @@ class HinfTracker(TrackingController):
         corners = np.flatnonzero(np.abs(rates) > self.limits.max_angular_velocity)
         return (0.5 * (t[corners] + t[corners + 1])).tolist()
 
-    def _near_corner(self, tau):
-        """True if a corner lies within the turn window centred feedforward_preview ahead."""
+    def _near_corner(self, centre):
+        """True if a corner lies within the turn window centred at trajectory time ``centre``."""
         corners = self._corner_times
-        centre = tau + self.settings.feedforward_preview
         half = 0.5 * self.settings.turn_window
         i = bisect_right(corners, centre - half)
         return i < len(corners) and corners[i] <= centre + half
@@ -287,11 +309,13 @@ class HinfTracker(TrackingController):
             raise TrackingInputError('step() before reset(): no trajectory to track')
         if not math.isfinite(time):
             raise TrackingInputError('time must be finite, got %r' % (time,))
-        if self.goal_reached or self.mode == 'stopped':
-            self.last_command = (0.0, 0.0)
-            return 0.0, 0.0
-        settings, limits = self.settings, self.limits
-        xr, yr, thr, xa, ya, vr, wr, ended = self._reference(time, x, y)
+        if self.goal_reached or self.mode in ('stopped', 'fault'):
+            return self._stop()
+        settings = self.settings
+        reference = self._reference(time, x, y)
+        if not all(map(math.isfinite, reference[:7])):
+            return self._fail('the reference is not finite at t = %.3f s' % time)
+        xr, yr, thr, xa, ya, vr, wr, ended = reference
         xf, yf, _ = self._final
         to_goal = math.hypot(xf - x, yf - y)
         if ended and self._end_time is None:
@@ -300,74 +324,64 @@ class HinfTracker(TrackingController):
             self.mode = 'arriving'
             self._frozen_heading = None
 
+        c0, s0 = self._cos0, self._sin0
         if self.mode == 'arriving':
             # §1: change the desired orientation instead of the controller. Outside freeze_radius
             # the robot faces the goal (or faces away from it and backs up, whichever is the
             # smaller turn); inside, the orientation is frozen so the bearing cannot flip.
+            desired = math.atan2(yf - y, xf - x)
+            if abs(wrap_angle(desired - theta)) > 0.5 * math.pi:
+                desired = wrap_angle(desired + math.pi)
             if to_goal > settings.freeze_radius:
-                desired = math.atan2(yf - y, xf - x)
-                if abs(wrap_angle(desired - theta)) > 0.5 * math.pi:
-                    desired = wrap_angle(desired + math.pi)
                 self._frozen_heading = None
             else:
+                # the orientation on entering freeze_radius: no turn on the spot near the goal,
+                # where the V-coupling of K_rd would move the robot while it turns
                 if self._frozen_heading is None:
                     self._frozen_heading = theta
                 desired = self._frozen_heading
             along = (xf - x) * math.cos(theta) + (yf - y) * math.sin(theta)
-            distance = clamp(along, settings.max_along_error or settings.max_position_error)
+            distance = clamp(along, settings.max_along_error)
             # turning on the spot, the loop lacks the V-coupling it was designed with
             arrival_turn = wrap_angle(desired - theta)
             heading_error = clamp(arrival_turn, settings.max_arrival_heading_error)
             feedforward = (0.0, 0.0)
+            # turn towards the goal, then drive: the distance counts as the robot faces the goal
+            # (facing across it, the V-coupling of K_rd would hold the turn in a balance)
+            gate = max(0.0, math.cos(arrival_turn)) ** 2
+            distance *= gate
+            error = (distance * c0, distance * s0, heading_error)
         else:
-            feedforward = ((vr * math.cos(wrap_angle(thr - theta)), wr)
-                           if settings.feedforward else (0.0, 0.0))
-        if self.mode == 'arriving':
-            error = (distance * self._cos0, distance * self._sin0, heading_error)
-        elif settings.error_frame == 'reference':
-            # the world error rotated so that the reference heading lies at theta0 = 45 deg
-            dx, dy = xr - x, yr - y
-            norm = math.hypot(dx, dy)
-            if settings.max_along_error > 0.0 or settings.max_cross_error > 0.0:
-                # separate limits along and across the reference heading: catch up along the
-                # path quickly without a large W from a clamped lateral error
-                ct, st = math.cos(thr), math.sin(thr)
-                along = clamp(ct * dx + st * dy,
-                              settings.max_along_error or settings.max_position_error)
-                cross = clamp(-st * dx + ct * dy,
-                              settings.max_cross_error or settings.max_position_error)
-                c0, s0 = self._cos0, self._sin0
-                heading_error = wrap_angle(thr - theta)
+            heading_error = wrap_angle(thr - theta)
+            feedforward = ((vr * math.cos(heading_error), wr) if settings.feedforward
+                           else (0.0, 0.0))
+            if settings.error_frame == 'bearing':
+                # eq. (54): distance to the reference at n; eq. (55): orientation towards n+1
+                distance = min(math.hypot(xr - x, yr - y), settings.max_position_error)
+                bearing = (math.atan2(ya - y, xa - x) if math.hypot(xa - x, ya - y) > 1e-9
+                           else thr)
+                heading_error = wrap_angle(bearing - theta)
+                error = (distance * c0, distance * s0, heading_error)
+            else:
+                # the world error in the frame of the robot's heading (or the reference's),
+                # limited separately along it (V may catch up quickly) and across it (W stays in
+                # the linear region), then rotated so that frame's x axis lies at theta0
+                frame = theta if settings.error_frame == 'robot' else thr
+                cf, sf = math.cos(frame), math.sin(frame)
+                dx, dy = xr - x, yr - y
+                along = clamp(cf * dx + sf * dy, settings.max_along_error)
+                cross = clamp(-sf * dx + cf * dy, settings.max_cross_error)
                 error = (c0 * along - s0 * cross, s0 * along + c0 * cross, heading_error)
-            else:
-                if norm > settings.max_position_error:
-                    dx = dx * settings.max_position_error / norm
-                    dy = dy * settings.max_position_error / norm
-                rot = self.controller.operating_heading - thr
-                c, s = math.cos(rot), math.sin(rot)
-                heading_error = wrap_angle(thr - theta)
-                error = (c * dx - s * dy, s * dx + c * dy, heading_error)
-        else:
-            # eq. (54): distance to the reference at n; eq. (55): orientation towards n+1
-            distance = min(math.hypot(xr - x, yr - y), settings.max_position_error)
-            if math.hypot(xa - x, ya - y) > 1e-9:
-                bearing = math.atan2(ya - y, xa - x)
-            else:
-                bearing = thr
-            heading_error = wrap_angle(bearing - theta)
-            error = (distance * self._cos0, distance * self._sin0, heading_error)
+            gate = max(0.0, math.cos(heading_error)) if settings.heading_gate else 1.0
         wanted = self._runner.output(error)
-        v = wanted[0] + feedforward[0]
+        # the heading gate holds back the feedback's forward speed while the robot faces away
+        v = wanted[0] * gate + feedforward[0]
         w = wanted[1] + feedforward[1]
-        if settings.heading_gate and self.mode == 'tracking':
-            gate = max(0.0, math.cos(heading_error))
-            v = v * gate if settings.gate_feedforward else wanted[0] * gate + feedforward[0]
-        elif settings.arrival_gate and self.mode == 'arriving':
-            # turn towards the goal before driving to it: the along-heading error alone lets a
-            # soft W loop circle the goal
-            v *= max(0.0, math.cos(arrival_turn)) ** 2
         if v > 0.0:
             v = min(v, self._stopping_speed(time, x, y, xr, yr, to_goal))
+        if not (math.isfinite(v) and math.isfinite(w)):
+            return self._fail('the controller output is not finite (state %s)' % (
+                ', '.join('%.3g' % value for value in self._runner.x)))
         v, w = self._limit(v, w)
         self._runner.advance(error, wanted, (v - feedforward[0], w - feedforward[1]))
 
@@ -375,8 +389,9 @@ class HinfTracker(TrackingController):
         moving = (previous is None or
                   math.hypot(x - previous[0], y - previous[1]) > settings.goal_speed * self.sample_time
                   or abs(wrap_angle(theta - previous[2])) > settings.goal_speed * self.sample_time)
-        if self.mode == 'arriving' and to_goal < settings.goal_tolerance and not moving \
-                and abs(v) < settings.goal_speed and abs(w) < settings.goal_speed:
+        self._at_rest = (not moving and abs(v) < settings.goal_speed
+                         and abs(w) < settings.goal_speed)
+        if self.mode == 'arriving' and to_goal < settings.goal_tolerance and self._at_rest:
             self.goal_reached = True
             v = w = 0.0
         elif self._end_time is not None and time - self._end_time > settings.goal_timeout:
@@ -385,6 +400,19 @@ class HinfTracker(TrackingController):
         self.last_command = (v, w)
         self.last_error = error
         return v, w
+
+    def _stop(self):
+        """Zero command; the base's predicted velocity decays towards it."""
+        self._limit(0.0, 0.0, rate_limited=False)
+        self.last_command = (0.0, 0.0)
+        return 0.0, 0.0
+
+    def _fail(self, reason):
+        """A non-finite value on the way to the command: stop, reset K_rd, report ``fault``."""
+        self.fault = reason
+        self.mode = 'fault'
+        self._runner.reset()
+        return self._stop()
 
     def _stopping_speed(self, time, x, y, xr, yr, to_goal):
         """Largest forward speed from which the base still stops at the final point.
@@ -403,7 +431,7 @@ class HinfTracker(TrackingController):
                 arc = self._arc
             remaining = trajectory.length - arc + math.hypot(xr - x, yr - y)
         limits = self.limits
-        margin = max(0.0, remaining - abs(self.last_command[0]) * limits.velocity_time_constant)
+        margin = max(0.0, remaining - abs(self._base_velocity[0]) * self._lag)
         return math.sqrt(2.0 * limits.max_linear_acceleration * margin)
 
     def _arc_at(self, tau):
@@ -416,14 +444,28 @@ class HinfTracker(TrackingController):
         i = bisect_right(times, tau) - 1
         return arcs[i] + (tau - times[i]) * (arcs[i + 1] - arcs[i]) / (times[i + 1] - times[i])
 
-    def _limit(self, v, w):
-        """Speed limits, then acceleration limits relative to the previous command."""
+    def _limit(self, v, w, rate_limited=True):
+        """The command the base can follow, and the base's predicted velocity after this sample.
+
+        Speed limits first. Then the base's velocity loop: a first-order lag of time constant tau
+        whose acceleration the base itself limits to a_max. A command further than a_max tau from
+        the base's current velocity changes nothing in how the base moves (its acceleration is
+        already at the limit), so the command is held there; with tau = 0 this is the plain
+        per-sample rate limit a_max T0. The predicted base velocity advances by the same model.
+        """
         limits, dt = self.limits, self.sample_time
         v = clamp(v, limits.max_linear_velocity)
         w = clamp(w, limits.max_angular_velocity)
-        v_prev, w_prev = self.last_command
-        v = v_prev + clamp(v - v_prev, limits.max_linear_acceleration * dt)
-        w = w_prev + clamp(w - w_prev, limits.max_angular_acceleration * dt)
+        base_v, base_w = self._base_velocity
+        horizon = max(self._lag, dt)
+        if rate_limited:
+            v = base_v + clamp(v - base_v, limits.max_linear_acceleration * horizon)
+            w = base_w + clamp(w - base_w, limits.max_angular_acceleration * horizon)
+        decay = self._lag_decay
+        next_v = v + (base_v - v) * decay
+        next_w = w + (base_w - w) * decay
+        self._base_velocity = (base_v + clamp(next_v - base_v, limits.max_linear_acceleration * dt),
+                               base_w + clamp(next_w - base_w, limits.max_angular_acceleration * dt))
         return v, w
 
 

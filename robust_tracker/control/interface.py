@@ -23,8 +23,13 @@ def check_pose(pose):
 
 
 def clamp(value, limit):
-    """``value`` limited to [-limit, limit]."""
-    return max(-limit, min(limit, value))
+    """``value`` limited to [-limit, limit]; NaN stays NaN (never becomes a limit), so a check
+    after the clamp still sees it."""
+    if value > limit:
+        return limit
+    if value < -limit:
+        return -limit
+    return value
 
 
 class TrackingController:
