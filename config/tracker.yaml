@@ -18,7 +18,7 @@ tracker:
   #   reference  the same in the frame of the reference heading.
   #   bearing    eqs. (54)-(55) literally: the distance to the reference at n along 45 deg, the
   #              orientation towards the reference at n + aim_samples.
-  error_frame: robot
+  error_frame: reference
   # Aim point of eq. (55) ('bearing' only): the reference this many samples ahead.
   aim_samples: 1                    # [-]
   # 'bearing' only: the distance handed to K_rd is limited to this, so the linear design stays
@@ -34,15 +34,15 @@ tracker:
   # feed-forward w is the mean turn rate over turn_window, and the feed-forward v (untimed: the
   # virtual-time reference) is scaled by cos(corner_slowdown * turn within the window), so the
   # base starts turning before the corner, slows into it and cuts it by little. 0 = off.
-  turn_window: 1.5                  # [s] (1.5 in the search)
-  corner_slowdown: 0.5              # [-] (0.5 in the search)
+  turn_window: 1.0                  # [s] (1.0 in the search)
+  corner_slowdown: 0.8              # [-] (0.8 in the search)
   # The discrete controller make_hinf_tracker and tracker_node load (a name in config/ or a
   # path). Default: the lag-aware design (config/design_lagaware.yaml: the paper's weights with
   # the base's 0.46 s velocity lag in G11, reduced to 5 states) with the settings of the
   # 24-configuration search in docs/hinf_tuning.md. controller.yaml is the paper's own K_rd
   # (3 states); with it the tracker is far more sensitive to delay (10-20 ms of command delay
   # raise the abrupt path's RMS error by 12 %, 50 ms by 33 %) and misses the paper's 100 mm there.
-  controller_file: controller_lagaware.yaml
+  controller_file: controller_robust.yaml
   # The feedback's forward speed is scaled by max(0, cos(e_theta)): the robot turns towards the
   # reference before the feedback drives it on when the heading error is large.
   heading_gate: true
@@ -51,7 +51,7 @@ tracker:
   # the error along the robot's heading is regulated, counted as the robot faces the goal
   # (cos^2 of the turn: turn first, then drive); within freeze_radius the desired orientation is
   # frozen at the line to the goal, so the bearing cannot flip (no dither at the goal).
-  freeze_radius: 0.015              # [m]
+  freeze_radius: 0.010              # [m]
   # While arriving the robot turns almost on the spot, where the design's V-theta coupling is
   # gone; the heading error handed to K_rd is limited so the turn stays slow enough for the
   # base's velocity lag and angular acceleration limit (no spinning past the goal).
@@ -76,8 +76,8 @@ tuning:
   axes:
     error_frame: [robot, reference]
     corners:                        # [s], [-]
+      - {turn_window: 1.0, corner_slowdown: 0.5}
+      - {turn_window: 1.0, corner_slowdown: 0.8}
       - {turn_window: 1.5, corner_slowdown: 0.5}
-      - {turn_window: 1.5, corner_slowdown: 0.7}
-      - {turn_window: 2.0, corner_slowdown: 0.5}
-      - {turn_window: 2.0, corner_slowdown: 0.7}
+      - {turn_window: 1.5, corner_slowdown: 0.8}
     max_cross_error: [0.15, 0.2, 0.3]   # [m] (max_along_error 2.0)

@@ -109,8 +109,6 @@ def load_tracker_settings(path=None, **overrides):
             path, ', '.join(ERROR_FRAMES), settings.error_frame))
     if settings.wait_stop <= settings.wait_start:
         raise ConfigError('%s: wait_stop must exceed wait_start' % path)
-    if not settings.goal_tolerance < settings.freeze_radius:
-        raise ConfigError('%s: goal_tolerance must be smaller than freeze_radius' % path)
     return settings
 
 
@@ -212,6 +210,7 @@ class HinfTracker(TrackingController):
         self._frozen_heading = None
         self._previous_pose = None
         self._at_rest = False
+        self._along_goal = math.inf
         self.goal_reached = False
         self.mode = 'tracking'
         self.fault = None
@@ -323,6 +322,9 @@ class HinfTracker(TrackingController):
         if ended and self.mode == 'tracking':
             self.mode = 'arriving'
             self._frozen_heading = None
+            # the state carries what tracking the moving reference needed (the integral action
+            # against a gain error, the feed-forward's lag); at rest none of it is needed
+            self._runner.reset()
 
         c0, s0 = self._cos0, self._sin0
         if self.mode == 'arriving':
@@ -341,6 +343,7 @@ class HinfTracker(TrackingController):
                     self._frozen_heading = theta
                 desired = self._frozen_heading
             along = (xf - x) * math.cos(theta) + (yf - y) * math.sin(theta)
+            self._along_goal = along
             distance = clamp(along, settings.max_along_error)
             # turning on the spot, the loop lacks the V-coupling it was designed with
             arrival_turn = wrap_angle(desired - theta)
@@ -391,7 +394,13 @@ class HinfTracker(TrackingController):
                   or abs(wrap_angle(theta - previous[2])) > settings.goal_speed * self.sample_time)
         self._at_rest = (not moving and abs(v) < settings.goal_speed
                          and abs(w) < settings.goal_speed)
-        if self.mode == 'arriving' and to_goal < settings.goal_tolerance and self._at_rest:
+        # inside freeze_radius only the error along the frozen line can be regulated (a
+        # sideways residual needs a manoeuvre): arrived when that error is within tolerance;
+        # the distance is then below freeze_radius, the accuracy the arrival guarantees
+        arrived = to_goal < settings.goal_tolerance or (
+            self._frozen_heading is not None and to_goal < settings.freeze_radius
+            and abs(self._along_goal) < settings.goal_tolerance)
+        if self.mode == 'arriving' and arrived and self._at_rest:
             self.goal_reached = True
             v = w = 0.0
         elif self._end_time is not None and time - self._end_time > settings.goal_timeout:

@@ -4,6 +4,8 @@ All functions are plain numpy: the kinematic model of eq. (1), its Jacobians at 
 point (eq. 3), the controllability matrix (eqs. 4-6), the one-parameter family of eqs. (10), (22)
 and (23), and the multiplicative-uncertainty bound of eq. (32).
 """
+import math
+
 import numpy as np
 
 
@@ -46,7 +48,7 @@ class UncertaintyFamily:
     """
 
     def __init__(self, linear_velocity, heading, velocity_spread, b1, c1,
-                 actuator_time_constant=0.0):
+                 actuator_time_constant=0.0, command_delay=0.0, pade_order=1):
         self.linear_velocity = float(linear_velocity)
         self.heading = float(heading)
         self.velocity_spread = float(velocity_spread)
@@ -60,10 +62,12 @@ class UncertaintyFamily:
         if not self.actuator_time_constant >= 0.0:
             raise ValueError('actuator_time_constant must be >= 0 s, got %r'
                              % (actuator_time_constant,))
-        if self.actuator_time_constant > 0.0:
-            self.kinematics = (self.a, self.b, self.c, self.d)
-            self.a, self.b, self.c, self.d = with_actuator_lag(
-                (self.a, self.b, self.c, self.d), self.actuator_time_constant)
+        self.command_delay = float(command_delay)
+        self.pade_order = int(pade_order)
+        if not self.command_delay >= 0.0:
+            raise ValueError('command_delay must be >= 0 s, got %r' % (command_delay,))
+        self.kinematics = (self.a, self.b, self.c, self.d)
+        self.a, self.b, self.c, self.d = self.member(0.0)
 
     @property
     def kinematic_states(self):
@@ -76,12 +80,21 @@ class UncertaintyFamily:
         With an actuator time constant the member is the kinematic member of eq. (22) behind the
         first-order velocity lag 1/(tau s + 1) on V and W (:func:`with_actuator_lag`).
         """
-        if self.actuator_time_constant > 0.0:
-            a, b, c, d = self.kinematics
-            return with_actuator_lag((a + lam * self.a1, b + lam * self.b1, c + lam * self.c1,
-                                      d.copy()), self.actuator_time_constant)
-        return (self.a + lam * self.a1, self.b + lam * self.b1,
-                self.c + lam * self.c1, self.d.copy())
+        return self.varied_member(lam, self.actuator_time_constant, self.command_delay)
+
+    def varied_member(self, lam, time_constant, delay, gains=(1.0, 1.0)):
+        """The member ``lam`` behind the velocity lag 1/(tau s + 1) (tau = ``time_constant``,
+        none for 0), the input gains diag(k_V, k_W) and a pure command delay (Pade of
+        ``pade_order``, none for 0) on V and W: the plant family of the design's own
+        robust-stability check."""
+        a, b, c, d = self.kinematics
+        system = (a + lam * self.a1, (b + lam * self.b1) @ np.diag(gains), c + lam * self.c1,
+                  d.copy())
+        if time_constant > 0.0:
+            system = with_actuator_lag(system, time_constant)
+        if delay > 0.0:
+            system = with_input_delay(system, delay, self.pade_order)
+        return system
 
     def velocity(self, lam):
         """The linear velocity [m/s] the member ``lam`` stands for: V0 + lam dV."""
@@ -105,6 +118,45 @@ def with_actuator_lag(system, time_constant):
     b_aug = np.vstack([np.zeros((n, m)), np.eye(m) / time_constant])
     c_aug = np.hstack([c, np.zeros((c.shape[0], m))])
     return a_aug, b_aug, c_aug, d.copy()
+
+
+def pade_delay(delay, order):
+    """(A, B, C, D) of the Pade approximant of order ``order`` of e^(-delay s) (one channel):
+    numerator and denominator sum_k (2n-k)! n! / ((2n)! k! (n-k)!) (-+ delay s)^k."""
+    n = int(order)
+    coefficients = [math.factorial(2 * n - k) * math.factorial(n) /
+                    (math.factorial(2 * n) * math.factorial(k) * math.factorial(n - k)) *
+                    delay ** k for k in range(n + 1)]
+    numerator = np.array([c * (-1) ** k for k, c in enumerate(coefficients)])   # ascending powers
+    denominator = np.array(coefficients)
+    numerator, denominator = numerator / denominator[-1], denominator / denominator[-1]
+    feedthrough = numerator[-1]
+    remainder = numerator[:-1] - feedthrough * denominator[:-1]
+    # controllable canonical form of remainder(s) / denominator(s)
+    a = np.zeros((n, n))
+    a[:-1, 1:] = np.eye(n - 1)
+    a[-1, :] = -denominator[:-1]
+    b = np.zeros((n, 1))
+    b[-1, 0] = 1.0
+    c = remainder.reshape(1, n)
+    return a, b, c, np.array([[feedthrough]])
+
+
+def with_input_delay(system, delay, order):
+    """(A, B, C, D) of ``system`` behind the same Pade delay (:func:`pade_delay`) on each input.
+    States [system states | delay states]. Only for D = 0."""
+    a, b, c, d = (np.asarray(m, dtype=float) for m in system)
+    if np.any(d != 0.0):
+        raise ValueError('with_input_delay needs D = 0')
+    da, db, dc, dd = pade_delay(delay, order)
+    m = b.shape[1]
+    a_d, b_d = np.kron(np.eye(m), da), np.kron(np.eye(m), db)
+    c_d, d_d = np.kron(np.eye(m), dc), np.kron(np.eye(m), dd)
+    n, k = a.shape[0], a_d.shape[0]
+    a_all = np.block([[a, b @ c_d], [np.zeros((k, n)), a_d]])
+    b_all = np.vstack([b @ d_d, b_d])
+    c_all = np.hstack([c, np.zeros((c.shape[0], k))])
+    return a_all, b_all, c_all, d.copy()
 
 
 def frequency_response(a_matrix, b_matrix, c_matrix, d_matrix, omega, discrete_dt=None):

@@ -27,7 +27,8 @@ import control
 import numpy as np
 
 from ..config import ConfigError, config_path, load_yaml, require, require_list, require_section
-from .model import UncertaintyFamily, controllability_matrix, frequency_response, multiplicative_bound
+from .model import (UncertaintyFamily, controllability_matrix, frequency_response,
+                    multiplicative_bound)
 
 PAPER_HANKEL_SINGULAR_VALUES = (4.7136, 3.0157, 0.4951, 0.1554, 0.0891, 0.0173, 0.0075, 0.0053,
                                 0.0011)
@@ -69,6 +70,23 @@ class DesignConfig:
     # First-order velocity lag 1/(tau s + 1) on V and W added to G11 [s]; 0 = the paper's
     # pure-kinematics design (optional key design.actuator_time_constant).
     actuator_time_constant: float = 0.0
+    # H(s) per error channel as (n1 s + n0) / (d1 s + d0): eq. (45)'s gain / (tau s + 1) is
+    # n = (0, gain), d = (tau, 1); the 'bandwidth' form (s / M + wb) / (s + wb A) of
+    # weights.performance gives the weight a near-integral low-frequency gain 1 / A.
+    # Pure command delay on V and W added to G11 (Pade of pade_order) [s]; 0 = none
+    # (optional keys design.command_delay, design.pade_order).
+    command_delay: float = 0.0
+    pade_order: int = 1
+    h_numerators: list = None
+    h_denominators: list = None
+    # The plant family the sampled loop must be stable over before a controller is written
+    # (optional section plant_family): lag, delay, gain ranges and grid points.
+    plant_family: dict = None
+
+    def __post_init__(self):
+        if self.h_numerators is None:
+            self.h_numerators = [[0.0, g] for g in self.h_gains]
+            self.h_denominators = [[t, 1.0] for t in self.h_time_constants]
 
     @property
     def omegas(self):
@@ -100,6 +118,7 @@ def load_design_config(path=None):
         c1_diagonal=require(d, 'uncertainty.c1_diagonal', path),
         h_gains=require_list(d, 'weights.performance.gains', path, length=3),
         h_time_constants=require_list(d, 'weights.performance.time_constants', path, length=3),
+        h_numerators=None, h_denominators=None,
         lm_numerator=require_list(d, 'weights.robustness.numerator', path, length=2),
         lm_denominator=require_list(d, 'weights.robustness.denominator', path, length=2),
         control_weight=require(d, 'weights.control_weight', path, minimum=0.0),
@@ -116,6 +135,27 @@ def load_design_config(path=None):
         source=path)
     if 'actuator_time_constant' in d:
         config.actuator_time_constant = require(d, 'actuator_time_constant', path, minimum=0.0)
+    if 'command_delay' in d:
+        config.command_delay = require(d, 'command_delay', path, minimum=0.0, maximum=1.0)
+        config.pade_order = require(d, 'pade_order', path, kind=int, minimum=1, maximum=10)
+    form = d['weights']['performance'].get('form', 'first_order')
+    if form == 'bandwidth':
+        # (s / M + wb) / (s + wb A) on the channels listed; the others keep gain / (tau s + 1)
+        bandwidth = require_list(d, 'weights.performance.bandwidth', path, length=3)
+        peak = require_list(d, 'weights.performance.peak', path, length=3)
+        low = require_list(d, 'weights.performance.low_frequency', path, length=3)
+        for i in range(3):
+            if bandwidth[i] > 0.0:
+                if not (peak[i] > 0.0 and low[i] > 0.0):
+                    raise ConfigError('%s: weights.performance peak and low_frequency must be > 0 '
+                                      'where bandwidth > 0' % path)
+                config.h_numerators[i] = [1.0 / peak[i], bandwidth[i]]
+                config.h_denominators[i] = [1.0, bandwidth[i] * low[i]]
+    elif form != 'first_order':
+        raise ConfigError("%s: weights.performance.form must be 'first_order' or 'bandwidth', "
+                          "got %r" % (path, form))
+    if 'plant_family' in d:
+        config.plant_family = _load_plant_family(d, path)
     if config.velocity_spread >= config.linear_velocity:
         raise ConfigError('%s: uncertainty.velocity_spread (%g m/s) must be smaller than the '
                           'operating linear_velocity (%g m/s): the family must not reach V = 0, '
@@ -129,6 +169,22 @@ def load_design_config(path=None):
     if config.omega_max <= config.omega_min:
         raise ConfigError('%s: frequency_grid.max must exceed frequency_grid.min' % path)
     return config
+
+
+def _load_plant_family(d, path):
+    """``design.plant_family``: the ranges [low, high] the sampled loop must be stable over."""
+    family = {}
+    for key, minimum in (('velocity', 1e-6), ('velocity_time_constant', 0.0), ('command_delay', 0.0),
+                         ('linear_gain', 1e-6), ('angular_gain', 1e-6)):
+        values = require_list(d, 'plant_family.' + key, path, length=2)
+        if not (minimum <= values[0] <= values[1]):
+            raise ConfigError('%s: plant_family.%s must be [low, high] with %g <= low <= high, '
+                              'got %r' % (path, key, minimum, values))
+        family[key] = values
+    family['points'] = require(d, 'plant_family.points', path, kind=int, minimum=2, maximum=21)
+    family['pade_order'] = require(d, 'plant_family.pade_order', path, kind=int, minimum=1,
+                                   maximum=10)
+    return family
 
 
 # ---------------------------------------------------------------------------------------------
@@ -199,8 +255,12 @@ def build_generalized_plant(config, family):
     n_g = a_g.shape[0]
     eye3, zero3 = np.eye(3), np.zeros((3, 3))
     zg3, z3g = np.zeros((n_g, 3)), np.zeros((3, n_g))
-    h_pole = np.array([1.0 / t for t in config.h_time_constants])
-    h_out = np.array([g / t for g, t in zip(config.h_gains, config.h_time_constants)])
+    # H_i(s) = (n1 s + n0) / (d1 s + d0) = n1/d1 + (n0 - n1 d0 / d1) / (d1 s + d0)
+    h_pole = np.array([den[1] / den[0] for den in config.h_denominators])
+    h_feedthrough = np.array([num[0] / den[0] for num, den in
+                              zip(config.h_numerators, config.h_denominators)])
+    h_out = np.array([(num[1] - num[0] * den[1] / den[0]) / den[0] for num, den in
+                      zip(config.h_numerators, config.h_denominators)])
     n1, n0 = config.lm_numerator
     d1, d0 = config.lm_denominator
     lm_pole = d0 / d1
@@ -218,14 +278,16 @@ def build_generalized_plant(config, family):
     rho = config.control_weight
     input_scale = 1.0 / rho if rho > 0 else 1.0
     b2 = np.vstack([b_g * input_scale, np.zeros((6, 2))])
-    c1 = np.block([[z3g, np.diag(h_out), zero3],
+    c1 = np.block([[np.diag(h_feedthrough) @ c_g, np.diag(h_out), zero3],
                    [lm_feedthrough * c_g, zero3, lm_out * eye3],
                    [np.zeros((2, n_g + 6))]])
     d12 = np.vstack([np.zeros((6, 2)), np.eye(2) if rho > 0 else np.zeros((2, 2))])
     c2 = np.hstack([c_g, zero3, zero3])
     d21 = np.hstack([eye3, np.zeros((3, n_extra))])
+    d11 = np.zeros((8, 3 + n_extra))
+    d11[:3, :3] = np.diag(h_feedthrough)
     return GeneralizedPlant(a=a, b1=b1, b2=b2, c1=c1, c2=c2,
-                            d11=np.zeros((8, 3 + n_extra)), d12=d12, d21=d21,
+                            d11=d11, d12=d12, d21=d21,
                             d22=np.zeros((3, 2)), control_weight=rho)
 
 
@@ -434,8 +496,8 @@ def closed_loop_mixed_sensitivity(config, family, controller):
     stable = bool(np.all(np.linalg.eigvals(a).real < 0))
     loop = control.ss(a, b, c[:6], d[:6])
     weights = []
-    for gain, tau in zip(config.h_gains, config.h_time_constants):
-        weights.append(control.tf([gain], [tau, 1.0]))
+    for numerator, denominator in zip(config.h_numerators, config.h_denominators):
+        weights.append(control.tf(numerator, denominator))
     lm = control.tf(config.lm_numerator, config.lm_denominator)
     weights += [lm, lm, lm]
     weight = control.ss(control.append(*[control.ss(w) for w in weights]))
@@ -505,6 +567,40 @@ def robust_stability(config, family, controller_d):
     return lambdas, radii
 
 
+def plant_family_stability(config, family, controller_d):
+    """Spectral radius of the sampled loop over the whole plant family of ``plant_family``.
+
+    A grid of ``points`` values over each range (the velocity V of eq. (22), the velocity-lag
+    time constant, the command delay, the linear and angular input gains): each member is
+    discretised with a zero-order hold at T0 (the delay by its Pade approximation) and closed
+    with K_rd. Returns (members, radii): members as dicts of the varied values.
+    """
+    spec = config.plant_family
+    grid = [np.linspace(low, high, spec['points']) for low, high in
+            (spec['velocity_time_constant'], spec['command_delay'], spec['linear_gain'],
+             spec['angular_gain'])]
+    velocities = np.linspace(spec['velocity'][0], spec['velocity'][1], spec['points'])
+    members, radii = [], []
+    checked = UncertaintyFamily(family.linear_velocity, family.heading, family.velocity_spread,
+                                family.b1, family.c1, pade_order=spec['pade_order'])
+    for velocity in velocities:
+        lam = (velocity - family.linear_velocity) / family.velocity_spread \
+            if family.velocity_spread > 0 else 0.0
+        for tau in grid[0]:
+            for delay in grid[1]:
+                for k_v in grid[2]:
+                    for k_w in grid[3]:
+                        plant = checked.varied_member(lam, float(tau), float(delay),
+                                                      (float(k_v), float(k_w)))
+                        loop = discrete_loop_matrix(zoh_discretize(plant, config.sample_time),
+                                                    controller_d)
+                        radii.append(float(np.max(np.abs(np.linalg.eigvals(loop)))))
+                        members.append({'velocity': float(velocity), 'lag': float(tau),
+                                        'delay': float(delay), 'linear_gain': float(k_v),
+                                        'angular_gain': float(k_w)})
+    return members, np.array(radii)
+
+
 def return_difference_margins(family, controller_d, sample_time, omegas):
     """Guaranteed simultaneous gain and phase margins of the nominal sampled loop.
 
@@ -554,6 +650,8 @@ class DesignResult:
     spectral_radii: np.ndarray
     margins: dict
     timings: dict
+    family_members: list = field(default_factory=list)
+    family_radii: np.ndarray = None
 
     @property
     def lm_bounds_family(self):
@@ -568,15 +666,10 @@ def run_design(config, log=print):
     def lap(name):
         timings[name] = time.perf_counter() - started
 
-    if config.actuator_time_constant > 0.0:
-        family = UncertaintyFamily(config.linear_velocity, config.heading,
-                                   config.velocity_spread, config.b1,
-                                   config.c1_diagonal * np.eye(3),
-                                   actuator_time_constant=config.actuator_time_constant)
-    else:
-        family = UncertaintyFamily(config.linear_velocity, config.heading,
-                                   config.velocity_spread, config.b1,
-                                   config.c1_diagonal * np.eye(3))
+    family = UncertaintyFamily(config.linear_velocity, config.heading, config.velocity_spread,
+                               config.b1, config.c1_diagonal * np.eye(3),
+                               actuator_time_constant=config.actuator_time_constant,
+                               command_delay=config.command_delay, pade_order=config.pade_order)
     rank = np.linalg.matrix_rank(controllability_matrix(family.a, family.b))
     log('[1/7] linearised eq. (1) at V0 = %.3g m/s, theta0 = %.4g deg (eq. 3); controllability '
         'rank %d (eq. 6); family V in [%.3g, %.3g] m/s (eqs. 22-23)' % (
@@ -643,6 +736,24 @@ def run_design(config, log=print):
         raise DesignError('the discrete controller is not robustly stable: spectral radius %.4f '
                           '>= 1 at V = %.3g m/s (lambda = %.3g); no controller written' % (
                               radii[worst], family.velocity(lambdas[worst]), lambdas[worst]))
+    family_members, family_radii = [], np.zeros(0)
+    if config.plant_family is not None:
+        family_members, family_radii = plant_family_stability(config, family, controller_d)
+        worst_member = int(np.argmax(family_radii))
+        member = family_members[worst_member]
+        log('[6/7] sampled loop over the plant family (lag %s s, delay %s s (Pade %d), V gain %s, '
+            'W gain %s, V %.2g..%.2g m/s; %d members): worst spectral radius %.4f at %s' % (
+                config.plant_family['velocity_time_constant'],
+                config.plant_family['command_delay'], config.plant_family['pade_order'],
+                config.plant_family['linear_gain'], config.plant_family['angular_gain'],
+                config.plant_family['velocity'][0], config.plant_family['velocity'][1],
+                len(family_members),
+                family_radii[worst_member], ', '.join('%s %.3g' % kv for kv in member.items())))
+        if not np.all(family_radii < 1.0):
+            raise DesignError('the discrete controller is not stable over the plant family: '
+                              'spectral radius %.4f >= 1 at %s; no controller written' % (
+                                  family_radii[worst_member],
+                                  ', '.join('%s %.3g' % kv for kv in member.items())))
     margins = return_difference_margins(family, controller_d, config.sample_time, omegas)
     lap('robust_stability')
     timings['total'] = time.perf_counter() - started
@@ -652,7 +763,8 @@ def run_design(config, log=print):
                         hankel_singular_values=hsv, controller_r=controller_r,
                         reduction_error=error, reduction_bound=error_bound,
                         controller_d=controller_d, lambdas=lambdas, spectral_radii=radii,
-                        margins=margins, timings=timings)
+                        margins=margins, timings=timings, family_members=family_members,
+                        family_radii=family_radii)
 
 
 def _difference(sys1, sys2):
