@@ -50,18 +50,21 @@ tracker:
   # once the reference has ended, the desired orientation points at the final point and only
   # the error along the robot's heading is regulated, counted as the robot faces the goal
   # (cos^2 of the turn: turn first, then drive); within freeze_radius the desired orientation is
-  # frozen at the line to the goal, so the bearing cannot flip (no dither at the goal).
-  freeze_radius: 0.010              # [m]
+  # frozen at the heading it has there, so the bearing cannot flip (no dither at the goal).
+  freeze_radius: 0.015              # [m]
   # While arriving the robot turns almost on the spot, where the design's V-theta coupling is
   # gone; the heading error handed to K_rd is limited so the turn stays slow enough for the
   # base's velocity lag and angular acceleration limit (no spinning past the goal).
   # 0.7 rad: with the lag-aware K_rd (W gain on e_theta about 0.75 1/s) 0.3 rad turned the robot
   # so slowly that it circled the goal until goal_timeout in the Monte Carlo test.
   max_arrival_heading_error: 0.7    # [rad] (0.7 with controller_lagaware.yaml)
-  # [m] goal reached: commands go to zero and stay there. 8 mm (the requirement is <= 10 mm at
-  # rest): at 5 mm the lag-aware tracker could come to rest 5.4 mm beside a goal it approached
-  # sideways (frozen orientation) and never declare it.
-  goal_tolerance: 0.008
+  # [m] goal reached: commands go to zero and stay there, once the robot, its command and the
+  # base's predicted velocity are still (goal_speed) and the robot is within goal_tolerance of
+  # the final point, or, inside freeze_radius, within goal_tolerance along the frozen line (a
+  # sideways residual would need a manoeuvre; the distance is then below freeze_radius).
+  # 5 mm: 1 of 155 noise-free runs of the robustness family left undeclared, p95 final error
+  # 9.2 mm (8 mm: 10.6 mm on the abrupt path; docs/hinf_tuning.md).
+  goal_tolerance: 0.005
   goal_speed: 0.01                  # [m/s] ... when the robot and its command are also slower than this (W likewise, rad/s)
   goal_timeout: 10.0                # [s] give up regulating and stop this long after the reference ends
   # Untimed geometric paths ("virtual time"): the reference advances along the path at

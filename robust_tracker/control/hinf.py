@@ -392,14 +392,15 @@ class HinfTracker(TrackingController):
         moving = (previous is None or
                   math.hypot(x - previous[0], y - previous[1]) > settings.goal_speed * self.sample_time
                   or abs(wrap_angle(theta - previous[2])) > settings.goal_speed * self.sample_time)
-        self._at_rest = (not moving and abs(v) < settings.goal_speed
-                         and abs(w) < settings.goal_speed)
-        # inside freeze_radius only the error along the frozen line can be regulated (a
-        # sideways residual needs a manoeuvre): arrived when that error is within tolerance;
-        # the distance is then below freeze_radius, the accuracy the arrival guarantees
+        # at rest: the pose, the command and the base's predicted velocity all still
+        self._at_rest = (not moving and max(abs(v), abs(w), abs(self._base_velocity[0]),
+                                            abs(self._base_velocity[1])) < settings.goal_speed)
+        # inside freeze_radius only the error along the frozen line is regulated (a sideways
+        # residual would need a manoeuvre): arrived when the robot rests with that error and
+        # the distance within goal_tolerance, or, on the frozen line, with the error along it
+        # within goal_tolerance (the distance is then below freeze_radius)
         arrived = to_goal < settings.goal_tolerance or (
-            self._frozen_heading is not None and to_goal < settings.freeze_radius
-            and abs(self._along_goal) < settings.goal_tolerance)
+            self._frozen_heading is not None and abs(self._along_goal) < settings.goal_tolerance)
         if self.mode == 'arriving' and arrived and self._at_rest:
             self.goal_reached = True
             v = w = 0.0
@@ -439,9 +440,8 @@ class HinfTracker(TrackingController):
             else:
                 arc = self._arc
             remaining = trajectory.length - arc + math.hypot(xr - x, yr - y)
-        limits = self.limits
         margin = max(0.0, remaining - abs(self._base_velocity[0]) * self._lag)
-        return math.sqrt(2.0 * limits.max_linear_acceleration * margin)
+        return math.sqrt(2.0 * self.limits.max_linear_acceleration * margin)
 
     def _arc_at(self, tau):
         """Reference arc length [m] at trajectory time ``tau``: np.interp(tau, t, arc_lengths)."""
