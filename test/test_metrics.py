@@ -135,3 +135,40 @@ def test_bad_input(args, kwargs, message):
 def test_bad_trajectory():
     with pytest.raises(MetricsError, match='Trajectory'):
         tracking_metrics([0.0], [0.0], [0.0], {'x': [0, 1]})
+
+
+# -- divergence -------------------------------------------------------------------------------
+def test_divergence_default_from_config():
+    data = load_yaml(config_path('robustness.yaml'))['divergence']
+    from robust_tracker.evaluate.metrics import default_divergence
+    assert default_divergence() == (data['cross_track_m'], data['after_s'])
+
+
+def _excursion(t, start, end, height):
+    """Along LINE on time, but ``height`` m to the left between ``start`` and ``end`` s."""
+    x, y, _, _, _ = LINE.sample(t)
+    return x, y + np.where((t >= start) & (t <= end), height, 0.0)
+
+
+@pytest.mark.parametrize('start, end, height, diverged', [
+    (3.0, 14.9, 1.2, False),    # far off, but only within the first 15 s
+    (15.2, 15.5, 1.2, True),    # briefly far off after 15 s
+    (16.0, 20.0, 1.0, False),   # exactly at the threshold is not above it
+    (16.0, 20.0, 1.001, True),
+    (0.0, 0.0, 0.0, False),     # on the path all along
+])
+def test_diverged_is_cross_track_above_the_limit_after_the_first_seconds(start, end, height, diverged):
+    t = run_times(end=25.0)
+    x, y = _excursion(t, start, end, height)
+    m = tracking_metrics(t + 100.0, x, y, Trajectory('line', [100.0, 110.0], [0.0, 5.0], [0.0, 0.0]),
+                         goal_tolerance=0.05, divergence=(1.0, 15.0))
+    assert m['diverged'] is diverged
+    assert 'diverged' not in tracking_metrics(t, x, y, LINE, goal_tolerance=0.05)
+
+
+@pytest.mark.parametrize('divergence', [(0.0, 15.0), (1.0, -1.0), (math.nan, 15.0), (1.0,), 'x'])
+def test_bad_divergence_rejected(divergence):
+    t = run_times()
+    x, y, _, _, _ = LINE.sample(t)
+    with pytest.raises(MetricsError, match='divergence'):
+        tracking_metrics(t, x, y, LINE, divergence=divergence)

@@ -394,3 +394,141 @@ def test_fit_on_real_neato_bag(neato_bag, limits):
     assert rms['lag'][0] < 0.7 * rms['none'][0]
     assert rms['lag'][1] < 0.8 * rms['none'][1]
     assert rms['lag'][0] == pytest.approx(lag.rms_error, rel=0.2)
+
+
+# -- plant variation: exact delay, gain errors, slip -------------------------------------------
+def test_delay_acts_exactly_inside_a_step(fast_limits):
+    """A 0.13 s delay with 0.02 s steps: the command acts at 0.13 s, not at 0.12 or 0.14."""
+    tau = fast_limits.velocity_time_constant
+    sim = PioneerSimulator(dataclasses.replace(fast_limits, command_delay=0.13))
+    for k in range(1, 101):
+        sim.command(0.4, 0.8, stamp=sim.time)    # refreshed, so it never times out
+        sim.step(0.02)
+        t = k * 0.02
+        active = max(0.0, t - 0.13)
+        assert sim.velocity[0] == pytest.approx(0.4 * -math.expm1(-active / tau), abs=1e-9)
+        assert sim.velocity[1] == pytest.approx(0.8 * -math.expm1(-active / tau), abs=1e-9)
+    # the distance too: x(t) = u (s - tau (1 - exp(-s / tau))) with s = t - 0.13
+    s = 2.0 - 0.13
+    assert sim.steps == 100 and sim.time == pytest.approx(2.0, abs=1e-12)
+    straight = PioneerSimulator(dataclasses.replace(fast_limits, command_delay=0.13))
+    for _ in range(100):
+        straight.command(0.4, 0.0)
+        straight.step(0.02)
+    assert straight.pose[0] == pytest.approx(0.4 * (s + tau * math.expm1(-s / tau)), abs=1e-9)
+
+
+def _drive_scripted(sim, seconds=6.0, period=0.1, substeps=5):
+    """Commands changing every period (stamped at issue), the plant stepped in substeps."""
+    trace = []
+    for k in range(int(round(seconds / period))):
+        sim.command(0.3 + 0.2 * math.sin(0.7 * k), 0.9 * math.cos(0.45 * k), sim.time)
+        for _ in range(substeps):
+            sim.step(period / substeps)
+            trace.append((sim.time, sim.velocity))
+    return trace
+
+
+def test_delayed_response_is_the_nominal_one_shifted_by_the_delay(limits):
+    """With commands every 0.1 s and 0.02 s steps, the 0.13 s delayed plant's velocity at t is
+    the undelayed plant's at t - 0.13 s (the undelayed one stepped to exactly those instants)."""
+    delay = 0.13
+    trace = _drive_scripted(PioneerSimulator(dataclasses.replace(limits, command_delay=delay)))
+    commands = [(k * 0.1, 0.3 + 0.2 * math.sin(0.7 * k), 0.9 * math.cos(0.45 * k)) for k in range(60)]
+
+    def undelayed_at(shift):
+        sim = PioneerSimulator(limits)
+        queries = [t - shift for t, _ in trace if t - shift > 0.0]
+        events = sorted([(t, 0, (v, w)) for t, v, w in commands] + [(q, 1, None) for q in queries])
+        result = []
+        for t, kind, value in events:
+            if t > sim.time:
+                sim.step(now=t)
+            if kind == 0:
+                sim.command(value[0], value[1], t)
+            else:
+                result.append(sim.velocity)
+        return [velocity for (t, velocity) in trace if t - shift <= 0.0], result
+
+    before, after = undelayed_at(delay)
+    assert all(v == (0.0, 0.0) for v in before)
+    delayed = [velocity for t, velocity in trace if t - delay > 0.0]
+    assert len(delayed) == len(after) > 250
+    assert np.max(np.abs(np.array(delayed) - np.array(after))) < 1e-9
+    for wrong in (0.12, 0.14, 0.1, 0.2):   # one sample off (or a 10 Hz rounding) is visibly wrong
+        _, shifted = undelayed_at(wrong)
+        n = min(len(shifted), len(delayed))
+        assert np.max(np.abs(np.array(delayed[-n:]) - np.array(shifted[-n:]))) > 1e-3
+
+
+def test_v_and_w_scale_the_applied_velocities_and_the_limits(limits):
+    def run(v_scale=1.0, w_scale=1.0, v=0.3, w=0.0, seconds=10.0):
+        sim = PioneerSimulator(limits, v_scale=v_scale, w_scale=w_scale)
+        for _ in range(int(seconds / 0.02)):
+            sim.command(v, w)
+            sim.step(0.02)
+        return sim
+    nominal, scaled = run(), run(v_scale=0.9, w_scale=1.15)
+    # the whole response scales: lag and acceleration limits are the wheels' own
+    assert scaled.pose[0] == pytest.approx(0.9 * nominal.pose[0], rel=1e-12)
+    assert scaled.pose[1] == 0.0 and scaled.velocity[0] == pytest.approx(0.27, rel=1e-9)
+    turning = run(v=0.0, w=0.3, seconds=5.0)          # heading stays below pi: no wrapping
+    turning_scaled = run(v_scale=0.9, w_scale=1.15, v=0.0, w=0.3, seconds=5.0)
+    assert turning_scaled.velocity[1] == pytest.approx(1.15 * turning.velocity[1], rel=1e-12)
+    assert turning_scaled.pose[:2] == (0.0, 0.0)
+    assert turning_scaled.pose[2] == pytest.approx(1.15 * turning.pose[2], rel=1e-12)
+    # a command beyond the limit: the scaled plant applies scale x the limit
+    fast = run(v_scale=0.9, w_scale=1.15, v=5.0, w=-20.0, seconds=20.0)
+    assert fast.target == pytest.approx((0.9 * limits.max_linear_velocity,
+                                         -1.15 * limits.max_angular_velocity), rel=1e-12)
+    # and the acceleration limit scales with it: a 1 s ramp from rest covers 0.9 x 0.3 m/s
+    ramp = PioneerSimulator(limits, v_scale=0.9)
+    ramp.command(1.0, 0.0)
+    ramp.step(1.0)
+    assert ramp.velocity[0] == pytest.approx(0.9 * limits.max_linear_acceleration, rel=1e-12)
+
+
+def test_slip_is_seeded_multiplicative_and_zero_slip_is_nominal(fast_limits):
+    instant = dataclasses.replace(fast_limits, velocity_time_constant=0.0)
+    sigma = 0.1
+
+    def factors(seed, slip=sigma, steps=2000):
+        sim = PioneerSimulator(instant, seed=seed, slip=slip)
+        out = []
+        for _ in range(steps):
+            sim.command(0.5, 0.5)
+            out.append((sim.target[0] / 0.5, sim.target[1] / 0.5))
+            sim.step(0.1)
+        return np.array(out), sim.pose
+
+    a, pose_a = factors(4)
+    b, pose_b = factors(4)
+    c, _ = factors(5)
+    assert np.array_equal(a, b) and pose_a == pose_b
+    assert not np.array_equal(a, c)
+    assert np.mean(a) == pytest.approx(1.0, abs=4 * sigma / math.sqrt(a.size))
+    assert np.std(a[:, 0]) == pytest.approx(sigma, rel=0.1)
+    assert np.std(a[:, 1]) == pytest.approx(sigma, rel=0.1)
+    assert abs(np.corrcoef(a[:, 0], a[:, 1])[0, 1]) < 0.1      # independent on V and W
+    zero, pose_zero = factors(4, slip=0.0)
+    assert np.all(zero == 1.0)
+    nominal = PioneerSimulator(instant, seed=4)
+    for _ in range(2000):
+        nominal.command(0.5, 0.5)
+        nominal.step(0.1)
+    assert pose_zero == nominal.pose
+    # the odometry noise's draws are the seed's own with or without slip
+    noise = OdometryNoise(distance_sigma=0.02)
+    plain = PioneerSimulator(instant, seed=9, odom_noise=noise)
+    slipping = PioneerSimulator(instant, seed=9, odom_noise=noise, slip=sigma)
+    for sim in (plain, slipping):
+        sim.command(0.0, 0.0)
+        sim.step(0.1)
+    assert plain._rng.standard_normal() == slipping._rng.standard_normal()
+
+
+@pytest.mark.parametrize('bad', [dict(v_scale=0.0), dict(w_scale=-1.0), dict(v_scale=math.nan),
+                                 dict(slip=-0.1), dict(slip=math.inf)])
+def test_bad_plant_variation_rejected(limits, bad):
+    with pytest.raises(SimulatorError, match='v_scale|w_scale|slip'):
+        PioneerSimulator(limits, **bad)

@@ -24,6 +24,15 @@ def default_goal_tolerance(config_file=None):
     return require(load_yaml(path), 'metrics.goal_tolerance', path, positive=True)
 
 
+def default_divergence(config_file=None):
+    """``(divergence.cross_track_m [m], divergence.after_s [s])`` of ``config/robustness.yaml``
+    (or ``config_file``): the thresholds of ``tracking_metrics(..., divergence=...)``."""
+    path = config_file or config_path('robustness.yaml')
+    data = load_yaml(path)
+    return (require(data, 'divergence.cross_track_m', path, positive=True),
+            require(data, 'divergence.after_s', path, minimum=0.0))
+
+
 def _vector(value, what):
     try:
         array = np.asarray(value, dtype=np.float64)
@@ -44,7 +53,7 @@ def _rms(values):
 
 
 def tracking_metrics(times, xs, ys, trajectory, v_cmd=None, w_cmd=None, goal_tolerance=None,
-                     config_file=None):
+                     config_file=None, divergence=None):
     """Figures of merit of the robot positions (xs, ys) [m] at ``times`` [s].
 
     ``times`` are on the trajectory's clock (the time-indexed reference is
@@ -62,7 +71,10 @@ def tracking_metrics(times, xs, ys, trajectory, v_cmd=None, w_cmd=None, goal_tol
       settles there (``goal_reached`` is then False);
     - ``goal_tolerance_m``, ``goal_reached``, ``duration_s``, ``samples``, ``timed``;
     - ``max_abs_v`` [m/s] / ``max_abs_w`` [rad/s] when the command arrays ``v_cmd`` / ``w_cmd``
-      are given (any length).
+      are given (any length);
+    - ``diverged`` when ``divergence = (cross_track_m, after_s)`` is given (see
+      :func:`default_divergence`): True when the cross-track error exceeds ``cross_track_m`` at a
+      sample more than ``after_s`` seconds after ``times[0]``.
 
     ``goal_tolerance`` defaults to ``metrics.goal_tolerance`` of ``config/trajectories.yaml``.
     Invalid input raises :class:`MetricsError`; no NaN is ever returned.
@@ -84,6 +96,15 @@ def tracking_metrics(times, xs, ys, trajectory, v_cmd=None, w_cmd=None, goal_tol
     if isinstance(goal_tolerance, bool) or not isinstance(goal_tolerance, (int, float)) \
             or not math.isfinite(goal_tolerance) or goal_tolerance <= 0.0:
         raise MetricsError('goal_tolerance must be a finite number > 0 m, got %r' % (goal_tolerance,))
+    if divergence is not None:
+        try:
+            limit, after = (float(value) for value in divergence)
+        except (TypeError, ValueError):
+            raise MetricsError('divergence must be (cross_track_m, after_s), got %r'
+                               % (divergence,)) from None
+        if not (math.isfinite(limit) and limit > 0.0 and math.isfinite(after) and after >= 0.0):
+            raise MetricsError('divergence needs cross_track_m > 0 and after_s >= 0, both finite, '
+                               'got %r' % (divergence,))
 
     _, cross_track, _, _, _ = trajectory.project(xs, ys)
     if trajectory.timed:
@@ -113,6 +134,9 @@ def tracking_metrics(times, xs, ys, trajectory, v_cmd=None, w_cmd=None, goal_tol
         'samples': int(times.size),
         'timed': bool(trajectory.timed),
     }
+    if divergence is not None:
+        late = times - times[0] > after
+        result['diverged'] = bool(np.any(cross_track[late] > limit))
     if v_cmd is not None:
         result['max_abs_v'] = float(np.max(np.abs(_vector(v_cmd, 'v_cmd'))))
     if w_cmd is not None:

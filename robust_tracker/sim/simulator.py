@@ -6,8 +6,13 @@
 
 behind a stand-in for the robot's onboard PID velocity loop (Sect. 6: "The PIONEER 2DX has a PID
 velocity controller"): each commanded velocity is clamped to the speed limits, optionally
-delayed by ``command_delay`` and then followed through a first-order lag of time constant
+delayed by ``command_delay`` (exactly: a command issued at t acts from t + delay on, inside a
+step if that is where it falls) and then followed through a first-order lag of time constant
 ``velocity_time_constant`` whose rate of change is limited by the acceleration limits.
+A plant that differs from its nominal model (wheel radius or track width error, wheel slip) is
+simulated with ``v_scale``, ``w_scale`` (applied V, W = scale x command, the speed and
+acceleration limits scaled with them) and ``slip`` (a multiplicative Gaussian error on each
+command's applied V and W).
 Everything is integrated in closed form over each step (no Euler error):
 
 * the rate-limited first-order lag is solved exactly for the step's constant target (a linear
@@ -32,6 +37,7 @@ from ..reference.angles import wrap_angle
 
 _SMALL_HALF_ANGLE = 1e-4  # rad; below it sin(a)/a uses its Taylor series (error < 1e-20)
 _NOISE_BLOCK = 4096       # standard normal draws fetched from the generator at a time
+_TIME_EPS = 1e-9          # s; a delayed command due within this of a step boundary acts at it
 
 
 class SimulatorError(ValueError):
@@ -113,19 +119,33 @@ class PioneerSimulator:
         Seed of the ``numpy.random.Generator`` used for the odometry noise.
     odom_noise : OdometryNoise or None
         Odometry error model; ``None`` (or an all-zero model) makes ``odom_pose == pose``.
+    v_scale, w_scale : float > 0
+        Applied linear / angular velocity per unit of command (1: the nominal plant). The
+        command is clamped to the speed limits first and then scaled, and the acceleration
+        limits are scaled too, as a wheel-radius (``v_scale``) or track-width (``w_scale``)
+        error scales everything the wheels do.
+    slip : float >= 0
+        Standard deviation ``sigma`` of the multiplicative wheel-slip error: each command's
+        applied V and W are multiplied by ``max(0, 1 + sigma n)`` with independent standard
+        normal ``n`` drawn once per :meth:`command` (so the error does not depend on the step
+        size), from a generator of its own seeded by ``seed`` (the odometry noise's draws do
+        not change with it). ``0`` draws nothing.
 
     Commands are held (zero-order hold) between calls of :meth:`command`; the target falls to
     zero when the newest command is older than ``command_timeout`` at the start of a step (with a
-    ``command_delay``, counted from the moment the command takes effect). Times are on the
-    simulator's own clock (:attr:`time`, advanced by :meth:`step`).
+    ``command_delay``, counted from the moment the command takes effect). A delayed command
+    takes effect exactly at its stamp + ``command_delay``: a step across that instant is split
+    there. Times are on the simulator's own clock (:attr:`time`, advanced by :meth:`step`).
     """
 
     __slots__ = ('limits', '_vmax', '_wmax', '_amax', '_alpha_max', '_tau', '_timeout', '_delay',
                  '_x', '_y', '_th', '_ox', '_oy', '_oth', '_v', '_w', '_t',
                  '_uv', '_uw', '_ustamp', '_pending', '_noise', '_rng', '_normals', '_ni',
-                 '_h', '_dv', '_bv', '_bandv', '_bandw', '_steps')
+                 '_h', '_dv', '_bv', '_bandv', '_bandw', '_steps',
+                 '_v_scale', '_w_scale', '_slip', '_slip_rng', '_slip_normals', '_si')
 
-    def __init__(self, limits, pose=(0.0, 0.0, 0.0), seed=None, odom_noise=None):
+    def __init__(self, limits, pose=(0.0, 0.0, 0.0), seed=None, odom_noise=None, v_scale=1.0,
+                 w_scale=1.0, slip=0.0):
         if not isinstance(limits, RobotLimits):
             raise SimulatorError('limits must be a RobotLimits, got %r' % (type(limits).__name__,))
         self.limits = limits
@@ -144,7 +164,19 @@ class PioneerSimulator:
             raise SimulatorError('odom_noise must be an OdometryNoise or None, got %r'
                                  % (type(odom_noise).__name__,))
         self._noise = None if odom_noise is None or odom_noise.is_zero else odom_noise
+        self._v_scale = _finite(v_scale, 'v_scale')
+        self._w_scale = _finite(w_scale, 'w_scale')
+        self._slip = _finite(slip, 'slip')
+        if self._v_scale <= 0.0 or self._w_scale <= 0.0:
+            raise SimulatorError('v_scale and w_scale must be > 0, got %r and %r'
+                                 % (self._v_scale, self._w_scale))
+        if self._slip < 0.0:
+            raise SimulatorError('slip must be >= 0, got %r' % (self._slip,))
+        self._amax *= self._v_scale         # the wheels' limits, seen in the body's velocities
+        self._alpha_max *= self._w_scale
         self._rng = np.random.default_rng(seed)
+        # the slip's own stream: a child of the seed, so the odometry draws stay those of `seed`
+        self._slip_rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(1)[0])
         self._h = math.nan  # step size the cached lag constants belong to (NaN: none yet)
         self._bandv = self._amax * self._tau        # |error| below which the lag is unsaturated
         self._bandw = self._alpha_max * self._tau
@@ -170,6 +202,8 @@ class PioneerSimulator:
         self._pending = deque()
         self._normals = []
         self._ni = 0
+        self._slip_normals = []
+        self._si = 0
         self._steps = 0
 
     @property
@@ -201,7 +235,8 @@ class PioneerSimulator:
 
     @property
     def target(self):
-        """Commanded (V, W) currently being followed (after clamping, delay and timeout)."""
+        """Applied (V, W) the velocity loop currently follows (after clamping, scaling, slip,
+        delay and timeout)."""
         if self._t - self._ustamp > self._timeout:
             return 0.0, 0.0
         return self._uv, self._uw
@@ -209,8 +244,9 @@ class PioneerSimulator:
     # -- input ---------------------------------------------------------------------------------
     def command(self, v, w, stamp=None):
         """Command linear ``v`` [m/s] and angular ``w`` [rad/s] velocities issued at ``stamp``
-        [s, simulated clock; default: now]. Values beyond the speed limits are clamped;
-        NaN or inf raise :class:`SimulatorError`."""
+        [s, simulated clock; default: now]. Values beyond the speed limits are clamped, then
+        scaled by ``v_scale`` / ``w_scale`` and the slip factors; NaN or inf raise
+        :class:`SimulatorError`."""
         try:
             v = float(v)
             w = float(w)
@@ -224,6 +260,19 @@ class PioneerSimulator:
         wmax = self._wmax
         v = vmax if v > vmax else (-vmax if v < -vmax else v)
         w = wmax if w > wmax else (-wmax if w < -wmax else w)
+        if self._v_scale != 1.0:
+            v *= self._v_scale
+        if self._w_scale != 1.0:
+            w *= self._w_scale
+        if self._slip > 0.0:
+            i = self._si
+            normals = self._slip_normals
+            if i + 2 > len(normals):
+                normals = self._slip_normals = self._slip_rng.standard_normal(_NOISE_BLOCK).tolist()
+                i = 0
+            self._si = i + 2
+            v *= max(0.0, 1.0 + self._slip * normals[i])
+            w *= max(0.0, 1.0 + self._slip * normals[i + 1])
         if self._delay > 0.0:
             self._pending.append((stamp + self._delay, v, w))
         else:
@@ -264,9 +313,37 @@ class PioneerSimulator:
             self._set_step(h)
         t0 = self._t
         if self._delay > 0.0:
-            pending = self._pending
-            while pending and pending[0][0] <= t0:
+            self._advance_delayed(t0, h)
+        else:
+            self._advance(t0, h)
+        self._t = t0 + h
+        self._steps += 1
+
+    def _advance_delayed(self, t0, h):
+        """Advance from ``t0`` by ``h`` seconds, splitting the step wherever a delayed command
+        falls due, so that each command acts from exactly its stamp + ``command_delay``."""
+        pending = self._pending
+        end = t0 + h
+        start = t0
+        while True:
+            while pending and pending[0][0] <= start + _TIME_EPS:
                 self._ustamp, self._uv, self._uw = pending.popleft()
+            if pending and pending[0][0] < end - _TIME_EPS:
+                due = pending[0][0]
+                span = due - start
+            else:
+                due = None
+                span = h if start == t0 else end - start
+            if span != self._h:
+                self._set_step(span)
+            self._advance(start, span)
+            if due is None:
+                return
+            start = due
+
+    def _advance(self, t0, h):
+        """Integrate the velocity loop and eq. (1) over ``h`` seconds from ``t0`` with the
+        command in force at ``t0`` (the lag constants of :meth:`_set_step` are those of ``h``)."""
         if t0 - self._ustamp > self._timeout:
             uv = 0.0
             uw = 0.0
@@ -308,8 +385,6 @@ class PioneerSimulator:
         self._th += dth
         if self._noise is not None:
             self._odom_step(ds, dth)
-        self._t = t0 + h
-        self._steps += 1
 
     def _odom_step(self, ds, dth):
         """Integrate the odometry with the noisy increments of :class:`OdometryNoise`."""
