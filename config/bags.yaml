@@ -1,9 +1,23 @@
 # Numbers of the bag tools (robust_tracker/bags/): bag_record, bag_play.
 bags:
   record:
-    # Depth of each recording subscription's queue [messages]: a burst larger than this between
-    # two executor turns is dropped by the middleware.
-    queue_depth: 1000
+    # Depth of each recording subscription's queue [messages]: how many messages DDS holds for
+    # the recorder while its Python thread is busy. A burst larger than this between two takes is
+    # dropped by the middleware (5,000 back-to-back messages need 5,000). Memory is only used
+    # while messages wait (a 1.5 kB LaserScan x 10,000 = 15 MB per topic at worst).
+    queue_depth: 10000
+    # How often the pending mcap chunk is written out and flushed to the operating system [s]:
+    # a recorder killed with SIGKILL loses at most the messages of the last period
+    # (bag_play / bag_report recover the rest, see bags/README.md).
+    flush_period: 1.0
+    # Most messages taken from one topic's DDS queue per executor wake-up [messages]: after the
+    # executor hands over one message the recorder drains the queue itself (one executor turn per
+    # batch instead of per message), then yields to the other topics and timers.
+    drain_batch: 500
+    # At a clean stop (SIGINT, SIGTERM, --duration), how long the recorder goes on taking what DDS
+    # already delivered to its queues before it closes the bag [s] (it stops earlier when they
+    # are empty).
+    stop_take_time: 2.0
   play:
     # How long the matched-subscriber picture must stay unchanged before playback starts [s].
     settle_time: 0.5

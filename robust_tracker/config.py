@@ -43,20 +43,37 @@ def config_path(name):
 
 
 def load_yaml(path):
-    """Parse a YAML file into a dict, raising :class:`ConfigError` with the reason on failure."""
+    """Parse a YAML file into a dict, raising :class:`ConfigError` with the reason on failure.
+
+    Missing, unreadable, binary (not UTF-8), malformed, empty or non-mapping content (``null``,
+    a list, a scalar) all give one line naming the file.
+    """
     try:
         with open(path, 'r', encoding='utf-8') as handle:
             data = yaml.safe_load(handle)
     except FileNotFoundError:
         raise ConfigError('%s: file not found' % path) from None
+    except IsADirectoryError:
+        raise ConfigError('%s: is a directory, not a YAML file' % path) from None
     except OSError as error:
-        raise ConfigError('%s: cannot read (%s)' % (path, error.strerror)) from None
+        raise ConfigError('%s: cannot read (%s)' % (path, error.strerror or error)) from None
+    except UnicodeDecodeError as error:
+        raise ConfigError('%s: not a text file (byte %d is not UTF-8)' % (path, error.start)) \
+            from None
+    except RecursionError:
+        raise ConfigError('%s: YAML nested too deeply' % path) from None
+    except (ValueError, TypeError, OverflowError) as error:   # a tagged value that does not convert
+        raise ConfigError('%s: malformed YAML (%s)' % (path, ' '.join(str(error).split()))) \
+            from None
     except yaml.YAMLError as error:
         mark = getattr(error, 'problem_mark', None)
         where = ' at line %d' % (mark.line + 1) if mark is not None else ''
         raise ConfigError('%s: malformed YAML%s' % (path, where)) from None
+    if data is None:
+        raise ConfigError('%s: empty file (expected a YAML mapping)' % path)
     if not isinstance(data, dict):
-        raise ConfigError('%s: expected a mapping at the top level' % path)
+        raise ConfigError('%s: expected a mapping at the top level, got %s' % (
+            path, type(data).__name__))
     return data
 
 
@@ -120,3 +137,63 @@ def require_list(mapping, key, path='<yaml>', length=None):
     if length is not None and len(value) != length:
         raise ConfigError('%s: %s must have %d entries, got %d' % (path, key, length, len(value)))
     return [float(v) for v in value]
+
+
+# ---------------------------------------------------------------------------------------------
+# What a controller may be (shared by the design CLI and the controller-file loader)
+# ---------------------------------------------------------------------------------------------
+
+class ControllerLimits:
+    """What a loadable controller must satisfy (``config/controller_limits.yaml``)."""
+
+    def __init__(self, sample_time_min, sample_time_max, max_states):
+        self.sample_time_min = sample_time_min   # s
+        self.sample_time_max = sample_time_max   # s
+        self.max_states = max_states             # -
+
+
+_CONTROLLER_LIMITS = None
+
+
+def load_controller_limits(path=None):
+    """``config/controller_limits.yaml``: the accepted sample-time range [s] and state count.
+
+    The package's file is read once and cached; an explicit ``path`` is always read.
+    """
+    global _CONTROLLER_LIMITS
+    if path is None and _CONTROLLER_LIMITS is not None:
+        return _CONTROLLER_LIMITS
+    source = path or config_path('controller_limits.yaml')
+    section = require_section(load_yaml(source), 'controller_limits', source)
+    limits = ControllerLimits(
+        sample_time_min=require(section, 'sample_time_min', source, positive=True),
+        sample_time_max=require(section, 'sample_time_max', source, positive=True),
+        max_states=require(section, 'max_states', source, kind=int, minimum=1))
+    if not limits.sample_time_min <= limits.sample_time_max:
+        raise ConfigError('%s: sample_time_min (%g s) must not exceed sample_time_max (%g s)' % (
+            source, limits.sample_time_min, limits.sample_time_max))
+    if path is None:
+        _CONTROLLER_LIMITS = limits
+    return limits
+
+
+def check_sample_time(value, source='<controller>', key='sample_time', limits=None):
+    """``value`` as a float if it is a finite number of seconds in the accepted range.
+
+    The range is ``config/controller_limits.yaml`` (default 0.01 s to 1 s). Raises
+    :class:`ConfigError` naming ``source``, ``key``, the value and the range. The design CLI calls
+    it before synthesis, the controller-file loader for every controller it reads.
+    """
+    limits = limits or load_controller_limits()
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError('%s: %s must be a number of seconds, got %r' % (source, key, value))
+    value = float(value)
+    if not math.isfinite(value):
+        raise ConfigError('%s: %s must be finite, got %r' % (source, key, value))
+    if not value > 0:
+        raise ConfigError('%s: %s must be > 0, got %r' % (source, key, value))
+    if not limits.sample_time_min <= value <= limits.sample_time_max:
+        raise ConfigError('%s: %s %g s is outside the accepted range %g s to %g s '
+                          '(config/controller_limits.yaml)' % (
+                              source, key, value, limits.sample_time_min, limits.sample_time_max))
+    return value

@@ -205,3 +205,65 @@ def test_ros2_parameter_parser_reads_the_controller_file():
     params = parameter_dict_from_yaml_file(config_path("controller.yaml"), use_wildcard=True)
     assert len(params['controller.A'].value.double_array_value) == 9
     assert params['design.gamma'].value.double_value < 1.0
+
+
+# --- fault injection (issue 12, items 3, 4, 11) ------------------------------------------------
+
+def _one_line_exit_2(completed):
+    assert completed.returncode == 2, (completed.returncode, completed.stderr)
+    assert 'Traceback' not in completed.stderr
+    assert len(completed.stderr.strip().splitlines()) == 1, completed.stderr
+    return completed.stderr
+
+
+@pytest.mark.parametrize('content', [bytes(range(256)) * 8, b'\x89PNG\r\n\x1a\n' + b'\xfe' * 99,
+                                     b'', b'null\n', b'- design\n', b'design: null\n'],
+                         ids=['binary', 'png', 'empty', 'null', 'list', 'design-null'])
+def test_binary_or_non_mapping_design_yaml_exits_2(tmp_path, content):
+    config_file = tmp_path / 'design.yaml'
+    config_file.write_bytes(content)
+    output = tmp_path / 'controller.yaml'
+    output.write_text('old controller\n')
+    completed = subprocess.run([sys.executable, '-m', 'robust_tracker.design', '--config',
+                                str(config_file), '--output', str(output)],
+                               capture_output=True, text=True, timeout=120, cwd=REPO)
+    assert str(config_file) in _one_line_exit_2(completed)
+    assert output.read_text() == 'old controller\n'
+
+
+@pytest.mark.parametrize('sample_time', [1e-6, 1e-4, 1000.0, 1.5])
+def test_absurd_sample_time_is_refused_before_synthesis(tmp_path, sample_time):
+    data = copy.deepcopy(_design_yaml())
+    _mutate(data, 'discretization.sample_time', sample_time)
+    completed, output = _run_cli(tmp_path, data)
+    stderr = _one_line_exit_2(completed)
+    assert 'sample_time' in stderr and 'accepted range' in stderr
+    assert '[1/7]' not in completed.stdout     # refused before the design's first step
+    assert not output.exists()
+
+
+@pytest.mark.parametrize('target', ['directory', 'under-a-file'])
+def test_unusable_output_exits_2_before_the_design(tmp_path, target):
+    if target == 'directory':
+        output = tmp_path / 'outdir'
+        output.mkdir()
+    else:
+        (tmp_path / 'plain').write_text('x')
+        output = tmp_path / 'plain' / 'controller.yaml'
+    completed, _ = _run_cli(tmp_path, _design_yaml(), output=output)
+    assert str(output) in _one_line_exit_2(completed)
+    assert '[1/7]' not in completed.stdout
+    if target == 'directory':
+        assert os.listdir(output) == []
+
+
+def test_outputs_get_normal_permissions(tmp_path):
+    """0644 under umask 022, 0640 under 027: a normally created file, not mkstemp's 0600."""
+    for mask, expected in ((0o022, 0o644), (0o027, 0o640)):
+        output = tmp_path / ('controller_%o.yaml' % mask)
+        previous = os.umask(mask)
+        try:
+            assert design_main(['--quiet', '--output', str(output)]) == 0
+        finally:
+            os.umask(previous)
+        assert os.stat(output).st_mode & 0o777 == expected

@@ -364,3 +364,52 @@ def test_sample_arc():
     assert tr.sample_arc(-1.0)[:2] == (0.0, 0.0) and tr.sample_arc(99.0)[:2] == (2.0, 3.0)
     with pytest.raises(TrajectoryError, match='finite'):
         tr.sample_arc(math.nan)
+
+
+# --- batch projection on long paths (issue 12, item 11: evaluate was quadratic in CSV rows) ------
+
+def _random_paths():
+    rng = np.random.default_rng(12)
+    a = np.linspace(0.0, 4.0 * np.pi, 1500)
+    xs, ys = np.round(rng.uniform(0, 5, 800), 1), np.round(rng.uniform(0, 5, 800), 1)
+    xs[5:9], ys[5:9] = xs[4], ys[4]                      # zero-length segments
+    return [
+        (np.cumsum(rng.normal(size=2500)), np.cumsum(rng.normal(size=2500))),   # random walk
+        (np.sin(a), np.sin(a) * np.cos(a)),              # a figure-eight: crosses itself
+        (xs, ys),                                        # a 0.1 m grid: many exact ties
+        (np.array([0.0, 100.0, 100.0, 100.1]), np.array([0.0, 0.0, 0.1, 0.1])),  # one long segment
+    ], rng
+
+
+def test_pruned_batch_projection_equals_the_brute_force(monkeypatch):
+    from robust_tracker.reference import trajectories as module
+    paths, rng = _random_paths()
+    for xs, ys in paths:
+        px = np.round(rng.uniform(xs.min() - 1, xs.max() + 1, 3000), 1)
+        py = np.round(rng.uniform(ys.min() - 1, ys.max() + 1, 3000), 1)
+        monkeypatch.setattr(module, '_PROJECTION_BRUTE_FORCE_MAX', 10 ** 18)
+        brute = project_onto_polyline(xs, ys, px, py)
+        monkeypatch.setattr(module, '_PROJECTION_BRUTE_FORCE_MAX', 0)
+        pruned = project_onto_polyline(xs, ys, px, py)
+        for a, b in zip(brute, pruned):
+            np.testing.assert_array_equal(a, b)
+
+
+def test_batch_projection_on_a_long_path_is_not_quadratic(monkeypatch):
+    """Projecting the samples of a run onto a 100,000-segment path compares each sample with a
+    handful of segments, not all of them (the brute force compared 2e8 pairs here)."""
+    from robust_tracker.reference import trajectories as module
+    compared = []
+    original = module._squared_distances
+
+    def counting(px, py, x0, *rest):
+        compared.append(px.size * x0.size)
+        return original(px, py, x0, *rest)
+    monkeypatch.setattr(module, '_squared_distances', counting)
+    t = np.arange(100001) * 0.001
+    trajectory = Trajectory('long', t, 0.2 * t, 0.05 * np.sin(t))
+    samples = np.linspace(0.0, t[-1], 2000)
+    px, py = 0.2 * samples + 0.01, 0.05 * np.sin(samples) - 0.02
+    arc, distance, _, _, _ = trajectory.project(px, py)
+    assert sum(compared) < 200 * samples.size
+    assert np.all(distance < 0.03) and np.all(np.diff(arc) > 0)

@@ -16,7 +16,9 @@ with one warning line.
 nodes with ``use_sim_time`` follow the bag. Before the first message the player waits up to
 ``--wait-for-subscribers`` seconds until every subscriber in the graph is matched (and at least
 one is), then starts. The whole bag is read once before anything is published, so a truncated or
-corrupted bag fails up front (``--no-verify`` skips that pass). Exit status 0 (also when stopped
+corrupted bag fails up front (``--no-verify`` skips that pass). An unfinished recording (a
+``bag_record`` killed before it wrote ``metadata.yaml``) is recovered first, in place, with one
+warning line (:func:`robust_tracker.bags.storage.recover_bag`). Exit status 0 (also when stopped
 by SIGINT/SIGTERM), or 2 with one line on stderr for an unusable bag or option.
 """
 import argparse
@@ -255,6 +257,8 @@ def main(args=None):
         reader = storage.open_bag(options.bag)
     except storage.BagError as error:
         return _fail(str(error))
+    if reader.recovered is not None:
+        _warn(reader.recovered.describe())
     try:
         selection = _Selection(reader, options.topics, remaps, options.clock)
         if not selection.entries:

@@ -9,11 +9,19 @@ appear later are picked up; a topic is subscribed once it has a publisher, with 
 requests (reliable/transient-local only if every publisher offers it) and the publishers' offered
 QoS profiles are stored in the bag. Messages are taken raw (serialized CDR) and written as they
 are, stamped with the recorder's clock at reception (``use_sim_time`` follows ``/clock``).
+Each subscription keeps ``record.queue_depth`` messages in DDS while the recorder is busy, and
+after the executor hands over one message the recorder drains that topic's queue itself (up to
+``record.drain_batch`` at a time), so a burst costs one executor turn per batch, not per message.
 
-SIGINT (Ctrl-C) or SIGTERM, or the end of ``--duration``, stops the recording: the pending chunk,
-the mcap summary and ``metadata.yaml`` are written, so the bag is complete. Messages still queued
-in DDS at that instant are not recorded. Exit status 0, or 2 with one line on stderr when the
-output cannot be created.
+Every ``record.flush_period`` (config/bags.yaml) the pending mcap chunk is written and flushed to
+the operating system, so a recorder killed even with SIGKILL leaves every message up to the last
+flush; ``bag_play`` and ``bag_report`` recover such a bag (:func:`storage.recover_bag`).
+
+SIGINT (Ctrl-C) or SIGTERM, or the end of ``--duration``, stops the recording: the messages
+already delivered to the recorder's DDS queues are taken, then the last chunk, the mcap summary
+and ``metadata.yaml`` are written, so the bag is complete. Exit status 0 with a final
+"wrote N messages" line; 2 with one line on stderr when the output cannot be created; 1 with one
+line on stderr and no "wrote" line when writing failed (disk full, file-size limit, I/O error).
 """
 import argparse
 import datetime
@@ -118,6 +126,7 @@ def _rmw_qos(profile):
 
 
 def _make_recorder_class():
+    from rclpy.executors import ExternalShutdownException
     from rclpy.node import Node
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rclpy.task import Future
@@ -127,8 +136,11 @@ def _make_recorder_class():
 
         def __init__(self, writer, topics, record_all, duration, progress_period, poll_period):
             super().__init__('bag_record')
-            self._queue_depth = storage.load_bag_settings()['record']['queue_depth']
+            settings = storage.load_bag_settings()['record']
+            self._queue_depth = settings['queue_depth']
+            self._drain_batch = settings['drain_batch']
             self.writer = writer
+            self.failure = None   # one-line reason once writing failed
             self.record_all = record_all
             self.wanted = [self.resolve_topic_name(t) for t in (topics or [])]
             self.subscriptions_by_topic = {}
@@ -136,6 +148,7 @@ def _make_recorder_class():
             self.done = Future()
             self.started = time.monotonic()
             self.poll_timer = self.create_timer(poll_period, self.poll_graph)
+            self.flush_timer = self.create_timer(settings['flush_period'], self.flush)
             if progress_period and progress_period > 0:
                 self.progress_timer = self.create_timer(progress_period, self.print_progress)
             if duration is not None:
@@ -205,8 +218,57 @@ def _make_recorder_class():
                 self._request_qos(endpoints), raw=True)
             print('%s: subscribed to %s [%s]' % (PROG, name, msgtype), flush=True)
 
+        def _fail(self, error):
+            if self.failure is None:
+                self.failure = str(error)
+            self.finish()
+
+        def _take_pending(self, topic, limit):
+            """Write up to ``limit`` messages waiting in ``topic``'s DDS queue; how many were."""
+            subscription = self.subscriptions_by_topic.get(topic)
+            if subscription is None:
+                return 0
+            taken = 0
+            with subscription.handle:
+                while taken < limit:
+                    message = subscription.handle.take_message(subscription.msg_type, True)
+                    if message is None:
+                        break
+                    self.writer.write(topic, self.get_clock().now().nanoseconds, message[0])
+                    taken += 1
+            return taken
+
         def on_message(self, topic, data):
-            self.writer.write(topic, self.get_clock().now().nanoseconds, data)
+            if self.failure is not None:
+                return
+            try:
+                self.writer.write(topic, self.get_clock().now().nanoseconds, data)
+                self._take_pending(topic, self._drain_batch)
+            except storage.BagError as error:
+                self._fail(error)
+
+        def drain(self, time_limit):
+            """Take what DDS already delivered on every topic (at a clean stop), for at most
+            ``time_limit`` seconds."""
+            deadline = time.monotonic() + time_limit
+            busy = True
+            while busy and self.failure is None and time.monotonic() < deadline:
+                busy = False
+                for topic in list(self.subscriptions_by_topic):
+                    try:
+                        busy = self._take_pending(topic, self._drain_batch) > 0 or busy
+                    except storage.BagError as error:
+                        self._fail(error)
+                    except ExternalShutdownException:
+                        return
+
+        def flush(self):
+            if self.failure is not None:
+                return
+            try:
+                self.writer.flush()
+            except storage.BagError as error:
+                self._fail(error)
 
         def print_progress(self):
             counts = self.writer.counts
@@ -235,37 +297,57 @@ def main(args=None):
     except storage.BagError as error:
         return _fail(str(error))
 
-    stop_requests, restore_signals = quiet_signal_handlers()
     import rclpy
     from rclpy.executors import ExternalShutdownException
+    from rclpy.signals import SignalHandlerOptions
 
     node = None
+    stops = []
+
+    def on_signal(signum, frame):
+        # Our own handler (rclpy's would shut the context down, and with it the final take of
+        # what DDS already delivered): note the stop, end the spin.
+        stops.append(signum)
+        if node is not None:
+            node.finish()
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    failure = None
+    completed = False
     try:
-        rclpy.init(args=ros_args)
+        rclpy.init(args=ros_args, signal_handler_options=SignalHandlerOptions.NO)
         node = _make_recorder_class()(writer, topics, options.all, options.duration,
                                       options.progress_period, options.poll_period)
         try:
-            if not stop_requests:
+            if not stops:
                 rclpy.spin_until_future_complete(node, node.done)
+            node.drain(storage.load_bag_settings()['record']['stop_take_time'])
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
         except Exception:  # noqa: BLE001 - a callback hit the context being shut down
             if rclpy.ok():
                 raise
+        failure = node.failure
+        completed = True
     finally:
         try:
             writer.close()
         except storage.BagError as error:
-            _fail(str(error))
-        counts = writer.counts
-        print('%s: wrote %d messages to %s (%s)' % (
-            PROG, writer.message_count, writer.path,
-            ', '.join('%s %d' % (t, counts[t]) for t in sorted(counts)) or 'no topics'),
-            flush=True)
+            failure = failure or str(error)
+        if completed and failure is None:
+            counts = writer.counts
+            print('%s: wrote %d messages to %s (%s)' % (
+                PROG, writer.message_count, writer.path,
+                ', '.join('%s %d' % (t, counts[t]) for t in sorted(counts)) or 'no topics'),
+                flush=True)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
-        restore_signals()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    if failure is not None:
+        print('%s: error: recording failed, the bag is incomplete: %s' % (PROG, failure),
+              file=sys.stderr, flush=True)
+        return 1
     return 0
 
 

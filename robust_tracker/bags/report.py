@@ -32,7 +32,9 @@ std_msgs/Float64MultiArray with a layout dimension labelled ``distance`` or ``le
 (that element).
 
 A bag without a Path (the real Neato bags) gets the odometry figures and a note that metrics need
-a path. A missing, truncated or corrupted bag exits with status 2 and one line on stderr.
+a path. An unfinished recording (``bag_record`` killed, no ``metadata.yaml``) is recovered first
+(:func:`robust_tracker.bags.storage.recover_bag`, one warning line). A missing, truncated or
+corrupted bag exits with status 2 and one line on stderr.
 """
 import argparse
 import json
@@ -345,6 +347,9 @@ def main(args=None):
     directory = options.output or os.path.join('output', 'report_%s' % os.path.splitext(bag_name)[0])
     try:
         with storage.open_bag(options.bag) as reader:
+            if reader.recovered is not None:
+                print('%s: warning: %s' % (PROG, reader.recovered.describe()), file=sys.stderr,
+                      flush=True)
             data = read_run(reader, options.odom_topic, options.path_topic, options.cmd_topic,
                             options.distance_topic, options.error_topic)
         metrics, trajectory, start, note = run_metrics(data, options.goal_tolerance)

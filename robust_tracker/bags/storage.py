@@ -11,11 +11,18 @@ This is the core behind ``bag_record``, ``bag_play`` and ``bag_report``; it impo
 * :class:`BagWriter` writes an mcap bag with metadata version 9, Jazzy message definitions and the
   publishers' offered QoS profiles serialized as rosbag2 Jazzy does (a YAML list with lower-case
   policy names, durations as ``sec``/``nsec``; infinity is ``9223372036 s 854775807 ns``).
+  :meth:`BagWriter.flush` hands the pending chunk to the OS (``bag_record`` calls it every
+  ``record.flush_period``); a failed write raises and keeps raising, so a bag that hit a full
+  disk is never reported finished.
+* :func:`recover_bag` reindexes, in place, the mcap of a recording that never closed (SIGKILL,
+  a crash: no ``metadata.yaml``); :class:`BagReader` does it when it opens such a folder.
 * Every failure to open, read or write a bag (missing path, unreadable or malformed
-  ``metadata.yaml``, truncated or corrupted storage, unknown message type) raises
+  ``metadata.yaml``, truncated or corrupted storage, unknown message type, a full disk) raises
   :class:`BagError` with a one-line message naming the bag.
 """
+import fcntl
 import os
+import struct
 from dataclasses import dataclass
 from io import StringIO
 from pathlib import Path
@@ -42,8 +49,6 @@ _INFINITE_NS = 2 ** 63 - 1
 # Values that older RMW implementations returned for "infinite" (rosbag2 treats them as infinite).
 _LEGACY_INFINITE = {(0x7FFFFFFF, 0xFFFFFFFF), (0x7FFFFFFF, 0x7FFFFFFF), (9223372036, 854775807)}
 
-#: Depth given to playback publishers whose recorded QoS has no usable depth.
-
 
 def load_bag_settings(path=None):
     """``config/bags.yaml``: the bag tools' queue depths [messages] and waits [s], validated."""
@@ -51,7 +56,12 @@ def load_bag_settings(path=None):
     section = require_section(load_yaml(path), 'bags', path)
     return {
         'record': {'queue_depth': require(section, 'record.queue_depth', path, kind=int,
-                                          minimum=1)},
+                                          minimum=1),
+                   'flush_period': require(section, 'record.flush_period', path, positive=True),
+                   'drain_batch': require(section, 'record.drain_batch', path, kind=int,
+                                          minimum=1),
+                   'stop_take_time': require(section, 'record.stop_take_time', path,
+                                             minimum=0.0)},
         'play': {'settle_time': require(section, 'play.settle_time', path, minimum=0.0),
                  'ack_timeout': require(section, 'play.ack_timeout', path, minimum=0.0),
                  'stop_timeout': require(section, 'play.stop_timeout', path, positive=True),
@@ -233,6 +243,7 @@ class BagReader:
         self.is_ros1 = False
         self.version = None
         self.storage = None
+        self.recovered = None    # a Recovery when the bag was an unfinished recording, repaired
         self._reader = None
         self._check_path()
         self._open()
@@ -247,6 +258,8 @@ class BagReader:
             raise self._fail('no such bag (file or directory not found)')
         if path.is_dir():
             metadata = path / 'metadata.yaml'
+            if not metadata.is_file() and unfinished_recording(path) is not None:
+                self.recovered = recover_bag(path)
             if not metadata.is_file():
                 raise self._fail('not a rosbag2 bag: no metadata.yaml (a recording that was '
                                  'not closed cleanly, or the wrong folder)')
@@ -494,9 +507,15 @@ class BagWriter:
     """Write a rosbag2 bag: mcap storage, metadata version 9, Jazzy message definitions.
 
     Add each topic once with :meth:`add_topic` (type and offered QoS profiles), then
-    :meth:`write` serialized CDR messages with their receive time. :meth:`close` flushes the
-    pending chunk and writes the mcap summary and ``metadata.yaml``; until then the bag is not
-    readable, so always close (the class is a context manager).
+    :meth:`write` serialized CDR messages with their receive time. :meth:`flush` closes the
+    pending mcap chunk and hands it to the operating system: a writer killed afterwards (even by
+    SIGKILL) leaves a storage file that :func:`recover_bag` makes readable with everything up to
+    that flush. :meth:`close` writes the last chunk, the mcap summary and ``metadata.yaml``.
+
+    A failed write (disk full, file-size limit, I/O error) raises :class:`BagError`, and so does
+    every later call, :meth:`close` included: a failed bag is never reported as finished. While
+    open, the mcap file holds an exclusive ``flock`` so that no reader repairs it under the
+    writer's feet.
     """
 
     def __init__(self, path, storage='mcap', version=9):
@@ -520,6 +539,21 @@ class BagWriter:
         self._connections = {}
         self._counts = {}
         self.closed = False
+        self.error = None     # the one-line reason once a write failed
+        handle = self._mcap_handle()
+        if handle is not None:
+            fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+
+    def _mcap_handle(self):
+        """The open mcap file object of rosbags' mcap writer (None for sqlite3)."""
+        return getattr(getattr(self._writer, 'storage', None), 'bio', None)
+
+    def _failed(self, error):
+        """Remember the first write failure and raise it as a one-line :class:`BagError`."""
+        if self.error is None:
+            reason = getattr(error, 'strerror', None) or _reason(error)
+            self.error = '%s: cannot write the bag (%s)' % (self.path, reason)
+        raise BagError(self.error) from None
 
     @property
     def topics(self):
@@ -539,34 +573,78 @@ class BagWriter:
         """Register ``name`` with ``msgtype`` and the publishers' offered QoS profiles."""
         if self.closed:
             raise BagError('%s: bag already closed' % self.path)
+        if self.error is not None:
+            raise BagError(self.error)
         if name in self._connections:
             raise BagError('%s: topic %s added twice' % (self.path, name))
         store = jazzy_typestore()
         if msgtype not in store.fielddefs:
             raise BagError('%s: message type %s of %s is unknown to the ROS 2 Jazzy typestore'
                            % (self.path, msgtype, name))
-        self._connections[name] = self._writer.add_connection(
-            name, msgtype, typestore=store, offered_qos_profiles=list(qos))
+        try:
+            self._connections[name] = self._writer.add_connection(
+                name, msgtype, typestore=store, offered_qos_profiles=list(qos))
+        except OSError as error:
+            self._failed(error)
         self._counts[name] = 0
 
     def write(self, topic, timestamp_ns, data):
         """Append one serialized CDR message of ``topic`` received at ``timestamp_ns``."""
+        if self.error is not None:
+            raise BagError(self.error)
         try:
             connection = self._connections[topic]
         except KeyError:
             raise BagError('%s: topic %s was not added' % (self.path, topic)) from None
-        self._writer.write(connection, int(timestamp_ns), data)
+        try:
+            self._writer.write(connection, int(timestamp_ns), data)
+        except OSError as error:
+            self._failed(error)
         self._counts[topic] += 1
 
-    def close(self):
-        """Flush and finalise the bag (storage summary and metadata.yaml). Idempotent."""
+    def flush(self):
+        """Close the pending mcap chunk (if it holds messages) and flush the file to the OS.
+
+        After this returns, a writer killed at any instant leaves every message written so far
+        recoverable (:func:`recover_bag`). No-op for sqlite3 (it commits as it goes).
+        """
         if self.closed:
             return
-        self.closed = True
+        if self.error is not None:
+            raise BagError(self.error)
+        storage = getattr(self._writer, 'storage', None)
+        chunk = getattr(storage, 'chunk', None)
+        handle = self._mcap_handle()
         try:
-            self._writer.close()
-        except Exception as error:  # noqa: BLE001
-            raise BagError('%s: cannot finish bag (%s)' % (self.path, _reason(error))) from None
+            if chunk is not None and chunk.msgs:
+                storage.close_chunk()
+            if handle is not None:
+                handle.flush()
+        except OSError as error:
+            self._failed(error)
+
+    def close(self):
+        """Flush and finalise the bag (storage summary and metadata.yaml). Idempotent.
+
+        Raises :class:`BagError` if a write failed before or the bag cannot be finished.
+        """
+        if self.closed:
+            if self.error is not None:
+                raise BagError(self.error)
+            return
+        self.closed = True
+        if self.error is None:
+            try:
+                self._writer.close()
+                return
+            except Exception as error:  # noqa: BLE001
+                self.error = '%s: cannot finish bag (%s)' % (
+                    self.path, getattr(error, 'strerror', None) or _reason(error))
+        try:
+            self._writer.abort()   # release the file; what was flushed stays recoverable
+        except Exception:  # noqa: BLE001 - the disk that failed the write may fail this too
+            pass
+        raise BagError(self.error)
 
     def __enter__(self):
         return self
@@ -574,3 +652,183 @@ class BagWriter:
     def __exit__(self, *exc):
         self.close()
         return False
+
+
+# --------------------------------------------------------------------------------------------
+# Recovering an unfinished recording (SIGKILL, power loss, a crash)
+# --------------------------------------------------------------------------------------------
+
+_MCAP_MAGIC = b'\x89MCAP0\r\n'
+# Records that may appear in an mcap data section (header, schema, channel, message, chunk,
+# message index, attachment, metadata). Data End (0x0F) or anything else ends the data section.
+_DATA_OPCODES = frozenset((0x01, 0x03, 0x04, 0x05, 0x06, 0x07, 0x09, 0x0C))
+# Data End (crc 0) + Footer (no summary: readers scan the data section) + the closing magic.
+_DATA_END_AND_FOOTER = (bytes([0x0F]) + struct.pack('<QI', 4, 0)
+                        + bytes([0x02]) + struct.pack('<QQQI', 20, 0, 0, 0) + _MCAP_MAGIC)
+
+
+@dataclass(frozen=True)
+class Recovery:
+    """What :func:`recover_bag` did to an unfinished recording."""
+
+    storage_file: Path    # the repaired mcap file
+    messages: int         # messages readable after the repair
+    tail_file: object     # Path of the set-aside incomplete last record, or None
+    tail_bytes: int       # its size
+
+    def describe(self):
+        """One line for the tools' output."""
+        kept = ('; the %d bytes of the incomplete last record are kept in %s' % (
+            self.tail_bytes, self.tail_file.name) if self.tail_file is not None else '')
+        return ('%s was an unfinished recording (recorder killed?): reindexed, %d messages '
+                'recovered, metadata.yaml written%s' % (self.storage_file.parent,
+                                                        self.messages, kept))
+
+
+def unfinished_recording(path):
+    """The mcap file of an unfinished recording in folder ``path``, or ``None``.
+
+    Unfinished: no ``metadata.yaml`` and exactly one ``*.mcap`` that starts with the mcap magic
+    (``bag_record`` writes ``metadata.yaml`` only when it closes the bag).
+    """
+    path = Path(os.fspath(path))
+    if not path.is_dir() or (path / 'metadata.yaml').exists():
+        return None
+    files = sorted(path.glob('*.mcap'))
+    if len(files) != 1:
+        return None
+    try:
+        with open(files[0], 'rb') as handle:
+            return files[0] if handle.read(8) == _MCAP_MAGIC else None
+    except OSError:
+        return None
+
+
+def _complete_data_end(handle, size):
+    """Offset just past the last complete data-section record of an mcap file."""
+    offset = len(_MCAP_MAGIC)
+    handle.seek(offset)
+    while offset + 9 <= size:
+        header = handle.read(9)
+        (length,) = struct.unpack('<Q', header[1:])
+        if header[0] not in _DATA_OPCODES or offset + 9 + length > size:
+            break
+        offset += 9 + length
+        handle.seek(offset)
+    return offset
+
+
+def _has_footer(handle, size):
+    if size < len(_MCAP_MAGIC) + len(_DATA_END_AND_FOOTER):
+        return False
+    handle.seek(size - 37)
+    tail = handle.read(37)
+    return tail[:9] == bytes([0x02]) + struct.pack('<Q', 20) and tail[-8:] == _MCAP_MAGIC
+
+
+def _recovered_metadata(storage_file):
+    """The ``metadata.yaml`` text (rosbag2 v9, as rosbags' writer makes it) of an mcap file."""
+    from rosbags.rosbag2.metadata import dump_qos_v9
+    from rosbags.rosbag2.storage_mcap import McapReader
+    from ruamel.yaml import YAML
+    reader = McapReader(storage_file)
+    reader.open()
+    try:
+        connections = list(reader.connections)
+        count = int(reader.metadata.message_count)
+        start = int(reader.metadata.start_time) if count else 0
+        duration = int(reader.metadata.duration) - 1 if count else 0
+    finally:
+        reader.close()
+    store = jazzy_typestore()
+    topics = []
+    for connection in connections:
+        digest = store.hash_rihs01(connection.msgtype) if connection.msgtype in store.fielddefs \
+            else ''
+        topics.append({
+            'topic_metadata': {
+                'name': connection.topic,
+                'type': connection.msgtype,
+                'serialization_format': connection.ext.serialization_format,
+                'offered_qos_profiles': dump_qos_v9(connection.ext.offered_qos_profiles),
+                'type_description_hash': digest,
+            },
+            'message_count': int(connection.msgcount),
+        })
+    info = {
+        'version': 9,
+        'storage_identifier': 'mcap',
+        'relative_file_paths': [storage_file.name],
+        'duration': {'nanoseconds': max(duration, 0)},
+        'starting_time': {'nanoseconds_since_epoch': start},
+        'message_count': count,
+        'topics_with_message_count': topics,
+        'compression_format': '',
+        'compression_mode': '',
+        'files': [{'path': storage_file.name,
+                   'starting_time': {'nanoseconds_since_epoch': start},
+                   'duration': {'nanoseconds': max(duration, 0)},
+                   'message_count': count}],
+        'custom_data': None,
+        'ros_distro': 'rosbags',
+    }
+    stream = StringIO()
+    yaml = YAML(typ='safe')
+    yaml.default_flow_style = False
+    yaml.dump({'rosbag2_bagfile_information': info}, stream)
+    return stream.getvalue(), count
+
+
+def recover_bag(path):
+    """Make the unfinished mcap recording in folder ``path`` a readable rosbag2 bag, in place.
+
+    The mcap data section is scanned record by record; everything up to the last complete record
+    (with a recorder that flushes every ``record.flush_period``, every chunk flushed before the
+    kill) is kept byte for byte. The incomplete last record, if any, is moved to
+    ``<file>.mcap.tail`` (nothing is deleted), a Data End record and a summary-less footer are
+    appended (readers then scan the data section instead of an index), and ``metadata.yaml`` is
+    written from what the file holds. Idempotent; a file still held by a live ``bag_record``
+    (its ``flock``) is refused. Returns a :class:`Recovery`; raises :class:`BagError`.
+    """
+    path = Path(os.fspath(path))
+    storage_file = unfinished_recording(path)
+    if storage_file is None:
+        raise BagError('%s: not an unfinished mcap recording' % path)
+    tail_file = storage_file.with_name(storage_file.name + '.tail')
+    tail_bytes = 0
+    try:
+        with open(storage_file, 'r+b') as handle:
+            try:
+                fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                raise BagError('%s: still being recorded (a bag_record holds it); stop the '
+                               'recorder first' % path) from None
+            size = os.fstat(handle.fileno()).st_size
+            if not _has_footer(handle, size):
+                end = _complete_data_end(handle, size)
+                if end < size:
+                    handle.seek(end)
+                    tail = handle.read()
+                    tail_bytes = len(tail)
+                    with open(tail_file, 'wb') as out:
+                        out.write(tail)
+                        out.flush()
+                        os.fsync(out.fileno())
+                handle.seek(end)
+                handle.truncate(end)
+                handle.write(_DATA_END_AND_FOOTER)
+                handle.flush()
+                os.fsync(handle.fileno())
+            text, count = _recovered_metadata(storage_file)
+            temporary = path / '.metadata.yaml.recovering'
+            temporary.write_text(text, encoding='utf-8')
+            os.replace(temporary, path / 'metadata.yaml')
+    except BagError:
+        raise
+    except PermissionError:
+        raise BagError('%s: unfinished recording, and the folder is not writable to repair it '
+                       '(copy it somewhere writable)' % path) from None
+    except Exception as error:  # noqa: BLE001 - a storage file we cannot make sense of
+        raise BagError('%s: unfinished recording that cannot be recovered (%s)' % (
+            path, _reason(error))) from None
+    return Recovery(storage_file, count, tail_file if tail_bytes else None, tail_bytes)

@@ -1,11 +1,20 @@
 """The discrete controller K_rd as the design writes it (config/controller.yaml): loading and
-validation. The design (:mod:`robust_tracker.design`) writes the file; the trackers read it."""
+validation. The design (:mod:`robust_tracker.design`) writes the file; the trackers read it.
+
+Every way in (a file at start-up, a file named by a parameter while tracking) goes through
+:func:`load_controller` / :func:`controller_from_parameters`, which either return a fully
+validated :class:`DiscreteController` or raise :class:`ControllerFileError` with one line: a
+caller that keeps its running controller on that error can never be handed a NaN, an unstable A
+or an absurd sample time. The sample-time range is :func:`robust_tracker.config.check_sample_time`,
+which the design CLI applies before synthesis.
+"""
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..config import ConfigError, config_path, load_yaml, require, ros_parameters
+from ..config import (ConfigError, check_sample_time, config_path, load_controller_limits,
+                      load_yaml, require, ros_parameters)
 
 
 class ControllerFileError(ConfigError):
@@ -28,50 +37,90 @@ class DiscreteController:
         return self.a.shape[0]
 
 
+def _matrix(section, key, shape, source):
+    """``section[key]``, a flat row-major list of ``shape[0] * shape[1]`` finite numbers, as an array."""
+    values = section.get(key)
+    size = shape[0] * shape[1]
+    if not isinstance(values, list) or len(values) != size:
+        raise ControllerFileError('%s: controller.%s must be a list of %d numbers' % (
+            source, key, size))
+    if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+        raise ControllerFileError('%s: controller.%s holds a non-number' % (source, key))
+    array = np.array(values, dtype=float).reshape(shape)
+    if not np.all(np.isfinite(array)):
+        raise ControllerFileError('%s: controller.%s holds NaN or inf' % (source, key))
+    return array
+
+
+def _operating_heading(params, source):
+    """design.operating_point_heading [rad], theta0 of eq. (7): finite and in (-pi, pi].
+
+    A file without a ``design:`` section (or without the key) was linearised at the paper's
+    45 degrees; a ``design:`` that is present must be a mapping.
+    """
+    if 'design' not in params:
+        return math.pi / 4
+    design = params['design']
+    if not isinstance(design, dict):
+        raise ControllerFileError('%s: design: must be a mapping, got %r' % (source, design))
+    if 'operating_point_heading' not in design:
+        return math.pi / 4
+    heading = design['operating_point_heading']
+    if isinstance(heading, bool) or not isinstance(heading, (int, float)):
+        raise ControllerFileError('%s: design.operating_point_heading must be a number of '
+                                  'radians, got %r' % (source, heading))
+    heading = float(heading)
+    if not (math.isfinite(heading) and -math.pi < heading <= math.pi):
+        raise ControllerFileError('%s: design.operating_point_heading must be finite and in '
+                                  '(-pi, pi] rad, got %r' % (source, heading))
+    return heading
+
+
 def controller_from_parameters(params, source='<parameters>'):
     """Build a :class:`DiscreteController` from the ``ros__parameters`` of controller.yaml.
 
-    Validates shapes, finiteness and stability (spectral radius of A below 1), raising
-    :class:`ControllerFileError` with the reason.
+    Validates everything a tracker relies on, raising :class:`ControllerFileError` with one line:
+    ``params`` and its ``controller:`` section are mappings; states, inputs (3) and outputs (2)
+    are integers; A, B, C, D have those shapes and only finite numbers; A is stable (spectral
+    radius below 1); sample_time is finite and within ``config/controller_limits.yaml``; the
+    operating heading theta0 of eq. (7) is finite and in (-pi, pi].
     """
+    if not isinstance(params, dict):
+        raise ControllerFileError('%s: parameters must be a mapping, got %s' % (
+            source, type(params).__name__))
+    section = params.get('controller')
+    if not isinstance(section, dict):
+        raise ControllerFileError('%s: no controller: section' % source)
+    limits = load_controller_limits()
     try:
-        section = params['controller']
-    except (KeyError, TypeError):
-        raise ControllerFileError('%s: no controller: section' % source) from None
-    try:
-        states = require(section, 'states', source, kind=int, minimum=1, maximum=100)
+        states = require(section, 'states', source, kind=int, minimum=1,
+                         maximum=limits.max_states)
         inputs = require(section, 'inputs', source, kind=int, minimum=3, maximum=3)
         outputs = require(section, 'outputs', source, kind=int, minimum=2, maximum=2)
-        sample_time = require(section, 'sample_time', source, positive=True)
+    except ConfigError as error:
+        raise ControllerFileError(str(error)) from None
+    if 'sample_time' not in section:
+        raise ControllerFileError("%s: missing key 'sample_time'" % source)
+    try:
+        sample_time = check_sample_time(section['sample_time'], source, 'controller.sample_time',
+                                        limits)
     except ConfigError as error:
         raise ControllerFileError(str(error)) from None
     shapes = {'A': (states, states), 'B': (states, inputs), 'C': (outputs, states),
               'D': (outputs, inputs)}
-    matrices = {}
-    for key, shape in shapes.items():
-        values = section.get(key)
-        if not isinstance(values, list) or len(values) != shape[0] * shape[1]:
-            raise ControllerFileError('%s: controller.%s must be a list of %d numbers' % (
-                source, key, shape[0] * shape[1]))
-        try:
-            array = np.array(values, dtype=float).reshape(shape)
-        except (TypeError, ValueError):
-            raise ControllerFileError('%s: controller.%s holds a non-number' % (source, key)) \
-                from None
-        if not np.all(np.isfinite(array)):
-            raise ControllerFileError('%s: controller.%s holds NaN or inf' % (source, key))
-        matrices[key] = array
+    matrices = {key: _matrix(section, key, shape, source) for key, shape in shapes.items()}
     radius = float(np.max(np.abs(np.linalg.eigvals(matrices['A']))))
     if not radius < 1.0:
         raise ControllerFileError('%s: controller.A is unstable (spectral radius %.4g >= 1)' % (
             source, radius))
-    heading = params.get('design', {}).get('operating_point_heading', math.pi / 4)
+    heading = _operating_heading(params, source)
     return DiscreteController(matrices['A'], matrices['B'], matrices['C'], matrices['D'],
-                              sample_time, float(heading))
+                              sample_time, heading)
 
 
 def load_controller(path=None):
-    """Read the discrete controller from a ROS 2 parameter file (default config/controller.yaml)."""
+    """Read and validate the discrete controller of a ROS 2 parameter file (default
+    config/controller.yaml); any problem is one :class:`ControllerFileError` line."""
     path = path or config_path('controller.yaml')
     try:
         params = ros_parameters(load_yaml(path), path)

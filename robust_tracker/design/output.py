@@ -1,5 +1,6 @@
 """The design's outputs: the ROS 2 parameter file of K_rd with the design's figures beside the
 matrices (step 7 of :mod:`.synthesis`), the summary, and the figures (paper Figs. 4 and 8)."""
+import errno
 import math
 import os
 import tempfile
@@ -102,12 +103,27 @@ def controller_yaml_text(result):
     return '\n'.join(lines) + '\n'
 
 
+def _umask():
+    """The process's file-creation mask (read without changing it for longer than one call)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 def write_atomically(path, text):
-    """Write ``text`` to ``path`` via a temporary file and rename: a failure leaves the old file."""
+    """Write ``text`` to ``path`` via a temporary file and rename: a failure leaves the old file.
+
+    The file gets the permissions of a normally created one (``0o666`` less the umask: 0644
+    under the usual 022), not ``tempfile.mkstemp``'s 0600. Raises :class:`OSError` when ``path``
+    is a directory or cannot be written.
+    """
+    if os.path.isdir(path):
+        raise IsADirectoryError(errno.EISDIR, 'is a directory', path)
     directory = os.path.dirname(os.path.abspath(path))
     os.makedirs(directory, exist_ok=True)
     handle, temporary = tempfile.mkstemp(prefix='.controller-', suffix='.yaml', dir=directory)
     try:
+        os.fchmod(handle, 0o666 & ~_umask())
         with os.fdopen(handle, 'w', encoding='utf-8') as stream:
             stream.write(text)
             stream.flush()

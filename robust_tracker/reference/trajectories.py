@@ -25,6 +25,9 @@ from ..config import ConfigError, config_path, load_yaml, require, require_list,
 BUILTIN_TRAJECTORIES = ('abrupt', 'sinusoid', 'line_offset', 'circle', 'figure_eight')
 CSV_HEADERS = (('t', 'x', 'y'), ('t', 'x', 'y', 'theta'))
 _PROJECTION_CHUNK = 1 << 14  # points x segments per block of the batch projection (cache-sized)
+# Above this many point-segment pairs the batch projection prunes with a k-d tree instead of
+# comparing every pair (same result; the brute force is quadratic in the path's length).
+_PROJECTION_BRUTE_FORCE_MAX = 1 << 22
 
 
 class TrajectoryError(ValueError):
@@ -413,6 +416,62 @@ def _project_one(xs, ys, arc_lengths, px, py, hint, window, segments):
     return float(arc), math.sqrt(float(d2[best])), index, float(fx[best]), float(fy[best])
 
 
+def _squared_distances(px, py, x0, y0, dx, dy, inverse):
+    """Squared distance from each point (rows) to each segment (columns), the same arithmetic
+    for the brute-force blocks and the candidate sets of :func:`_nearest_segments_pruned`."""
+    ex = x0[None, :] - px[:, None]      # from the point to the segment starts
+    ey = y0[None, :] - py[:, None]
+    u = ex * dx
+    u += ey * dy
+    u *= -inverse
+    np.clip(u, 0.0, 1.0, out=u)
+    ex += u * dx                        # from the point to the feet
+    ey += u * dy
+    ex *= ex
+    ey *= ey
+    ex += ey
+    return ex
+
+
+def _nearest_segments_pruned(px, py, x0, y0, dx, dy, inverse):
+    """Index of the closest segment to each point, like the brute-force search (the first
+    segment wins a tie) but in O((points + segments) log segments) for paths of many segments.
+
+    A k-d tree holds the segment midpoints m_i; a segment of half-length h_i is no closer to p
+    than |p - m_i| - h_i. The segment j of the nearest midpoint bounds the answer by
+    D_j = dist(p, segment j), so only midpoints within D_j + max h_i can hold the closest segment;
+    those candidates are compared exactly.
+    """
+    from scipy.spatial import cKDTree
+    mx, my = x0 + 0.5 * dx, y0 + 0.5 * dy
+    half = 0.5 * np.sqrt(dx * dx + dy * dy)
+    reach = float(np.max(half))
+    tree = cKDTree(np.column_stack((mx, my)))
+    _, nearest = tree.query(np.column_stack((px, py)))
+    nearest = np.asarray(nearest, dtype=np.intp)
+    bound = np.sqrt(_squared_distances_pairwise(px, py, x0[nearest], y0[nearest], dx[nearest],
+                                                dy[nearest], inverse[nearest]))
+    radius = (bound + reach) * (1.0 + 1e-9) + 1e-12   # a float-rounding margin, never tighter
+    seg = np.empty(px.size, dtype=np.intp)
+    for k in range(px.size):
+        candidates = np.array(sorted(tree.query_ball_point((px[k], py[k]), radius[k])),
+                              dtype=np.intp)
+        d2 = _squared_distances(px[k:k + 1], py[k:k + 1], x0[candidates], y0[candidates],
+                                dx[candidates], dy[candidates], inverse[candidates])[0]
+        seg[k] = candidates[int(np.argmin(d2))]
+    return seg
+
+
+def _squared_distances_pairwise(px, py, x0, y0, dx, dy, inverse):
+    """Squared distance from point k to segment k (arrays of equal length)."""
+    ex = x0 - px
+    ey = y0 - py
+    u = np.clip(-(ex * dx + ey * dy) * inverse, 0.0, 1.0)
+    ex = ex + u * dx
+    ey = ey + u * dy
+    return ex * ex + ey * ey
+
+
 def _project_many(xs, ys, arc_lengths, px, py, shape):
     x0 = xs[:-1]
     y0 = ys[:-1]
@@ -421,22 +480,15 @@ def _project_many(xs, ys, arc_lengths, px, py, shape):
     length2 = dx * dx + dy * dy
     inverse = np.divide(1.0, length2, out=np.zeros_like(length2), where=length2 > 0.0)
     count = px.size
-    seg = np.empty(count, dtype=np.intp)
-    chunk = max(1, _PROJECTION_CHUNK // max(1, x0.size))
-    for start in range(0, count, chunk):
-        stop = min(count, start + chunk)
-        ex = x0[None, :] - px[start:stop, None]      # from the point to the segment starts
-        ey = y0[None, :] - py[start:stop, None]
-        u = ex * dx
-        u += ey * dy
-        u *= -inverse
-        np.clip(u, 0.0, 1.0, out=u)
-        ex += u * dx                                 # from the point to the feet
-        ey += u * dy
-        ex *= ex
-        ey *= ey
-        ex += ey
-        seg[start:stop] = np.argmin(ex, axis=1)
+    if count * x0.size > _PROJECTION_BRUTE_FORCE_MAX and x0.size > 1:
+        seg = _nearest_segments_pruned(px, py, x0, y0, dx, dy, inverse)
+    else:
+        seg = np.empty(count, dtype=np.intp)
+        chunk = max(1, _PROJECTION_CHUNK // max(1, x0.size))
+        for start in range(0, count, chunk):
+            stop = min(count, start + chunk)
+            seg[start:stop] = np.argmin(_squared_distances(
+                px[start:stop], py[start:stop], x0, y0, dx, dy, inverse), axis=1)
     u, fx, fy, d2 = _closest_on_segments(x0[seg], y0[seg], dx[seg], dy[seg], px, py)
     arc = arc_lengths[seg] + u * (arc_lengths[seg + 1] - arc_lengths[seg])
     return (arc.reshape(shape), np.sqrt(d2).reshape(shape), seg.reshape(shape),
