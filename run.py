@@ -14,13 +14,23 @@ ROOT = os.path.dirname(os.path.abspath(__file__))
 VENV = os.path.join(ROOT, '.venv')
 PY = os.path.join(VENV, 'bin', 'python')
 STAMP = os.path.join(VENV, '.robust_tracker-installed')
+# The ROS 2 Jazzy `ros2` CLI and launch (pure-Python sources, not on PyPI), used by the tests that
+# run `ros2 launch`, `ros2 param`, ... for real. Installed when present; the package never needs them.
+ROS2_TOOLS = os.path.join(os.path.dirname(ROOT), 'shared', 'ros2-jazzy-tools')
 
 
 def _requirements_digest():
+    """What the install depends on: the pinned set, the package's setup files and, when present,
+    the ROS 2 tools' installer (so a change to either reinstalls once)."""
     digest = hashlib.sha256()
     for name in ('requirements.txt', 'setup.py', 'setup.cfg'):
         with open(os.path.join(ROOT, name), 'rb') as handle:
             digest.update(handle.read())
+    for name in ('install.sh', 'SOURCE.md'):
+        path = os.path.join(ROS2_TOOLS, name)
+        if os.path.isfile(path):
+            with open(path, 'rb') as handle:
+                digest.update(name.encode() + handle.read())
     return digest.hexdigest()
 
 
@@ -37,6 +47,10 @@ def ensure_venv():
         subprocess.check_call([PY, '-m', 'pip', 'install', '--quiet', '--upgrade', 'pip'])
         subprocess.check_call([PY, '-m', 'pip', 'install', '--quiet',
                                '-r', os.path.join(ROOT, 'requirements.txt'), '-e', ROOT])
+        installer = os.path.join(ROS2_TOOLS, 'install.sh')
+        if os.path.isfile(installer):
+            print('[run] installing the ROS 2 command-line tools from %s' % ROS2_TOOLS, flush=True)
+            subprocess.check_call(['bash', installer, VENV])
         with open(STAMP, 'w') as handle:
             handle.write(wanted + '\n')
 

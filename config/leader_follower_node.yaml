@@ -8,9 +8,11 @@
     config_file: ''           # '' = the packaged config/leader_follower.yaml
     config_profile: ''        # '' = the Pioneer 2DX leader; 'person' for a walking person
     laser_file: ''            # '' = config/laser.yaml (mount_x/y/yaw of the laser on the follower)
-    follow_distance: 0.0      # m, arc length kept behind the leader along its track; 0 = the YAML's (1.0 m)
+    follow_distance: 0.0      # m, kept behind the leader (see distance_mode); 0 = the YAML's (1.0 m)
     lost_timeout: 0.0         # s, leader unseen this long -> LOST -> empty path (stop); 0 = the YAML's (2.5 s)
     odom_timeout: 0.2         # s, scans without odometry within this of their stamp are skipped
     reference_rate: 0.0       # Hz, max rate of leader_reference; 0 = one path per scan (10 Hz)
     min_leader_speed: 0.05    # m/s, a caught-up follower keeps a moving reference while the leader is faster
     reference_horizon: 2.0    # s, duration of each timed reference path
+    distance_mode: euclidean  # euclidean: follow_distance in a straight line to the leader (Fig. 13b); along_track: arc length
+    identity_jump: 0.5        # m, an estimate this far from its own one-scan prediction is logged as a possible identity switch

@@ -16,4 +16,8 @@
     frame_id: ''                 # '' = the odometry's frame; else the frame both must be in
     ignore_path_stamps: false    # true: follow every path as an untimed geometric path
     latency_compensation: true   # advance the odometry pose by its twist to the control instant
-    shutdown_ack_timeout: 1.0    # [s] max wait for the final zero command to be acknowledged
+    shutdown_ack_timeout: 0.5    # [s] max wait for the final zero command to be acknowledged (keeps a signal's exit within 1 s)
+    max_path_poses: 500000       # [-] a path with more poses is refused (stop) before it is converted
+    max_path_coordinate: 100000.0  # [m] a path pose farther than this from the origin (x or y) is refused
+    odom_quaternion_tolerance: 0.01  # [-] odometry with |quaternion norm - 1| above this is refused (zero velocity)
+    clock_timeout: 1.0           # [s, wall] use_sim_time: /clock standing still this long stops the robot, with a warning

@@ -1,14 +1,12 @@
 """A real `colcon build` (colcon from PyPI) lays the package out the way `ros2 run` expects."""
 import os
 import re
-import shutil
 import subprocess
 import sys
 
 import pytest
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-SKIP = {'.venv', '.git', 'build', 'install', 'log', 'output', '.pytest_cache', '__pycache__'}
 
 
 def _console_scripts():
@@ -17,17 +15,9 @@ def _console_scripts():
 
 
 @pytest.fixture(scope='module')
-def colcon_install(tmp_path_factory):
-    colcon = shutil.which('colcon', path=os.path.dirname(sys.executable))
-    if colcon is None:
-        pytest.fail('colcon is not installed next to %s (requirements.txt pins it)' % sys.executable)
-    workspace = tmp_path_factory.mktemp('ws')
-    shutil.copytree(REPO, workspace / 'src' / 'robust_tracker',
-                    ignore=lambda _dir, names: [n for n in names if n in SKIP])
-    completed = subprocess.run([colcon, 'build', '--event-handlers', 'console_direct-'],
-                               cwd=workspace, capture_output=True, text=True, timeout=300)
-    assert completed.returncode == 0, completed.stdout[-3000:] + completed.stderr[-3000:]
-    return workspace / 'install' / 'robust_tracker'
+def colcon_install(colcon_workspace):
+    """The package's install prefix of the session's one colcon build (conftest)."""
+    return colcon_workspace / 'install' / 'robust_tracker'
 
 
 def test_every_executable_lands_in_lib_package(colcon_install):

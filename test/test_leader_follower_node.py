@@ -154,6 +154,49 @@ def test_check_parameters_gives_the_reason(changes, words):
     assert lfn.check_parameters(defaults(follow_distance=1.5, lost_timeout=3.0)) is None
 
 
+def test_euclidean_arc_gap_is_the_straight_line_distance_on_the_track():
+    straight = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [2.1, 0.0]])
+    assert lfn.euclidean_arc_gap(straight, 1.0) == pytest.approx(1.0)
+    # an L: the leader at (1, 1), 1 m past a corner at (1, 0). 1 m in a straight line from it is
+    # the corner itself (arc gap 1 m); 1.2 m is the first-leg point (x, 0) with
+    # (1 - x)^2 + 1 = 1.44, i.e. an arc gap of 1 + (1 - x) m, more than the 1.2 m chord
+    corner = np.array([[-2.0, 0.0], [1.0, 0.0], [1.0, 1.0]])
+    assert lfn.euclidean_arc_gap(corner, 1.0) == pytest.approx(1.0)
+    x = 1.0 - math.sqrt(1.2 ** 2 - 1.0)
+    gap = lfn.euclidean_arc_gap(corner, 1.2)
+    assert gap == pytest.approx(1.0 + (1.0 - x))
+    # a track shorter than the distance: all of it
+    assert lfn.euclidean_arc_gap(straight, 5.0) == pytest.approx(2.1)
+    # the follower's own place on the track
+    assert lfn.follower_arc_gap(corner, (0.0, 0.1)) == pytest.approx(2.0)
+    with pytest.raises(lfn.FollowerInputError):
+        lfn.euclidean_arc_gap(straight, float('nan'))
+
+
+def test_scan_geometry_and_identity_switch():
+    from types import SimpleNamespace
+    from sensor_msgs.msg import LaserScan
+    scan = LaserScan(angle_min=-1.0, angle_max=1.0, angle_increment=0.5, range_min=0.1,
+                     range_max=8.0)
+    scan.ranges = [1.0] * 5
+    assert lfn.scan_geometry(scan) == (5, -1.0, 0.5, 1.0, scan.range_min, scan.range_max)
+    scan.ranges = [1.0] * 4                     # inconsistent: a bad scan, not a geometry
+    assert lfn.scan_geometry(scan) is None
+
+    def estimate(stamp, position, velocity=(0.5, 0.0), track=1, valid=True):
+        return SimpleNamespace(stamp=stamp, position=position, velocity=velocity,
+                               track_id=track, valid=valid)
+
+    before = estimate(10.0, (2.0, 0.0))
+    assert lfn.identity_switch(before, estimate(10.1, (2.05, 0.01)), 0.5) is None
+    assert 'jumped' in lfn.identity_switch(before, estimate(10.1, (2.05, 0.8)), 0.5)
+    assert 'track 2 replaced track 1' in lfn.identity_switch(before, estimate(10.1, (2.05, 0.0),
+                                                                               track=2), 0.5)
+    assert lfn.identity_switch(None, before, 0.5) is None
+    assert lfn.identity_switch(before, estimate(10.1, None, valid=False), 0.5) is None
+    assert 'distance_mode' in lfn.check_parameters(dict(defaults(), distance_mode='manhattan'))
+
+
 def test_overrides_replace_the_yaml_values():
     config, mount = lfn.build_config(defaults(follow_distance=1.5, lost_timeout=4.0))
     assert config.reference.follow_distance == 1.5 and config.tracker.lost_timeout == 4.0
@@ -366,3 +409,26 @@ def test_follows_a_leader_then_stops_when_it_is_gone(running):
     assert 'skipping bad scan' in log and 'no odometry within odom_timeout' in log
     assert log.count('publishing an empty path') == 1, log
     assert 'Traceback' not in log
+
+
+def test_scan_geometry_change_while_searching_reinitialises_the_detection(running):
+    import dataclasses
+    proc, world = running
+    world.t0 = 1e12                        # the leader stands: the node is searching
+    assert world.spin_until(lambda: world.scan_pub.get_subscription_count() >= 1, START_TIMEOUT), \
+        'node did not subscribe\n' + log_of(proc)
+    world.spin_until(lambda: False, 1.0)   # ~10 scans of 181 beams
+    world.laser = dataclasses.replace(world.laser,
+                                      angular_resolution=0.5 * world.laser.angular_resolution)
+    world.spin_until(lambda: False, 0.5)   # 361 beams, still searching
+    world.t0 = world.now() - 0.5           # the leader drives off now
+    mark = time.monotonic()
+    assert world.spin_until(lambda: len(world.references_since(mark)) >= 3, 10.0), \
+        'no references after the beam-count change\n' + log_of(proc)
+    msg = world.references_since(mark)[-1]
+    stamp = seconds(msg.poses[0].header.stamp)
+    follow = world.config.reference.follow_distance
+    assert msg.poses[0].pose.position.x == pytest.approx(world.leader_x(stamp) - follow, abs=0.1)
+    log = log_of(proc)
+    assert 'scan geometry changed (181 beams' in log and '-> 361 beams' in log, log
+    assert 'SEARCHING -> TRACKING' in log and 'Traceback' not in log

@@ -245,6 +245,7 @@ class Harness:
         self.odom_frame = 'odom'
         self.odom_on = True
         self.simulate = False
+        self.quaternion = None   # (x, y, z, w) published instead of the pose's heading
         self._odometry = Odometry
         self.odom_pub = self.node.create_publisher(Odometry, 'odom', qos_profile_sensor_data)
         self.path_pub = self.node.create_publisher(Path, 'path', PATH_QOS)
@@ -257,6 +258,10 @@ class Harness:
         self.node.create_subscription(kind, 'cmd_vel', on_cmd, 50)
         self.node.create_subscription(Vector3Stamped, 'tracking_error', lambda m: self.errors.append(
             (m.vector.x, m.vector.y, m.vector.z)), 50)
+        from diagnostic_msgs.msg import DiagnosticArray
+        self.diagnostics = []   # the node's DiagnosticStatus messages
+        self.node.create_subscription(DiagnosticArray, 'diagnostics',
+                                      lambda m: self.diagnostics.extend(m.status), 50)
         self.node.create_timer(ODOM_RATE, self._publish_odom)
 
     def _publish_odom(self):
@@ -274,7 +279,10 @@ class Harness:
         x, y, theta = self.pose
         msg.pose.pose.position.x = x
         msg.pose.pose.position.y = y
-        if math.isfinite(theta):
+        if self.quaternion is not None:
+            q = msg.pose.pose.orientation
+            q.x, q.y, q.z, q.w = self.quaternion
+        elif math.isfinite(theta):
             msg.pose.pose.orientation.z = math.sin(0.5 * theta)
             msg.pose.pose.orientation.w = math.cos(0.5 * theta)
         else:
@@ -358,6 +366,27 @@ def why(h, proc, what):
     return '%s\nlast commands: %s\ntracker log:\n%s' % (what, recent, output(proc))
 
 
+def commands_within_reach_of_the_base(commands, start, period):
+    """True when every (receipt time, v, w) command received after ``start`` lies within
+    a_max * max(tau, T0) of the velocity the base has when it arrives: the base of
+    config/pioneer2dx.yaml (sim.simulator: first-order velocity lag tau, acceleration limits)
+    driven by all of ``commands``, one ``period`` apart. This is how far the control law itself
+    moves a command from the base's velocity ("rate-limited like every other command change");
+    a tracker restarted from rest while the base moves breaks it."""
+    from robust_tracker.sim.simulator import PioneerSimulator
+    limits = load_robot_limits()
+    reach = max(limits.velocity_time_constant, period)
+    sim = PioneerSimulator(limits)
+    for t, v, w in commands:
+        base_v, base_w = sim.velocity
+        if t > start and not (abs(v - base_v) <= limits.max_linear_acceleration * reach * 1.01 and
+                              abs(w - base_w) <= limits.max_angular_acceleration * reach * 1.01):
+            return False
+        sim.command(v, w)
+        sim.step(period)
+    return True
+
+
 def test_tracks_timed_and_untimed_paths(start_tracker):
     proc, h = start_tracker('--params-file', config_path('tracker_node.yaml'))
     assert all(v == 0.0 and w == 0.0 for _, v, w, _ in h.cmds), 'moved before a path arrived'
@@ -375,9 +404,9 @@ def test_tracks_timed_and_untimed_paths(start_tracker):
     # a path replacing the one being tracked switches bumplessly: no drop to rest
     h.spin_for(0.5)
     after = [v for t, v, _, _ in h.cmds if t > mark][:4]
-    assert len(after) == 4
-    step = load_robot_limits().max_linear_acceleration * load_controller().sample_time
-    assert v_before > 6.0 * step and min(after) >= v_before - 4.5 * step, (v_before, after)
+    assert len(after) == 4 and v_before > 0.2, (v_before, after)
+    assert commands_within_reach_of_the_base([c[:3] for c in h.cmds], mark,
+                                             load_controller().sample_time), (v_before, after)
     assert h.all_finite() and proc.poll() is None
 
 
@@ -544,3 +573,58 @@ def test_predict_pose_advances_odometry_along_eq1():
     assert (x, y, theta) == pytest.approx((0.02, 0.0, 0.0))
     x, y, theta = predict_pose((0.0, 0.0, 0.0), 1.0, 1.0, math.pi / 2)   # quarter of r = 1 m circle
     assert (x, y, theta) == pytest.approx((1.0, 1.0, math.pi / 2))
+
+
+@pytest.mark.parametrize('frame, pose_frames', [('odom', 'same'), ('map_x', 'same'),
+                                                ('odom', 'empty'), ('', 'empty')])
+def test_path_read_from_cdr_equals_the_message(frame, pose_frames):
+    from rclpy.serialization import serialize_message
+    from robust_tracker.nodes.conversions import PathArrays
+    n = 7
+    x = np.linspace(0.0, 3.0, n)
+    msg = trajectory_to_path(Trajectory('l', np.arange(n) * 0.5, x, np.sin(x)), frame, 1234.5)
+    msg.poses[2].pose.orientation = quaternion_from_yaw(0.4)
+    if pose_frames == 'empty':
+        for pose in msg.poses:
+            pose.header.frame_id = ''
+    fast = PathArrays.from_cdr(serialize_message(msg))
+    slow = PathArrays.from_message(msg)
+    assert fast.frame_id == slow.frame_id == frame
+    for field in ('stamps', 'x', 'y', 'q'):
+        np.testing.assert_array_equal(getattr(fast, field), getattr(slow, field))
+
+
+def test_path_from_cdr_refuses_other_frames_too_many_poses_and_garbage():
+    from rclpy.serialization import serialize_message
+    from robust_tracker.nodes.conversions import PathArrays
+    msg = make_path([(0, 0), (1, 0), (2, 0), (3, 0)])
+    msg.poses[2].header.frame_id = 'mapp'           # same length as 'odom': a constant stride
+    with pytest.raises(TrajectoryError, match="pose 2 is in frame 'mapp'"):
+        PathArrays.from_cdr(serialize_message(msg))
+    msg.poses[2].header.frame_id = 'map'            # another length: the ordinary way
+    assert PathArrays.from_cdr(serialize_message(msg)) is None
+    with pytest.raises(TrajectoryError, match='max_path_poses = 3'):
+        PathArrays.from_cdr(serialize_message(make_path([(0, 0), (1, 0), (2, 0), (3, 0)])), 3)
+    with pytest.raises(TrajectoryError, match='CDR'):
+        PathArrays.from_cdr(b'\x00\x01\x00\x00' + b'\xff' * 30)
+
+
+def test_huge_coordinates_are_refused_when_bounded():
+    msg = make_path([(0, 0), (1e300, 0), (2, 0)])
+    assert path_to_trajectory(msg).length > 1e299           # unbounded: the caller's choice
+    with pytest.raises(TrajectoryError, match='max_path_coordinate = 100000 m'):
+        path_to_trajectory(msg, max_coordinate=1e5)
+
+
+def test_odometry_problem_names_zero_and_non_unit_quaternions():
+    from nav_msgs.msg import Odometry
+    from robust_tracker.nodes.conversions import odometry_problem
+    msg = Odometry()
+    assert odometry_problem(msg, 0.01) is None                     # identity (0, 0, 0, 1)
+    msg.pose.pose.orientation.w = 0.0
+    assert 'norm 0' in odometry_problem(msg, 0.01)
+    msg.pose.pose.orientation.w = 0.9
+    assert 'norm 0.9' in odometry_problem(msg, 0.01)
+    msg.pose.pose.orientation.w = 1.0
+    msg.twist.twist.angular.z = float('nan')
+    assert 'twist' in odometry_problem(msg, 0.01)

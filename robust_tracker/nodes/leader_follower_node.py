@@ -15,7 +15,7 @@ Topics (relative names)
            of its stamp is skipped (throttled warning).
   ``leader_reference`` (pub, nav_msgs/Path, reliable + transient-local, depth 1, frame = the
            odometry's): a short *timed* path, see :func:`timed_reference`: the leader's own track
-           from the point ``follow_distance`` (arc length) behind the leader onwards, timed at the
+           from the point ``follow_distance`` behind the leader (``distance_mode``) onwards, timed at the
            leader's estimated speed over ``reference_horizon`` seconds, so the tracker gets both
            the reference point and its feed-forward velocities (eq. (54) at n and n+1); a standing
            reference when the follower holds. An **empty path** (the tracker's stop) once the
@@ -29,37 +29,45 @@ Parameters (descriptors with ranges, validated in an on-set callback, settable a
   ``laser_file`` ('' = config/laser.yaml, the mounting pose), ``follow_distance`` (m, 0 = the
   YAML's ``reference.follow_distance``), ``lost_timeout`` (s, 0 = the YAML's
   ``tracker.lost_timeout``), ``odom_timeout`` (s), ``reference_rate`` (Hz, 0 = every scan),
-  ``reference_horizon`` (s).
+  ``reference_horizon`` (s), ``distance_mode`` (``euclidean``, the paper's Fig. 13b
+  straight-line distance, or ``along_track``), ``identity_jump`` (m).
+
+A change of scan geometry (beam count, angles, range limits) at any time, also while searching,
+re-initialises the detection for the new geometry (one log line). A leader identity switch (a new
+track without a loss, or an estimate jumping ``identity_jump`` from its prediction) is logged
+as a warning; the perception decides the lock, this node only reports it.
 
 Every leader state change (SEARCHING -> TRACKING -> OCCLUDED -> LOST) is logged once; steady
 state is quiet. Bad scans (wrong beam count, malformed fields, stamps going backwards) are
 skipped with a throttled warning; NaN ranges are ignored beams.
 """
-import bisect
-import collections
-import dataclasses
-import math
+from .shutdown import QuietImports, run
+_IMPORTS = QuietImports(__name__, 'leader_follower_node')   # a signal during the imports below: exit 0
 
-import numpy as np
-import rclpy
-from geometry_msgs.msg import PointStamped
-from nav_msgs.msg import Odometry, Path
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
-from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException
-from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.qos import qos_profile_sensor_data
-from sensor_msgs.msg import LaserScan
-from std_msgs.msg import Float64
+import bisect  # noqa: E402
+import collections  # noqa: E402
+import dataclasses  # noqa: E402
+import math  # noqa: E402
 
-from ..config import ConfigError
-from ..sim.laser import load_laser_config
-from ..perception.config import DetectionInputError, load_leader_follower_config
-from ..perception.follow_reference import BreadcrumbReference
-from ..perception.leader_tracker import LeaderTracker
-from .conversions import pose_from_odometry, seconds_to_stamp, stamp_to_seconds, trajectory_to_path
-from ..reference.trajectories import Trajectory
+import numpy as np  # noqa: E402
+from geometry_msgs.msg import PointStamped  # noqa: E402
+from nav_msgs.msg import Odometry, Path  # noqa: E402
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult  # noqa: E402
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from rclpy.qos import qos_profile_sensor_data  # noqa: E402
+from sensor_msgs.msg import LaserScan  # noqa: E402
+from std_msgs.msg import Float64  # noqa: E402
+
+from ..config import ConfigError  # noqa: E402
+from ..sim.laser import load_laser_config  # noqa: E402
+from ..perception.config import DetectionInputError, load_leader_follower_config  # noqa: E402
+from ..perception.follow_reference import BreadcrumbReference  # noqa: E402
+from ..perception.leader_tracker import LeaderTracker  # noqa: E402
+from .conversions import pose_from_odometry, seconds_to_stamp, stamp_to_seconds, trajectory_to_path  # noqa: E402
+from ..reference.trajectories import Trajectory  # noqa: E402
+_IMPORTS.done()
 
 NODE_NAME = 'leader_follower_node'
 # the same profile as tracker_node's path subscription (reliable + transient-local, depth 1)
@@ -211,6 +219,80 @@ def timed_reference(track, arc_gap, speed, horizon, step=REFERENCE_STEP, heading
     return t, xy[:, 0], xy[:, 1], theta
 
 
+def euclidean_arc_gap(track, distance):
+    """Arc length [m] from the end of ``track`` (the leader) back to its last point whose
+    straight-line distance to the end is ``distance`` (the paper's Fig. 13b distance), or the whole
+    track's length when no point of it is that far from the leader."""
+    pts = np.asarray(track, dtype=float).reshape(-1, 2)
+    distance = float(distance)
+    if not (math.isfinite(distance) and distance >= 0.0):
+        raise FollowerInputError('euclidean_arc_gap: distance must be finite and >= 0, got %r'
+                                 % distance)
+    if pts.shape[0] < 2:
+        return 0.0
+    arc = _arc(pts)
+    chord = np.hypot(*(pts - pts[-1]).T)
+    beyond = np.flatnonzero(chord >= distance)
+    if not beyond.size:
+        return float(arc[-1])
+    j = int(beyond[-1])        # the last vertex at least `distance` away; the crossing follows it
+    if j == pts.shape[0] - 1:
+        return 0.0
+    # on segment j -> j+1 the chord falls from >= distance to < distance: solve |p(u) - end| = d
+    a, d = pts[j] - pts[-1], pts[j + 1] - pts[j]
+    qa, qb, qc = float(d @ d), 2.0 * float(a @ d), float(a @ a) - distance * distance
+    u = 0.0 if qa <= 0.0 else (-qb - math.sqrt(max(qb * qb - 4.0 * qa * qc, 0.0))) / (2.0 * qa)
+    u = min(max(u, 0.0), 1.0)
+    return float(arc[-1] - (arc[j] + u * (arc[j + 1] - arc[j])))
+
+
+def follower_arc_gap(track, follower_xy):
+    """Arc length [m] from the follower's nearest point on ``track`` to its end (the leader)."""
+    pts = np.asarray(track, dtype=float).reshape(-1, 2)
+    if pts.shape[0] < 2:
+        return 0.0
+    arc = _arc(pts)
+    f = np.asarray(follower_xy, dtype=float).reshape(2)
+    a, d = pts[:-1], np.diff(pts, axis=0)
+    length2 = np.einsum('ij,ij->i', d, d)
+    with np.errstate(invalid='ignore', divide='ignore'):
+        u = np.where(length2 > 0.0, np.einsum('ij,ij->i', f - a, d) / length2, 0.0)
+    u = np.clip(u, 0.0, 1.0)
+    j = int(np.argmin(np.hypot(*(a + u[:, None] * d - f).T)))
+    return float(arc[-1] - (arc[j] + u[j] * (arc[j + 1] - arc[j])))
+
+
+def scan_geometry(msg):
+    """What a LeaderTracker is built for: (beam count, angle_min, angle_increment, angle_max,
+    range_min, range_max) of a sensor_msgs/LaserScan, or None for a scan whose beam count does not
+    match its angles (a bad scan, which the detection skips, not a new geometry)."""
+    n = len(msg.ranges)
+    low, step, high = float(msg.angle_min), float(msg.angle_increment), float(msg.angle_max)
+    if not (math.isfinite(low) and math.isfinite(high) and math.isfinite(step) and step > 0.0):
+        return None
+    if n != int(round((high - low) / step)) + 1:
+        return None
+    return (n, low, step, high, float(msg.range_min), float(msg.range_max))
+
+
+def identity_switch(previous, estimate, jump):
+    """Why ``estimate`` looks like another object than the leader of ``previous`` (both valid
+    LeaderEstimates of consecutive processed scans), or None: a new ``track_id`` without the
+    leader having been LOST, or a position ``jump`` [m] or more away from where ``previous``
+    predicts it (its position advanced by its velocity over the time between them)."""
+    if previous is None or not (previous.valid and estimate.valid):
+        return None
+    if estimate.track_id != previous.track_id:
+        return 'track %d replaced track %d' % (estimate.track_id, previous.track_id)
+    dt = max(0.0, float(estimate.stamp) - float(previous.stamp))
+    px = previous.position[0] + previous.velocity[0] * dt
+    py = previous.position[1] + previous.velocity[1] * dt
+    off = math.hypot(estimate.position[0] - px, estimate.position[1] - py)
+    if off >= jump:
+        return 'the estimate jumped %.2f m from its prediction in %.2f s' % (off, dt)
+    return None
+
+
 def reference_motion(ref, leader_speed, reference_config, min_leader_speed):
     """(speed [m/s], arc gap to the leader [m]) of the timed reference for a FollowReference.
 
@@ -238,6 +320,9 @@ def check_parameters(values, config_loader=load_leader_follower_config):
     overrides against it: ``follow_distance`` must exceed the breadcrumb spacing and the
     minimum separation, ``lost_timeout`` must not be shorter than the occlusion timeout.
     """
+    if values.get('distance_mode', 'euclidean') not in DISTANCE_MODES:
+        return 'distance_mode must be one of %s, got %r' % (', '.join(DISTANCE_MODES),
+                                                           values['distance_mode'])
     try:
         build_config(values, config_loader)
     except (ConfigError, ValueError) as error:
@@ -288,7 +373,7 @@ PARAMETERS = {
     'laser_file': ('', _descriptor(
         "laser YAML giving the sensor's mounting on the follower; '' = config/laser.yaml")),
     'follow_distance': (0.0, _descriptor(
-        'arc length [m] kept behind the leader along its track; 0 = reference.follow_distance '
+        'distance [m] kept behind the leader (measured as distance_mode says); 0 = reference.follow_distance '
         'of config_file', 0.0, 20.0)),
     'lost_timeout': (0.0, _descriptor(
         'leader unseen this long [s] -> LOST -> empty path (stop); 0 = tracker.lost_timeout of '
@@ -304,7 +389,14 @@ PARAMETERS = {
     'reference_horizon': (2.0, _descriptor(
         'duration [s] of the timed reference path (must outlast the gap between paths)',
         0.2, 20.0)),
+    'distance_mode': ('euclidean', _descriptor(
+        "how follow_distance is measured: 'euclidean' (straight line to the leader, the paper's "
+        "Fig. 13b) or 'along_track' (arc length along the leader's track)")),
+    'identity_jump': (0.5, _descriptor(
+        'a leader estimate this far [m] from its own prediction one scan later is logged as a '
+        'possible identity switch', 0.05, 10.0)),
 }
+DISTANCE_MODES = ('euclidean', 'along_track')
 
 
 class LeaderFollowerNode(Node):
@@ -315,6 +407,10 @@ class LeaderFollowerNode(Node):
         self._params = {}
         for name, (default, descriptor) in PARAMETERS.items():
             self._params[name] = self._declare(name, default, descriptor)
+        if self._params['distance_mode'] not in DISTANCE_MODES:
+            self.get_logger().error('parameter distance_mode: %s; using the default %r' % (
+                check_parameters(self._params), PARAMETERS['distance_mode'][0]))
+            self._params['distance_mode'] = PARAMETERS['distance_mode'][0]
         self._odom = PoseBuffer()
         self._odom_frame = None
         self._tracker = None
@@ -327,6 +423,8 @@ class LeaderFollowerNode(Node):
         self._waiting_logged = False
         self._holding = None
         self._candidate = None
+        self._geometry = None         # scan_geometry() the detection was built for
+        self._previous = None         # last valid LeaderEstimate (identity switch check)
         try:
             self._install(build_config(self._params))
         except (ConfigError, ValueError) as error:
@@ -365,6 +463,8 @@ class LeaderFollowerNode(Node):
             if parameter.name in PARAMETERS:
                 values[parameter.name] = parameter.value
         self._candidate = None
+        if values['distance_mode'] not in DISTANCE_MODES:
+            return SetParametersResult(successful=False, reason=check_parameters(values))
         if {p.name for p in parameters} & set(PARAMETERS):
             try:
                 self._candidate = build_config(values)
@@ -395,9 +495,11 @@ class LeaderFollowerNode(Node):
     def _install(self, built):
         config, mount = built
         self._config = config
+        self._mount = mount
         self._tracker = LeaderTracker(config, laser_mount=mount)
         self._reference = BreadcrumbReference(config)
         self._holding = None
+        self._previous = None
 
     # -- input -------------------------------------------------------------------------------
     def _now(self):
@@ -426,6 +528,21 @@ class LeaderFollowerNode(Node):
                 % (stamp, self._params['odom_timeout'], self._odom.latest_stamp),
                 throttle_duration_sec=_WARN_PERIOD_S)
             return
+        geometry = scan_geometry(msg)
+        if geometry is not None and self._geometry is not None and geometry != self._geometry:
+            # a new laser driver mode, another sensor: the detection starts over for it
+            self.get_logger().info(
+                'scan geometry changed (%d beams from %.4f rad by %.5f rad -> %d beams from %.4f '
+                'rad by %.5f rad): leader detection re-initialised' % (
+                    self._geometry[0], self._geometry[1], self._geometry[2],
+                    geometry[0], geometry[1], geometry[2]))
+            self._install((self._config, self._mount))
+            if self._following:
+                self._stop('scan geometry changed: publishing an empty path (stop) until the '
+                           'leader is found again')
+            self._last_scan_stamp = None
+        if geometry is not None:
+            self._geometry = geometry
         last = self._last_scan_stamp
         if last is not None and stamp < last - CLOCK_JUMP_S:
             self.get_logger().warning('scan stamps jumped back by %.2f s: tracking restarted'
@@ -445,6 +562,11 @@ class LeaderFollowerNode(Node):
         self._last_scan_stamp = stamp
         if estimate.event is not None:
             self.get_logger().info(str(estimate.event))
+        switch = identity_switch(self._previous, estimate, self._params['identity_jump'])
+        if switch is not None:
+            self.get_logger().warning('possible leader identity switch: %s' % switch,
+                                      throttle_duration_sec=_WARN_PERIOD_S)
+        self._previous = estimate if estimate.valid else None
         if not estimate.valid:
             self._reference.reset()
             self._stop('leader %s: publishing an empty path (stop)' % estimate.state.value)
@@ -473,6 +595,11 @@ class LeaderFollowerNode(Node):
         speed, gap = reference_motion(ref, math.hypot(*estimate.velocity),
                                       self._reference.config, self._params['min_leader_speed'])
         track = leader_track(self._reference.crumbs, (lx, ly))
+        if self._params['distance_mode'] == 'euclidean' and not ref.holding:
+            # the track point follow_distance in a straight line from the leader, never behind
+            # the follower's own place on the track
+            gap = min(euclidean_arc_gap(track, self._reference.config.follow_distance),
+                      follower_arc_gap(track, pose[:2]))
         t, x, y, theta = timed_reference(track, gap, speed, self._params['reference_horizon'],
                                          heading=ref.heading,
                                          smoothing=self._config.reference.crumb_spacing)
@@ -511,18 +638,10 @@ class LeaderFollowerNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = LeaderFollowerNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    """``ros2 run robust_tracker leader_follower_node``: SIGINT/SIGTERM at any point end it with
+    exit code 0 (:mod:`.shutdown`)."""
+    return run(LeaderFollowerNode, NODE_NAME, args)
 
 
 if __name__ == '__main__':
-    main()
+    raise SystemExit(main())

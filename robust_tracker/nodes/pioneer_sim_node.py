@@ -27,30 +27,31 @@ node clock (``use_sim_time`` is honoured); each message is stamped with the grid
 state it carries. Non-trivial logic (the leader along a trajectory, the scan, parameter checks)
 lives in the pure functions below, which need no ROS graph.
 """
-from dataclasses import dataclass
-import math
-import os
+from .shutdown import QuietImports, run
+_IMPORTS = QuietImports(__name__, 'pioneer_sim_node')   # a signal during the imports below: exit 0
 
-import numpy as np
+from dataclasses import dataclass  # noqa: E402
+import math  # noqa: E402
+import os  # noqa: E402
 
-import rclpy
-from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
-import rclpy.logging
-from rclpy.node import Node
-from rclpy.qos import qos_profile_sensor_data
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
-from geometry_msgs.msg import Twist, TwistStamped
-from nav_msgs.msg import Odometry
-from sensor_msgs.msg import LaserScan
+import numpy as np  # noqa: E402
 
-from ..config import ConfigError, config_path, load_yaml, require
-from ..sim.laser import LaserConfig, load_laser_config, simulate_scan
-from ..sim.robot import load_odometry_noise, load_robot_limits
-from .conversions import quaternion_from_yaw, seconds_to_stamp
-from ..sim.simulator import PioneerSimulator
-from ..reference.angles import wrap_angle
-from ..reference.trajectories import BUILTIN_TRAJECTORIES, builtin_trajectory
+from rclpy.exceptions import ParameterException  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.qos import qos_profile_sensor_data  # noqa: E402
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult  # noqa: E402
+from geometry_msgs.msg import Twist, TwistStamped  # noqa: E402
+from nav_msgs.msg import Odometry  # noqa: E402
+from sensor_msgs.msg import LaserScan  # noqa: E402
+
+from ..config import ConfigError, config_path, load_yaml, require  # noqa: E402
+from ..sim.laser import LaserConfig, load_laser_config, simulate_scan  # noqa: E402
+from ..sim.robot import load_odometry_noise, load_robot_limits  # noqa: E402
+from .conversions import quaternion_from_yaw, seconds_to_stamp  # noqa: E402
+from ..sim.simulator import PioneerSimulator  # noqa: E402
+from ..reference.angles import wrap_angle  # noqa: E402
+from ..reference.trajectories import BUILTIN_TRAJECTORIES, builtin_trajectory  # noqa: E402
+_IMPORTS.done()
 
 NODE_NAME = 'pioneer_sim_node'
 LEADER_MODES = ('none', 'trajectory', 'cmd_vel')
@@ -578,24 +579,11 @@ class PioneerSimNode(Node):
 
 
 def main(args=None):
-    """Entry point (``ros2 run robust_tracker pioneer_sim_node``)."""
-    rclpy.init(args=args)
-    node = None
-    status = 0
-    try:
-        node = PioneerSimNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ValueError, ParameterException) as error:
-        # ConfigError, SimulatorError, TrajectoryError, SimParameterError, rejected parameter
-        rclpy.logging.get_logger(NODE_NAME).fatal('cannot start: %s' % error)
-        status = 1
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return status
+    """Entry point (``ros2 run robust_tracker pioneer_sim_node``): an unusable parameter is one
+    ``cannot start`` line and exit code 1; SIGINT/SIGTERM at any point exit code 0
+    (:mod:`.shutdown`)."""
+    # ConfigError, SimulatorError, TrajectoryError, SimParameterError, rejected parameter
+    return run(PioneerSimNode, NODE_NAME, args, startup_errors=(ValueError, ParameterException))
 
 
 if __name__ == '__main__':

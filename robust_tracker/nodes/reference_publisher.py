@@ -15,18 +15,20 @@ Parameters
 Topic ``path`` (nav_msgs/Path, reliable + transient-local, depth 1): a subscriber that joins
 later still receives the path. A bad trajectory name or file gives one error line and exit code 1.
 """
-import sys
+from .shutdown import QuietImports, run
+_IMPORTS = QuietImports(__name__, 'reference_publisher')   # a signal during the imports below: exit 0
 
-import rclpy
-from nav_msgs.msg import Path
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
-from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+import sys  # noqa: E402
 
-from ..config import ConfigError
-from .conversions import trajectory_to_path
-from ..reference.trajectories import BUILTIN_TRAJECTORIES, builtin_trajectory, load_csv
+from nav_msgs.msg import Path  # noqa: E402
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+
+from ..config import ConfigError  # noqa: E402
+from .conversions import trajectory_to_path  # noqa: E402
+from ..reference.trajectories import BUILTIN_TRAJECTORIES, builtin_trajectory, load_csv  # noqa: E402
+_IMPORTS.done()
 
 PATH_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
                       reliability=ReliabilityPolicy.RELIABLE,
@@ -83,23 +85,11 @@ class ReferencePublisher(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = ReferencePublisher()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ConfigError, ValueError) as error:
-        # TrajectoryError and ConfigError are ValueErrors: one line, no traceback
-        rclpy.logging.get_logger('reference_publisher').error(str(error))
-        code = 1
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    """``ros2 run robust_tracker reference_publisher``: a bad trajectory name or file is one
+    error line and exit code 1; SIGINT/SIGTERM at any point exit code 0 (:mod:`.shutdown`)."""
+    # TrajectoryError and ConfigError are ValueErrors: one line, no traceback
+    return run(ReferencePublisher, 'reference_publisher', args,
+               startup_errors=(ConfigError, ValueError))
 
 
 if __name__ == '__main__':

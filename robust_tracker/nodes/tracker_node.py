@@ -36,36 +36,48 @@ SIGTERM: the zero is published and acknowledged before the context goes down).
 Only message conversion, parameters and state changes live here; the control law is
 :class:`robust_tracker.control.hinf.HinfTracker`, eqs. (54)-(55).
 """
-import math
-import signal
+from .shutdown import QuietImports, run
+_IMPORTS = QuietImports(__name__, 'tracker_node')   # a signal during the imports below: exit 0
 
-import numpy as np
-import rclpy
-from geometry_msgs.msg import Twist, TwistStamped, Vector3Stamped
-from nav_msgs.msg import Odometry, Path
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
-from rclpy.duration import Duration
-from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException
-from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.qos import qos_profile_sensor_data
-from rclpy.signals import SignalHandlerOptions
+import math  # noqa: E402
+import sys  # noqa: E402
 
-from ..config import ConfigError, config_path
-from ..control.controller_file import load_controller
-from ..control.hinf import HinfTracker, load_tracker_settings, resolve_controller_file
-from ..sim.robot import load_robot_limits
-from .conversions import odometry_is_finite, path_to_trajectory, pose_from_odometry, stamp_to_seconds, tracking_error_message, velocity_command
-from ..sim.simulator import arc_step
-from ..control.interface import TrackingInputError
-from ..reference.angles import wrap_angle
-from ..reference.trajectories import TrajectoryError
+import numpy as np  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: E402
+from geometry_msgs.msg import Twist, TwistStamped, Vector3Stamped  # noqa: E402
+from nav_msgs.msg import Odometry, Path  # noqa: E402
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor  # noqa: E402
+from rcl_interfaces.msg import SetParametersResult  # noqa: E402
+from rclpy.clock import Clock, ClockType  # noqa: E402
+from rclpy.duration import Duration  # noqa: E402
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from rclpy.qos import qos_profile_sensor_data  # noqa: E402
+from rclpy.serialization import deserialize_message  # noqa: E402
+
+from ..config import ConfigError, config_path  # noqa: E402
+from ..control.controller_file import load_controller  # noqa: E402
+from ..control.hinf import HinfTracker, load_tracker_settings, resolve_controller_file  # noqa: E402
+from ..sim.robot import load_robot_limits  # noqa: E402
+from .conversions import PathArrays, odometry_problem, path_to_trajectory, pose_from_odometry  # noqa: E402
+from .conversions import stamp_to_seconds, tracking_error_message, velocity_command  # noqa: E402
+from ..sim.simulator import arc_step  # noqa: E402
+from ..control.interface import TrackingInputError  # noqa: E402
+from ..reference.angles import wrap_angle  # noqa: E402
+from ..reference.trajectories import TrajectoryError  # noqa: E402
+_IMPORTS.done()
 
 PATH_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 FALLBACK_PERIOD = 0.1     # s, timer period while no controller (hence no T0) is loaded
+WATCHDOG_PERIOD = 0.5     # s (steady clock), period of the /clock check and the diagnostics
+# diagnostics level of each node state (diagnostic_msgs/DiagnosticStatus)
+STATE_LEVELS = {'not_configured': DiagnosticStatus.ERROR, 'fault': DiagnosticStatus.ERROR,
+                'clock_stopped': DiagnosticStatus.WARN, 'stale_odom': DiagnosticStatus.WARN,
+                'invalid_odom': DiagnosticStatus.WARN, 'rejected_path': DiagnosticStatus.WARN,
+                'gave_up': DiagnosticStatus.WARN}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -120,8 +132,9 @@ def frame_problem(path_frame, odom_frame, check, expected=''):
 def control_state(configured, have_path, terminal, odom_received, odom_valid, now, timeout):
     """The node's state for this sample: 'tracking' (run the controller) or why it stops.
 
-    Priority: 'not_configured' > 'waiting_for_path' > a terminal path state ('goal_reached',
-    'gave_up', 'stopped', 'rejected_path') > 'waiting_for_odom' > 'invalid_odom' > 'stale_odom'.
+    Priority: 'not_configured' > a terminal path state ('goal_reached', 'gave_up', 'stopped',
+    'rejected_path', 'fault') > 'waiting_for_path' > 'waiting_for_odom' > 'invalid_odom' >
+    'stale_odom'.
     """
     if not configured:
         return 'not_configured'
@@ -165,12 +178,31 @@ def same_path(a, b):
     return bool((a.t == b.t).all() and (a.x == b.x).all() and (a.y == b.y).all())
 
 
+def carry_motion(previous, tracker):
+    """Hand the motion in force from the ``previous`` tracker to a rebuilt one (a parameter change
+    while tracking), so the new one starts from the command in force and its acceleration limits
+    rate-limit the change: the last command and the base's predicted velocity.
+
+    Uses ``HinfTracker.take_over(previous)`` when the control law offers it; until then the
+    last command (public) and the predicted base velocity (``_base_velocity``) are copied here.
+    """
+    take_over = getattr(tracker, 'take_over', None)
+    if take_over is not None:
+        take_over(previous)
+        return
+    tracker.last_command = previous.last_command
+    if hasattr(previous, '_base_velocity'):
+        tracker._base_velocity = previous._base_velocity
+
+
 # ---------------------------------------------------------------------------------------------
 # node
 # ---------------------------------------------------------------------------------------------
 def _descriptor(description, low=None, high=None, read_only=False):
     descriptor = ParameterDescriptor(description=description, read_only=read_only)
-    if low is not None:
+    if isinstance(low, int):
+        descriptor.integer_range = [IntegerRange(from_value=low, to_value=high, step=1)]
+    elif low is not None:
         descriptor.floating_point_range = [FloatingPointRange(from_value=low, to_value=high,
                                                               step=0.0)]
     return descriptor
@@ -199,7 +231,7 @@ PARAMETERS = {
         'reject paths whose frame_id differs from the odometry frame (there is no tf2 here)')),
     'frame_id': ('', _descriptor(
         "if non-empty, the frame path and odometry must both be in; '' = the odometry's frame")),
-    'shutdown_ack_timeout': (1.0, _descriptor(
+    'shutdown_ack_timeout': (0.5, _descriptor(
         'on shutdown, wait up to this long [s] for reliable subscribers to acknowledge the '
         'final zero command (Fast DDS acknowledges with its heartbeat, ~3 s)', 0.0, 10.0)),
     'ignore_path_stamps': (False, _descriptor(
@@ -207,9 +239,23 @@ PARAMETERS = {
     'latency_compensation': (True, _descriptor(
         'advance the odometry pose to the control instant with its own twist (eq. (1) over the '
         "odometry's age): the controller acts on where the robot is, not where it was")),
+    'max_path_poses': (500000, _descriptor(
+        'a path with more poses is refused before it is converted (stop, one log line)',
+        2, 10000000)),
+    'max_path_coordinate': (1.0e5, _descriptor(
+        'a path pose farther than this [m] from the frame origin in x or y is refused', 1.0, 1.0e9)),
+    'odom_quaternion_tolerance': (0.01, _descriptor(
+        'odometry whose orientation quaternion norm differs from 1 by more than this is refused '
+        '(zero velocity); a zero quaternion is a driver that never filled it', 1.0e-6, 0.5)),
+    'clock_timeout': (1.0, _descriptor(
+        'with use_sim_time: /clock standing still this long [s, wall time] stops the robot with a '
+        'throttled warning (the control timer runs on /clock and would just fall silent)',
+        0.1, 60.0)),
 }
 _RANGES = {name: (d.floating_point_range[0].from_value, d.floating_point_range[0].to_value)
            for name, (_, d) in PARAMETERS.items() if d.floating_point_range}
+_INT_RANGES = {name: (d.integer_range[0].from_value, d.integer_range[0].to_value)
+               for name, (_, d) in PARAMETERS.items() if d.integer_range}
 
 
 class TrackerNode(Node):
@@ -225,7 +271,10 @@ class TrackerNode(Node):
                                               'cmd_vel', 10)
         self._error_pub = self.create_publisher(Vector3Stamped, 'tracking_error', 10)
         self.create_subscription(Odometry, 'odom', self._on_odom, qos_profile_sensor_data)
-        self.create_subscription(Path, 'path', self._on_path, PATH_QOS)
+        # raw: the path is read from its CDR bytes with numpy (PathArrays.from_cdr), so a large
+        # one neither stalls the control loop nor the shutdown; an identical republish is skipped
+        self.create_subscription(Path, 'path', self._on_path, PATH_QOS, raw=True)
+        self._diagnostics_pub = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
 
         self._state = None
         self._tracker = None
@@ -246,11 +295,17 @@ class TrackerNode(Node):
         self._odom_valid = True
         self._timer = None
         self._candidate = None
+        self._odom_problem = None
+        self._fault = None            # why the last control sample was refused (non-finite)
+        self._last_path_data = None   # CDR bytes of the last path message handled
+        self._clock_seen = None       # (ROS time, steady time) of the last /clock progress
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
 
         self._load_all()
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
         self._timer = self.create_timer(self._period(), self._on_timer)
+        self.create_timer(WATCHDOG_PERIOD, self._watchdog, clock=self._steady)
         self._on_timer()  # report the initial state at once
 
     # -- parameters --------------------------------------------------------------------------
@@ -286,10 +341,17 @@ class TrackerNode(Node):
         self._install(built)
 
     def _install(self, built):
+        previous = self._tracker
         self._controller, self._limits, self._settings, self._tracker = built
         self._config_error = None
         self._needs_reset = True
-        self._bumpless = False
+        # a new configuration while tracking continues from the command in force (the
+        # acceleration limits then rate-limit the change, as every other command change)
+        self._bumpless = previous is not None and self._state == 'tracking'
+        if self._bumpless:
+            carry_motion(previous, self._tracker)
+        if self._terminal == 'fault':
+            self._terminal = None   # the new configuration gets its chance
         if self._timer is not None and self._timer.timer_period_ns != int(self._period() * 1e9):
             self._timer.timer_period_ns = int(self._period() * 1e9)
 
@@ -309,6 +371,12 @@ class TrackerNode(Node):
                     return SetParametersResult(successful=False, reason='%s must be a finite '
                                                'number in [%g, %g], got %r' % (
                                                    parameter.name, low, high, value))
+            if parameter.name in _INT_RANGES:
+                low, high = _INT_RANGES[parameter.name]
+                if not (isinstance(value, int) and low <= value <= high):
+                    return SetParametersResult(successful=False, reason='%s must be an integer '
+                                               'in [%d, %d], got %r' % (
+                                                   parameter.name, low, high, value))
             params[parameter.name] = value
         names = {p.name for p in parameters}
         self._candidate = None
@@ -323,6 +391,7 @@ class TrackerNode(Node):
         for parameter in parameters:
             if parameter.name in PARAMETERS:
                 self._params[parameter.name] = parameter.value
+        self._last_path_data = None   # the next path (even an identical one) is read anew
         if getattr(self, '_candidate', None) is not None:
             self._install(self._candidate)
             self._candidate = None
@@ -334,9 +403,11 @@ class TrackerNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _on_odom(self, msg):
-        if not odometry_is_finite(msg):
+        problem = odometry_problem(msg, self._params['odom_quaternion_tolerance'])
+        if problem is not None:
             if self._odom_valid:
                 self._publish_zero()   # do not wait for the next sample
+                self._odom_problem = problem
             self._odom_valid = False
             return
         if not self._odom_valid or self._state in ('stale_odom', 'invalid_odom'):
@@ -350,19 +421,33 @@ class TrackerNode(Node):
         self._odom_frame = msg.header.frame_id
         self._odom_received = self._now()
 
-    def _on_path(self, msg):
-        if not msg.poses:
-            self._set_path(None, '', 'stopped', 'empty path received: stopping')
-            return
+    def _on_path(self, data):
+        """A path's CDR bytes: an identical republish costs one comparison; otherwise the poses
+        are read with numpy (``max_path_poses`` checked before) and converted, bounded
+        (``max_path_coordinate``) and checked as :func:`path_to_trajectory` says."""
+        if data == self._last_path_data:
+            return   # re-delivery (republish) of the message just handled: changes nothing
+        self._last_path_data = data
         try:
-            trajectory = path_to_trajectory(msg, ignore_stamps=self._params['ignore_path_stamps'])
-        except ValueError as error:   # TrajectoryError: NaN, bad stamps, degenerate path
+            arrays = PathArrays.from_cdr(data, self._params['max_path_poses'])
+            if arrays is None:   # pose frame_ids of different lengths: the ordinary way
+                try:
+                    message = deserialize_message(data, Path)
+                except Exception as error:  # noqa: BLE001 - rmw's own message for bad data
+                    raise TrajectoryError('path: unreadable message (%s)' % error) from None
+                arrays = PathArrays.from_message(message)
+            if not len(arrays):
+                self._set_path(None, '', 'stopped', 'empty path received: stopping')
+                return
+            trajectory = path_to_trajectory(arrays, ignore_stamps=self._params['ignore_path_stamps'],
+                                            max_coordinate=self._params['max_path_coordinate'])
+        except ValueError as error:   # TrajectoryError: NaN, bad stamps, too large, degenerate
             self.get_logger().warning('rejected path: %s' % error, throttle_duration_sec=2.0)
             self._set_path(None, '', 'rejected_path', None)
             return
-        if same_path(trajectory, self._trajectory) and msg.header.frame_id == self._path_frame:
-            return   # re-delivery (republish) of the current path: does not restart it
-        self._set_path(trajectory, msg.header.frame_id, None, None)
+        if same_path(trajectory, self._trajectory) and arrays.frame_id == self._path_frame:
+            return   # the same path again (other bytes, e.g. a new header stamp): no restart
+        self._set_path(trajectory, arrays.frame_id, None, None)
 
     def _set_path(self, trajectory, frame, terminal, text):
         # a path replacing the one being tracked switches bumplessly (K_rd state and the last
@@ -412,10 +497,14 @@ class TrackerNode(Node):
         try:
             v, w = self._step(now)
         except (TrackingInputError, TrajectoryError, ValueError, ArithmeticError) as error:
+            # a non-finite command or state never reaches cmd_vel: zero, one line, 'fault'
+            # latched until a new path or configuration: a persistent fault does not flap
             self._publish_zero()
-            self.get_logger().error('tracker failed (%s): zero velocity' % error,
-                                    throttle_duration_sec=5.0)
+            self._fault = str(error)
+            self._terminal = 'fault'
+            self._enter('fault')
             self._needs_reset = True
+            self._bumpless = False
             return
         if self._tracker.goal_reached:
             self._terminal = 'goal_reached'
@@ -446,9 +535,14 @@ class TrackerNode(Node):
             self._needs_reset = self._bumpless = False
             self._hint = None
             self._enter('tracking')
+        if not all(math.isfinite(value) for value in pose):
+            raise ValueError('the control pose is not finite: %r' % (pose,))
         v, w = tracker.step(now, pose)
         if not (math.isfinite(v) and math.isfinite(w)):
             raise ValueError('controller produced a non-finite command (%r, %r)' % (v, w))
+        limits = self._limits
+        if abs(v) > limits.max_linear_velocity or abs(w) > limits.max_angular_velocity:
+            raise ValueError('controller produced a command beyond the limits (%r, %r)' % (v, w))
         if trajectory.timed:
             xr, yr, thr, _, _ = trajectory.sample(now - self._start + float(trajectory.t[0]))
         else:
@@ -471,6 +565,43 @@ class TrackerNode(Node):
     def _publish_zero(self):
         self._publish(0.0, 0.0)
 
+    def _watchdog(self):
+        """Every WATCHDOG_PERIOD of the steady clock: a /clock that stopped under use_sim_time
+        stops the robot with a throttled warning (the control timer, on /clock, falls silent);
+        the diagnostics are published."""
+        if self.get_parameter('use_sim_time').value:
+            now, steady = self._now(), self._steady.now().nanoseconds * 1e-9
+            if self._clock_seen is None or now != self._clock_seen[0]:
+                self._clock_seen = (now, steady)
+                if self._state == 'clock_stopped':
+                    self._state = None   # the next sample reports its state
+            elif steady - self._clock_seen[1] > self._params['clock_timeout']:
+                self._publish_zero()
+                self._needs_reset = True
+                self._bumpless = False
+                if self._state != 'clock_stopped':
+                    self._state = 'clock_stopped'
+                self.get_logger().warning(
+                    'use_sim_time: /clock has not advanced for %.1f s (stuck at %.3f s): zero '
+                    'velocity until it runs again' % (steady - self._clock_seen[1], now),
+                    throttle_duration_sec=5.0)
+        self._publish_diagnostics()
+
+    def _publish_diagnostics(self):
+        state = self._state or 'starting'
+        status = DiagnosticStatus(level=STATE_LEVELS.get(state, DiagnosticStatus.OK),
+                                  name='%s: state' % self.get_fully_qualified_name(),
+                                  message=state, hardware_id='')
+        if state == 'fault':
+            status.values.append(KeyValue(key='fault', value=str(self._fault)))
+        if state == 'invalid_odom':
+            status.values.append(KeyValue(key='odometry', value=str(self._odom_problem)))
+        if state == 'not_configured':
+            status.values.append(KeyValue(key='configuration', value=str(self._config_error)))
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self._diagnostics_pub.publish(msg)
+
     def stop_robot(self):
         """Publish a zero command and wait (at most ``shutdown_ack_timeout``) until reliable
         subscribers acknowledge it. The publisher is synchronous (rmw_fastrtps default): the
@@ -486,12 +617,13 @@ class TrackerNode(Node):
         if state == self._state and not force:
             return
         self._state = state
+        self._publish_diagnostics()
         if text is None:
             text = self._describe(state)
         if text is None:
             return
         # one call site per severity: rclpy refuses a severity change at the same call site
-        if state == 'not_configured':
+        if state in ('not_configured', 'fault'):
             self.get_logger().error(text)
         elif state in ('stale_odom', 'invalid_odom', 'gave_up', 'rejected_path'):
             self.get_logger().warning(text)
@@ -507,7 +639,11 @@ class TrackerNode(Node):
         if state == 'waiting_for_odom':
             return 'waiting for odometry on %s' % self.resolve_topic_name('odom')
         if state == 'invalid_odom':
-            return 'odometry holds NaN/inf: zero velocity until a valid pose arrives'
+            return 'odometry refused (%s): zero velocity until a valid pose arrives' % (
+                self._odom_problem)
+        if state == 'fault':
+            return ('control sample refused (%s): zero velocity until a new path or '
+                    'configuration' % self._fault)
         if state == 'stale_odom':
             return 'odometry stale (none for more than odom_timeout = %g s): zero velocity' % (
                 self._params['odom_timeout'])
@@ -529,51 +665,12 @@ class TrackerNode(Node):
         return None
 
 
-def _raise_interrupt(signum, frame):
-    raise KeyboardInterrupt
-
-
-def spin_resilient(node):
-    """rclpy.spin, except that a message the middleware fails to hand over (seen once under load:
-    a RuntimeError from take_message) is logged and dropped instead of ending the node: a robot
-    must not lose its tracker, and zero velocity is published meanwhile."""
-    executor = rclpy.get_global_executor()
-    executor.add_node(node)
-    try:
-        while rclpy.ok():
-            try:
-                executor.spin_once()
-            except RuntimeError as error:
-                node.get_logger().error('dropped a message the middleware could not hand over '
-                                        '(%s): zero velocity' % error, throttle_duration_sec=5.0)
-                node._publish_zero()
-    finally:
-        executor.remove_node(node)
-
-
 def main(args=None):
-    # rclpy's own SIGINT handler shuts the context down before our `finally` could publish the
-    # final zero command; Python's KeyboardInterrupt (and SIGTERM mapped onto it) keeps the
-    # context alive until the robot has been stopped.
-    # Installed explicitly, so an inherited "ignore SIGINT" (a background job) does not apply.
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, _raise_interrupt)
-    signal.signal(signal.SIGTERM, _raise_interrupt)
-    node = None
-    try:
-        node = TrackerNode()
-        spin_resilient(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)
-        if node is not None:
-            if rclpy.ok():
-                node.stop_robot()
-            node.destroy_node()
-        rclpy.try_shutdown()
+    """``ros2 run robust_tracker tracker_node``: SIGINT/SIGTERM at any point end it with exit code
+    0, the zero command published (and acknowledged) last (:mod:`.shutdown`)."""
+    return run(TrackerNode, 'tracker_node', args, stop=TrackerNode.stop_robot,
+               on_error=TrackerNode._publish_zero)
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())
