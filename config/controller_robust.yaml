@@ -54,3 +54,11 @@
       control_weight: 0.1
       extra_input_gain: 0.4
       actuator_time_constant: 0.46
+      weight_h_numerators: [0.3333333333, 0.2, 0.3333333333, 0.2, 0.0, 0.17]
+      weight_h_denominators: [1.0, 0.04, 1.0, 0.04, 0.06667, 1.0]
+      plant_family_velocity_range: [0.1, 0.5]
+      plant_family_velocity_time_constant_range: [0.2, 0.8]
+      plant_family_command_delay_range: [0.0, 0.2]
+      plant_family_linear_gain_range: [0.9, 1.1]
+      plant_family_angular_gain_range: [0.85, 1.15]
+      plant_family_spectral_radius_max: 0.9974272126

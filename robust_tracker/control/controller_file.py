@@ -31,10 +31,37 @@ class DiscreteController:
     d: np.ndarray
     sample_time: float
     operating_heading: float   # rad, theta0 of eq. (7) the design linearised at
+    # [m/s] (low, high): the speeds over which the design checked the sampled loop against its
+    # whole plant family (design.plant_family_velocity_range), None when it did not
+    speed_range: tuple = None
 
     @property
     def states(self):
         return self.a.shape[0]
+
+
+@dataclass(frozen=True)
+class ControllerSchedule:
+    """Several K_rd, each for the speeds its design verified (``speed_range``), ordered by speed:
+    the tracker runs the one whose range holds the base's speed (gain scheduling over V)."""
+
+    controllers: tuple
+
+    @property
+    def sample_time(self):
+        return self.controllers[0].sample_time
+
+    @property
+    def operating_heading(self):
+        return self.controllers[0].operating_heading
+
+    @property
+    def states(self):
+        return max(controller.states for controller in self.controllers)
+
+    @property
+    def speed_range(self):
+        return (self.controllers[0].speed_range[0], self.controllers[-1].speed_range[1])
 
 
 def _matrix(section, key, shape, source):
@@ -115,12 +142,56 @@ def controller_from_parameters(params, source='<parameters>'):
             source, radius))
     heading = _operating_heading(params, source)
     return DiscreteController(matrices['A'], matrices['B'], matrices['C'], matrices['D'],
-                              sample_time, heading)
+                              sample_time, heading, _speed_range(params, source))
+
+
+def _speed_range(params, source):
+    """design.plant_family_velocity_range as (low, high) [m/s], or None when absent."""
+    design = params.get('design')
+    if not isinstance(design, dict) or 'plant_family_velocity_range' not in design:
+        return None
+    values = design['plant_family_velocity_range']
+    try:
+        low, high = (float(value) for value in values)
+    except (TypeError, ValueError):
+        raise ControllerFileError('%s: design.plant_family_velocity_range must be two numbers '
+                                  '[m/s], got %r' % (source, values)) from None
+    if not (math.isfinite(low) and math.isfinite(high) and 0.0 <= low < high):
+        raise ControllerFileError('%s: design.plant_family_velocity_range must be finite with '
+                                  '0 <= low < high, got %r' % (source, values))
+    return low, high
+
+
+def schedule_from_files(paths, source='<schedule>'):
+    """A :class:`ControllerSchedule` of the controller files ``paths``: each must carry its
+    verified speed range, all must share the sample time and theta0, and the ranges, ordered by
+    speed, must leave no gap between them."""
+    controllers = sorted((load_controller(path) for path in paths),
+                         key=lambda controller: (controller.speed_range or (math.inf,))[0])
+    if not controllers:
+        raise ControllerFileError('%s: a schedule needs at least one controller file' % source)
+    for path, controller in zip(paths, controllers):
+        if controller.speed_range is None:
+            raise ControllerFileError('%s: %s has no design.plant_family_velocity_range, so it '
+                                      'cannot be scheduled' % (source, path))
+    first = controllers[0]
+    for previous, controller in zip(controllers, controllers[1:]):
+        if controller.sample_time != first.sample_time or \
+                controller.operating_heading != first.operating_heading:
+            raise ControllerFileError('%s: scheduled controllers must share the sample time and '
+                                      'the operating heading' % source)
+        if controller.speed_range[0] > previous.speed_range[1]:
+            raise ControllerFileError('%s: gap in the speed schedule between %g and %g m/s' % (
+                source, previous.speed_range[1], controller.speed_range[0]))
+    return ControllerSchedule(tuple(controllers))
 
 
 def load_controller(path=None):
     """Read and validate the discrete controller of a ROS 2 parameter file (default
-    config/controller.yaml); any problem is one :class:`ControllerFileError` line."""
+    config/controller.yaml); any problem is one :class:`ControllerFileError` line. A list or
+    tuple of files is a speed schedule (:func:`schedule_from_files`)."""
+    if isinstance(path, (list, tuple)):
+        return schedule_from_files(list(path))
     path = path or config_path('controller.yaml')
     try:
         params = ros_parameters(load_yaml(path), path)

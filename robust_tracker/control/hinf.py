@@ -63,7 +63,8 @@ class TrackerSettings:
     path_speed: float
     wait_start: float
     wait_stop: float
-    controller_file: str = ''         # K_rd file used by make_hinf_tracker ('' = controller.yaml)
+    # K_rd file (or files: a speed schedule) make_hinf_tracker loads ('' = controller.yaml)
+    controller_file: object = ''
 
 
 _SETTINGS = {
@@ -84,8 +85,18 @@ _SETTINGS = {
     'path_speed': dict(positive=True),
     'wait_start': dict(minimum=0.0),
     'wait_stop': dict(positive=True),
-    'controller_file': dict(kind=str),
 }
+
+
+def _controller_files(value, path):
+    """The ``controller_file`` setting: one file name, or a list of them (a speed schedule)."""
+    if isinstance(value, str):
+        return value
+    if isinstance(value, (list, tuple)) and value and all(
+            isinstance(item, str) and item for item in value):
+        return tuple(value)
+    raise ConfigError('%s: controller_file must be a file name or a non-empty list of file '
+                      'names, got %r' % (path, value))
 
 
 def load_tracker_settings(path=None, **overrides):
@@ -94,15 +105,13 @@ def load_tracker_settings(path=None, **overrides):
     silently ignored."""
     path = path or config_path('tracker.yaml')
     section = dict(require_section(load_yaml(path), 'tracker', path), **overrides)
-    unknown = sorted(set(section) - set(_SETTINGS))
+    unknown = sorted(set(section) - set(_SETTINGS) - {'controller_file'})
     if unknown:
         raise ConfigError('%s: unknown tracker setting(s) %s (known: %s)' % (
             path, ', '.join(unknown), ', '.join(sorted(_SETTINGS))))
-    values = {}
-    for key, options in _SETTINGS.items():
-        if key == 'controller_file' and key not in section:
-            continue
-        values[key] = require(section, key, path, **options)
+    values = {key: require(section, key, path, **options) for key, options in _SETTINGS.items()}
+    if 'controller_file' in section:
+        values['controller_file'] = _controller_files(section['controller_file'], path)
     settings = TrackerSettings(**values)
     if settings.error_frame not in ERROR_FRAMES:
         raise ConfigError('%s: error_frame must be one of %s, got %r' % (
@@ -129,6 +138,13 @@ class _StateSpaceRunner:
     def reset(self):
         self.x = [0.0] * self.n
 
+    def match(self, output, e):
+        """x <- C+ (u - D e): the state closest to zero whose output for ``e`` is ``output``
+        (a bumpless switch from another controller of a speed schedule)."""
+        target = [output[0] - sum(d * ei for d, ei in zip(self.d[0], e)),
+                  output[1] - sum(d * ei for d, ei in zip(self.d[1], e))]
+        self.x = [row[0] * target[0] + row[1] * target[1] for row in self.c_pinv]
+
     def output(self, e):
         return [sum(ci[j] * self.x[j] for j in range(self.n)) + sum(di[j] * e[j] for j in range(3))
                 for ci, di in zip(self.c, self.d)]
@@ -153,7 +169,14 @@ class HinfTracker(TrackingController):
         super().__init__(limits, controller.sample_time)
         self.controller = controller
         self.settings = settings
-        self._runner = _StateSpaceRunner(controller)
+        # a speed schedule runs one K_rd at a time: the one whose verified speed range holds
+        # the base's speed
+        scheduled = getattr(controller, 'controllers', (controller,))
+        self._runners = [_StateSpaceRunner(member) for member in scheduled]
+        self._speed_ranges = [member.speed_range or (0.0, math.inf) for member in scheduled]
+        self._active = 0
+        self._runner = self._runners[0]
+        self._feedback = (0.0, 0.0)
         self._cos0 = math.cos(controller.operating_heading)
         self._sin0 = math.sin(controller.operating_heading)
         self._lag = float(limits.velocity_time_constant)
@@ -174,6 +197,13 @@ class HinfTracker(TrackingController):
             return None
         return self._arc
 
+    def take_over(self, previous):
+        """Continue from the motion of ``previous`` (the tracker this one replaces, e.g. after a
+        parameter change while tracking): its last command and the base's predicted velocity,
+        so the first commands stay within what the base can follow (bumpless)."""
+        self.last_command = previous.last_command
+        self._base_velocity = previous._base_velocity
+
     # -- reference ---------------------------------------------------------------------------
     def reset(self, trajectory, pose, time=0.0, keep_state=False):
         """Start tracking ``trajectory``; ``keep_state`` carries K_rd's state, the last command
@@ -186,7 +216,7 @@ class HinfTracker(TrackingController):
             last_command, base_velocity = self.last_command, self._base_velocity
         else:
             last_command = base_velocity = (0.0, 0.0)
-            self._runner.reset()
+            self._reset_controllers()
         self.trajectory = trajectory
         self._time_origin = float(time) - float(trajectory.t[0])
         if trajectory.timed:
@@ -325,6 +355,7 @@ class HinfTracker(TrackingController):
             # the state carries what tracking the moving reference needed (the integral action
             # against a gain error, the feed-forward's lag); at rest none of it is needed
             self._runner.reset()
+            self._feedback = (0.0, 0.0)
 
         c0, s0 = self._cos0, self._sin0
         if self.mode == 'arriving':
@@ -376,6 +407,8 @@ class HinfTracker(TrackingController):
                 cross = clamp(-sf * dx + cf * dy, settings.max_cross_error)
                 error = (c0 * along - s0 * cross, s0 * along + c0 * cross, heading_error)
             gate = max(0.0, math.cos(heading_error)) if settings.heading_gate else 1.0
+        if len(self._runners) > 1:
+            self._schedule(error)
         wanted = self._runner.output(error)
         # the heading gate holds back the feedback's forward speed while the robot faces away
         v = wanted[0] * gate + feedforward[0]
@@ -386,7 +419,8 @@ class HinfTracker(TrackingController):
             return self._fail('the controller output is not finite (state %s)' % (
                 ', '.join('%.3g' % value for value in self._runner.x)))
         v, w = self._limit(v, w)
-        self._runner.advance(error, wanted, (v - feedforward[0], w - feedforward[1]))
+        self._feedback = (v - feedforward[0], w - feedforward[1])
+        self._runner.advance(error, wanted, self._feedback)
 
         previous, self._previous_pose = self._previous_pose, (x, y, theta)
         moving = (previous is None or
@@ -411,6 +445,29 @@ class HinfTracker(TrackingController):
         self.last_error = error
         return v, w
 
+    def _reset_controllers(self):
+        for runner in self._runners:
+            runner.reset()
+        self._active = 0
+        self._runner = self._runners[0]
+        self._feedback = (0.0, 0.0)
+
+    def _schedule(self, error):
+        """Switch to the neighbouring K_rd when the base's speed leaves the active one's verified
+        range, bumplessly: the new controller starts from the state that gives the feedback just
+        applied."""
+        speed = abs(self._base_velocity[0])
+        index = self._active
+        low, high = self._speed_ranges[index]
+        if speed > high and index + 1 < len(self._runners):
+            index += 1
+        elif speed < low and index > 0:
+            index -= 1
+        if index != self._active:
+            self._runners[index].match(self._feedback, error)
+            self._active = index
+            self._runner = self._runners[index]
+
     def _stop(self):
         """Zero command; the base's predicted velocity decays towards it."""
         self._limit(0.0, 0.0, rate_limited=False)
@@ -421,7 +478,7 @@ class HinfTracker(TrackingController):
         """A non-finite value on the way to the command: stop, reset K_rd, report ``fault``."""
         self.fault = reason
         self.mode = 'fault'
-        self._runner.reset()
+        self._reset_controllers()
         return self._stop()
 
     def _stopping_speed(self, time, x, y, xr, yr, to_goal):
@@ -481,8 +538,11 @@ class HinfTracker(TrackingController):
 def resolve_controller_file(settings, controller_file=None):
     """Path of the K_rd file a tracker with ``settings`` uses: ``controller_file`` if given
     (non-empty), else the ``controller_file`` setting of tracker.yaml, else controller.yaml; a bare
-    name that is not an existing file is looked up in the packaged config/."""
+    name that is not an existing file is looked up in the packaged config/. A list of names (a
+    speed schedule) gives the list of paths, which :func:`load_controller` also takes."""
     controller_file = controller_file or settings.controller_file or 'controller.yaml'
+    if isinstance(controller_file, (list, tuple)):
+        return [resolve_controller_file(settings, name) for name in controller_file]
     if not os.path.isabs(controller_file) and not os.path.exists(controller_file):
         controller_file = config_path(controller_file)   # a bare name: the packaged config/
     return controller_file

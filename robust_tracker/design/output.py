@@ -100,6 +100,22 @@ def controller_yaml_text(result):
                          'velocity lag 1/(tau s + 1) on V and W.')
         lines.append('      actuator_time_constant: %s' % format_double(
             config.actuator_time_constant))
+    if config.command_delay > 0.0:
+        lines.append('      command_delay: %s' % format_double(config.command_delay))
+        lines.append('      pade_order: %d' % config.pade_order)
+    if any(num[0] != 0.0 or den[1] != 1.0 for num, den in
+           zip(config.h_numerators, config.h_denominators)):
+        lines.append('      weight_h_numerators: %s' % _flow(np.array(config.h_numerators)))
+        lines.append('      weight_h_denominators: %s' % _flow(np.array(config.h_denominators)))
+    if config.plant_family is not None:
+        # the plant family the sampled loop was checked over (design.plant_family); a tracker
+        # schedules this controller over plant_family_velocity_range
+        family = config.plant_family
+        for key in ('velocity', 'velocity_time_constant', 'command_delay', 'linear_gain',
+                    'angular_gain'):
+            lines.append('      plant_family_%s_range: %s' % (key, _flow(family[key])))
+        lines.append('      plant_family_spectral_radius_max: %s' % format_double(
+            np.max(result.family_radii)))
     return '\n'.join(lines) + '\n'
 
 
