@@ -30,6 +30,7 @@ controller state is then reset. No rclpy here: the tracker node only converts me
 import math
 import os
 from bisect import bisect_right
+from operator import mul
 from dataclasses import dataclass
 
 import numpy as np
@@ -122,16 +123,19 @@ def load_tracker_settings(path=None, **overrides):
 
 
 class _StateSpaceRunner:
-    """K_rd with its state, in plain Python (a 3-state controller is cheaper without numpy)."""
+    """K_rd with its state, in plain Python (a 3- to 9-state controller is cheaper without numpy).
+
+    Each row is one dot product over [x, e] (output) or [x, delta, e] (update), with
+    x <- A (x + C+ delta) + B e folded into [A, A C+, B]."""
 
     def __init__(self, controller):
-        self.a = controller.a.tolist()
-        self.b = controller.b.tolist()
-        self.c = controller.c.tolist()
-        self.d = controller.d.tolist()
+        a, b, c, d = controller.a, controller.b, controller.c, controller.d
         # C+ = C^T (C C^T)^-1: the smallest state change that makes C x match an applied output.
-        c = controller.c
-        self.c_pinv = (c.T @ np.linalg.inv(c @ c.T)).tolist()
+        c_pinv = c.T @ np.linalg.inv(c @ c.T)
+        self.d = d.tolist()
+        self.c_pinv = c_pinv.tolist()
+        self._output_rows = np.hstack([c, d]).tolist()
+        self._update_rows = np.hstack([a, a @ c_pinv, b]).tolist()
         self.n = controller.states
         self.x = [0.0] * self.n
 
@@ -141,22 +145,20 @@ class _StateSpaceRunner:
     def match(self, output, e):
         """x <- C+ (u - D e): the state closest to zero whose output for ``e`` is ``output``
         (a bumpless switch from another controller of a speed schedule)."""
-        target = [output[0] - sum(d * ei for d, ei in zip(self.d[0], e)),
-                  output[1] - sum(d * ei for d, ei in zip(self.d[1], e))]
+        target = [output[0] - sum(map(mul, self.d[0], e)),
+                  output[1] - sum(map(mul, self.d[1], e))]
         self.x = [row[0] * target[0] + row[1] * target[1] for row in self.c_pinv]
 
     def output(self, e):
-        return [sum(ci[j] * self.x[j] for j in range(self.n)) + sum(di[j] * e[j] for j in range(3))
-                for ci, di in zip(self.c, self.d)]
+        z = self.x + list(e)
+        rows = self._output_rows
+        return [sum(map(mul, rows[0], z)), sum(map(mul, rows[1], z))]
 
     def advance(self, e, output_wanted, output_applied):
         """x <- A (x + C+ (u_applied - u_wanted)) + B e: the state conditioned on what was applied."""
-        delta = [output_applied[0] - output_wanted[0], output_applied[1] - output_wanted[1]]
-        x = [self.x[i] + self.c_pinv[i][0] * delta[0] + self.c_pinv[i][1] * delta[1]
-             for i in range(self.n)]
-        self.x = [sum(ai[j] * x[j] for j in range(self.n)) + sum(bi[j] * e[j] for j in range(3))
-                  for ai, bi in zip(self.a, self.b)]
-
+        z = self.x + [output_applied[0] - output_wanted[0], output_applied[1] - output_wanted[1]]
+        z.extend(e)
+        self.x = [sum(map(mul, row, z)) for row in self._update_rows]
 
 
 class HinfTracker(TrackingController):
@@ -336,15 +338,20 @@ class HinfTracker(TrackingController):
         x, y, theta = check_pose(pose)
         if self.trajectory is None:
             raise TrackingInputError('step() before reset(): no trajectory to track')
+        try:
+            time = float(time)
+        except (TypeError, ValueError):
+            raise TrackingInputError('time must be a number, got %r' % (time,)) from None
         if not math.isfinite(time):
             raise TrackingInputError('time must be finite, got %r' % (time,))
         if self.goal_reached or self.mode in ('stopped', 'fault'):
             return self._stop()
         settings = self.settings
-        reference = self._reference(time, x, y)
-        if not all(map(math.isfinite, reference[:7])):
+        xr, yr, thr, xa, ya, vr, wr, ended = self._reference(time, x, y)
+        # one sum: NaN and inf propagate (a sum that overflows is refused too: no reference
+        # near 1e308 m is usable)
+        if not math.isfinite(xr + yr + thr + xa + ya + vr + wr):
             return self._fail('the reference is not finite at t = %.3f s' % time)
-        xr, yr, thr, xa, ya, vr, wr, ended = reference
         xf, yf, _ = self._final
         to_goal = math.hypot(xf - x, yf - y)
         if ended and self._end_time is None:

@@ -4,7 +4,7 @@ The H-infinity tracker (:mod:`robust_tracker.control.hinf`) and the baselines
 (:mod:`robust_tracker.control.kanayama`, :mod:`robust_tracker.control.pure_pursuit`) share it, so the evaluator, the benchmark and the tracker node
 drive them the same way: ``reset`` once with a trajectory, then ``step`` every sample time.
 """
-import math
+from math import isfinite
 
 
 class TrackingInputError(ValueError):
@@ -14,10 +14,11 @@ class TrackingInputError(ValueError):
 def check_pose(pose):
     """Return ``pose`` as a tuple of three finite floats (x [m], y [m], theta [rad])."""
     try:
-        x, y, theta = (float(value) for value in pose)
+        x, y, theta = pose
+        x, y, theta = float(x), float(y), float(theta)
     except (TypeError, ValueError):
         raise TrackingInputError('pose must be three numbers (x, y, theta), got %r' % (pose,)) from None
-    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(theta)):
+    if not (isfinite(x) and isfinite(y) and isfinite(theta)):
         raise TrackingInputError('pose must be finite, got (%r, %r, %r)' % (x, y, theta))
     return x, y, theta
 
