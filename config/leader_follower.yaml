@@ -1,13 +1,20 @@
 # Leader detection, tracking and reference generation for leader-robot following (paper, section 6.1),
-# read by robust_tracker.leader_detection.load_leader_follower_config(). Distances in m, times in s,
+# read by robust_tracker.perception.config.load_leader_follower_config(). Distances in m, times in s,
 # angles in deg (converted to rad on load).
 
-# Splitting a scan into clusters (robust_tracker.leader_detection.segment_scan).
+# Splitting a scan into clusters (robust_tracker.perception.segmentation.segment_scan).
 segmentation:
   jump_distance: 0.25       # m, consecutive returns farther apart than this start a new cluster
                             #    (about the gap between a walking person's legs, so both legs form one cluster)
   max_gap_beams: 3          # beams, at most this many missing/invalid returns inside one cluster
   min_points: 2             # returns, smaller clusters are ignored as noise
+  edge_margin: 0.10         # m, a cluster end is the object's own edge only when the next beam sees
+                            #    nothing or something at least this much farther; a nearer neighbour
+                            #    (occluder), the end of the field of view or a return within this of
+                            #    range_max cuts the object, whose visible centre then slides with the
+                            #    view (a wall fragment): such scans never count as evidence of motion
+  continuation_tolerance: 0.05  # m, ... and so does a farther neighbour within this of the extension of the
+                            #    cluster's last step (a wall broken into pieces at grazing incidence)
 
 # Which cluster may be the leader (all in the follower's base frame).
 gate:
@@ -17,27 +24,40 @@ gate:
   min_width: 0.03           # m, a leg at 1 deg resolution is at least a couple of centimetres wide
   max_width: 0.75           # m, a person's two legs/body or a Pioneer seen across its diagonal (0.58 m)
 
-# Constant-velocity Kalman filter in the odometry frame (robust_tracker.leader_detection.LeaderTracker).
+# Constant-velocity Kalman filter in the odometry frame (robust_tracker.perception.leader_tracker.LeaderTracker).
 tracker:
-  center_offset: 0.20       # m, added along the ray: visible surface -> object centre (Pioneer: half its 0.38-0.44 m)
   measurement_std: 0.10     # m, std of the centroid measurement (leg alternation, surface sampling, odometry)
   accel_psd: 1.0            # m^2/s^3, white-acceleration density (~1 m/s^2 changes over ~1 s: walking, turning)
   initial_velocity_std: 0.7 # m/s, velocity uncertainty of a new track
   max_speed: 1.5            # m/s, fastest plausible leader (brisk walk; Pioneer 2DX tops at ~1.6 m/s)
   gate_chi2: 13.8           # -, Mahalanobis^2 association gate (chi^2, 2 dof, 99.9 %)
   association_distance: 0.5 # m, and never farther than this from the prediction (+ max_speed * time unseen)
-  group_radius: 0.45        # m, plausible clusters this close to the associated one are the same leader
-                            #    (a person's two legs); the measurement is their mean centre
+  group_radius: 0.45        # m, leg-sized clusters this close to each other are one object (a person's
+                            #    two legs); the measurement is their mean centre
+  group_max_width: 0.25     # m, only clusters up to this wide are grouped (legs; never a box beside a robot)
+  cut_std_factor: 3.0       # -, a measurement whose outline is cut (an end borders a nearer return, the
+                            #    field of view or range_max) has this times measurement_std
   track_max_range: 5.0      # m, clusters beyond this are never associated with the track
-  acquire_scans: 3          # scans, consecutive detections of one candidate before it can become the leader
-  acquire_min_displacement: 0.3  # m, ... and it must have moved this far (static clutter never qualifies)
+  acquire_scans: 3          # scans, detections of one object (within object_timeout of each other) before it can become the leader
+  acquire_min_displacement: 0.2  # m, ... and it must have moved this far (static clutter never qualifies)
   acquire_window: 2.0       # s, within this time window (least-squares fit of its positions)
   acquire_motion_z: 3.0     # -, and its fitted speed must exceed this many standard errors (jitter has no direction)
   occlusion_timeout: 1.0    # s, the track is predicted through occlusions up to this long
   lost_timeout: 2.5         # s, unseen this long -> LOST (a new leader is then searched for)
+  object_timeout: 0.5       # s, every other object (mover or clutter) is forgotten when unseen this long
+  static_demote_time: 3.0   # s, a leader track that sits on an object never seen moving for this long
+                            #    (a box, a pillar, a wall piece it slid onto) is LOST; a leader that stops
+                            #    keeps its track: it is the object that was seen moving before it stopped
+  reacquire_radius: 1.0     # m, after LOST, a mover this close to the last leader position is taken
+  reacquire_window: 5.0     # s,   first (nearest to it) for this long; then the nearest to the robot
+  distinct_distance: 1.5    # m, an established mover that was this far from the detected leader within
+                            #    acquire_window is another object (a person crossing between the robots)
+                            #    and never feeds the leader's filter; a person's other leg is never this far
 
-# Static-background map in the odometry frame: clusters made mostly of returns from cells that have
-# held returns for min_time (decaying with time_constant) are walls/furniture, never the leader.
+# Static-background map in the odometry frame: returns in cells (or next to cells) that have held
+# returns for min_time (decaying with time_constant) are walls/furniture and are removed before
+# clustering. Every return is learnt except the leader's own (so a leader that stops is not absorbed,
+# while whatever a demoted track sat on is).
 background:
   cell_size: 0.10           # m, grid resolution (a cell and its 8 neighbours are checked)
   grid_cells: 256           # cells per side of the wrapping grid (25.6 m >> laser range)
@@ -45,8 +65,9 @@ background:
   min_time: 2.0             # s, a cell seen occupied this long is background (longer than a
                             #    planted leg of a person turning on the spot)
   max_scan_interval: 0.5    # s, credit per scan is the scan interval, at most this
-  cluster_fraction: 0.5     # -, a cluster with at least this share of background returns is ignored
-  leader_radius: 0.4        # m, returns this close to the leader estimate never enter the map
+  clear_margin: 0.15        # m, a cell that held a return of the previous scan is seen free (its evidence
+                            #    forgotten) when the beam towards it and both neighbouring beams now reach
+                            #    at least this much farther: a person who stood still and walks away
 
 # Breadcrumb reference: the point follow_distance (arc length) behind the leader along its own track.
 reference:
@@ -63,8 +84,8 @@ leader:
   footprint_length: 0.44    # m, along its heading
   footprint_width: 0.38     # m, across
 
-# Overrides for other leaders: load_leader_follower_config(profile='person').
+# Overrides for other leaders: load_leader_follower_config(profile='person'). The leader's centre is
+# found from its visible outline (no size setting), so a walking person seen at leg height (e.g. the
+# Neato's laser, ~10 cm up) needs no override today; the profile is kept for users' own settings.
 profiles:
-  person:                   # a walking person seen at leg height (e.g. the Neato's laser, ~10 cm up)
-    tracker:
-      center_offset: 0.05   # m, about the radius of a leg
+  person: {}

@@ -3,7 +3,6 @@
 Synthetic scenes come from robust_tracker.sim.laser (the packaged SICK-like laser with its range noise);
 the real-data test replays the Neato person-following bag.
 """
-import dataclasses
 import math
 
 import numpy as np
@@ -144,16 +143,17 @@ def test_segmentation_rejects_malformed_scans():
 def test_tracks_a_leader_on_a_circle_within_a_few_centimetres(config, laser):
     history = run(config, laser, 30.0, circle_leader)
     acquired = [t for t, _, e in history if e.event and e.event.current == LeaderState.TRACKING]
-    # the leader must move acquire_min_displacement (0.3 m at 0.4 m/s: 0.75 s) before it is taken
-    assert len(acquired) == 1 and acquired[0] <= 1.5
+    # the leader must move acquire_min_displacement (0.2 m at 0.4 m/s: 0.5 s) before it is taken
+    assert len(acquired) == 1 and acquired[0] <= 1.0
     assert {e.track_id for t, _, e in history if t > acquired[0]} == {1}
     err = errors(history)
     assert err.size >= 0.9 * len(history)
-    # Bounds: the visible face of the 0.44 x 0.38 m box lies 0.19-0.22 m from its centre while
-    # center_offset is 0.20 (+-3 cm), the 1 cm range noise averages over ~20 returns, and the
-    # constant-velocity filter lags the 0.16 m/s^2 centripetal acceleration by a few cm. So an RMS
-    # error of 6 cm and a worst case of 12 cm (the paper's worst tracking error is ~10 cm,
-    # section 6) leave margin for noise while a wrong association (>= 0.3 m) would fail.
+    # Bounds: the centre is placed from the outline as that of a square of the visible extent, and
+    # the visible face of the 0.44 x 0.38 m box lies 0.19-0.22 m from its centre (+-3 cm); the 1 cm
+    # range noise averages over ~20 returns, and the constant-velocity filter lags the 0.16 m/s^2
+    # centripetal acceleration by a few cm. So an RMS error of 6 cm and a worst case of 12 cm (the
+    # paper's worst tracking error is ~10 cm, section 6) leave margin for noise while a wrong
+    # association (>= 0.3 m) would fail.
     assert np.sqrt(np.mean(err ** 2)) < 0.06
     assert err.max() < 0.12
     last = history[-1][2]
@@ -265,10 +265,32 @@ def test_clutter_beside_the_path_does_not_capture_an_occluded_track(config, lase
     reacquired = [t for t, _, e in history if e.event and 're-acquired' in e.event.reason]
     assert reacquired == [pytest.approx(hidden[1])]          # not before: no leg was taken for it
     assert errors(history).max() < 0.1
-    # the legs are learnt as static background; without that map (min_time never reached) the
-    # growing occlusion gate grabs a leg and the track stays on it, metres from the leader
-    no_map = dataclasses.replace(config, background=dataclasses.replace(config.background, min_time=1e9))
-    assert errors(scenario(no_map)).max() > 0.5
+
+
+def test_static_returns_are_removed_before_clustering(config, laser):
+    # chair legs in view: after background.min_time (plus margin) they are learnt, their returns
+    # are dropped before clustering and no object is tracked there any more; a box that appears
+    # later is an object until it has been seen for min_time too
+    legs = [(x, 0.5, 0.06) for x in np.arange(1.0, 3.01, 0.5)]
+    tracker = LeaderTracker(config, laser_mount=laser.mount)
+    rng = np.random.default_rng(4)
+    scan = (laser.angle_min, laser.angle_increment, laser.range_min, laser.range_max, laser.angle_max)
+
+    def objects_near(points):
+        objs = tracker.objects
+        return sum(1 for px, py in points if objs.shape[0] and np.min(np.hypot(objs[:, 0] - px, objs[:, 1] - py)) < 0.15)
+
+    box = (2.5, -0.8, 0.0, 0.3, 0.3)
+    for k in range(int(4.0 / DT)):
+        t = k * DT
+        boxes = [box] if t >= 2.5 else []
+        ranges = simulate_scan(laser.sensor_pose((0.0, 0.0, 0.0)), laser, circles=legs, boxes=boxes, rng=rng)
+        tracker.update(t, (0.0, 0.0, 0.0), ranges, *scan)
+        if k == 3:
+            assert objects_near([(x, y) for x, y, _ in legs]) == len(legs)     # seen, not learnt yet
+    assert objects_near([(x, y) for x, y, _ in legs]) == 0
+    assert objects_near([box[:2]]) == 1
+    assert tracker.state == LeaderState.SEARCHING
 
 
 def test_a_moving_distractor_outside_the_gate_is_never_acquired(config, laser):
@@ -319,15 +341,24 @@ def test_tracker_rejects_bad_input_and_never_outputs_nan(config, laser):
 # Configuration
 # ---------------------------------------------------------------------------------------------
 
-def test_config_loads_with_units_converted_and_profiles(config):
+def test_config_loads_with_units_converted_and_profiles(config, tmp_path):
     assert config.gate.bearing_half_width == pytest.approx(math.radians(50.0))
     assert config.tracker.occlusion_timeout <= config.tracker.lost_timeout
     assert (config.leader_length, config.leader_width) == (0.44, 0.38)
-    person = load_leader_follower_config(profile='person')
-    assert person.tracker.center_offset < config.tracker.center_offset
-    assert dataclasses.replace(person.tracker, center_offset=config.tracker.center_offset) == config.tracker
+    assert not hasattr(config.tracker, 'center_offset')      # the centre comes from the outline
+    # one default serves every leader: the 'person' profile overrides nothing today
+    assert load_leader_follower_config(profile='person') == config
     with pytest.raises(ConfigError, match='profile'):
         load_leader_follower_config(profile='unicorn')
+    from robust_tracker.config import config_path
+    with open(config_path('leader_follower.yaml'), encoding='utf-8') as handle:
+        text = handle.read()
+    custom = tmp_path / 'p.yaml'
+    custom.write_text(text.replace('  person: {}', '  person:\n    tracker:\n      static_demote_time: 5.0'))
+    assert load_leader_follower_config(str(custom), profile='person').tracker.static_demote_time == 5.0
+    custom.write_text(text.replace('  person: {}', '  person:\n    tracker:\n      center_offset: 0.05'))
+    with pytest.raises(ConfigError, match='center_offset'):
+        load_leader_follower_config(str(custom), profile='person')
 
 
 def test_config_errors_name_the_problem(tmp_path):
@@ -506,3 +537,31 @@ def test_the_real_lock_is_the_person(person_replay):
     assert 10.0 < sum(steps) < 40.0
     speeds = [math.hypot(*e.velocity) for e in estimates[first:]]
     assert max(speeds) <= 1.5 + 1e-9 and np.median(speeds) > 0.1
+
+
+def test_point_at_straight_line_distance_on_the_track(config):
+    from robust_tracker.perception.follow_reference import point_at_distance
+    D = config.reference.follow_distance
+    R = 1.5
+    a = np.linspace(0.0, 3.0, 301)                    # a leader track on a circle, oldest first
+    track = np.column_stack([R * np.cos(a), R * np.sin(a)])
+    leader = track[-1]
+    x, y, heading, arc_gap = point_at_distance(track, leader, D)
+    assert math.hypot(x - leader[0], y - leader[1]) == pytest.approx(D, abs=1e-9)   # Euclidean D
+    assert math.hypot(x, y) == pytest.approx(R, abs=R * (1 - math.cos(0.005)) + 1e-9)  # on the track
+    # the arc behind the leader is the one subtending the chord D (2 R asin(D / 2R) > D)
+    assert arc_gap == pytest.approx(2 * R * math.asin(D / (2 * R)), abs=1e-3)
+    assert arc_gap > D
+    assert math.cos(heading - (math.atan2(y, x) + math.pi / 2)) > 0.999    # counter-clockwise tangent
+    # the newest crossing, not an older pass: a track that loops back near the leader
+    loop = np.array([(0.0, 0.0), (3.0, 0.0), (3.0, 2.0), (0.2, 2.0), (0.2, 0.6)])
+    x, y, _, _ = point_at_distance(loop, (0.2, 0.6), 1.0)
+    assert (x, y) == pytest.approx((0.2, 1.6))
+    # all of the track within D: None (hold); bad input: DetectionInputError
+    assert point_at_distance([(0.0, 0.0), (0.3, 0.0)], (0.5, 0.0), D) is None
+    with pytest.raises(DetectionInputError):
+        point_at_distance(track, (float('nan'), 0.0), D)
+    with pytest.raises(DetectionInputError):
+        point_at_distance(track, leader, -1.0)
+    with pytest.raises(DetectionInputError):
+        point_at_distance([(0.0, float('inf'))], leader, D)

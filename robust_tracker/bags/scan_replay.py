@@ -1,4 +1,5 @@
-"""Replaying a real robot bag's scans through the leader tracker (rosbags, no ROS needed)."""
+"""Replaying a robot bag's scans through the leader tracker (rosbags through :mod:`.storage`,
+no ROS needed)."""
 import math
 from dataclasses import dataclass
 
@@ -64,51 +65,77 @@ class ScanRecord:
                 self.range_min, self.range_max, self.angle_max)
 
 
-def read_scan_bag(bag_path, scan_topic='/scan', odom_topic='/odom', scan_latency=0.0):
-    """Scans of a rosbag2 folder with interpolated odometry poses, and the laser mounting.
+SCAN_TYPE = 'sensor_msgs/msg/LaserScan'
+POSE_TYPES = ('nav_msgs/msg/Odometry', 'geometry_msgs/msg/PoseStamped')
+TF_STATIC = '/tf_static'
 
-    Read with ``rosbags`` (no ROS needed). Only the scan, odometry and ``/tf_static`` topics are
-    deserialised, so bags with custom message types on other topics can be read. The robot pose
-    at each scan stamp (minus ``scan_latency`` [s], for drivers that stamp a scan when it has
-    been read rather than when it was taken) is linearly interpolated from the
-    ``nav_msgs/Odometry`` messages, heading unwrapped; the laser mounting (x, y, yaw) is the
-    static transform from the odometry child frame to the scan's frame. Returns
-    ``(list of ScanRecord, laser_mount or None when /tf_static lacks the chain)``.
+
+def _pose_of(msg, msgtype):
+    """(stamp, x, y, yaw, frame, child frame or None) of an Odometry or PoseStamped message."""
+    pose = msg.pose.pose if msgtype == POSE_TYPES[0] else msg.pose
+    child = msg.child_frame_id if msgtype == POSE_TYPES[0] else None
+    return (_stamp(msg.header), pose.position.x, pose.position.y, _yaw(pose.orientation),
+            msg.header.frame_id, child)
+
+
+def read_scan_bag(bag_path, scan_topic='/scan', odom_topic='/odom', scan_latency=0.0, base_frame=None):
+    """Scans of a bag with interpolated robot poses, and the laser mounting.
+
+    The bag is read with :class:`.storage.BagReader` (rosbag2 mcap or sqlite3, ROS 1 ``.bag``; no
+    ROS needed); only the scan, pose and ``/tf_static`` topics are decoded, so bags with custom
+    message types on other topics can be read. ``odom_topic`` carries ``nav_msgs/Odometry`` or
+    ``geometry_msgs/PoseStamped``; the robot pose at each scan stamp (minus ``scan_latency`` [s],
+    for drivers that stamp a scan when it has been read rather than when it was taken) is
+    linearly interpolated from it, heading unwrapped. The laser mounting (x, y, yaw) is the
+    static transform from the pose's child frame (Odometry's ``child_frame_id``, or
+    ``base_frame``) to the scan's frame. Returns ``(list of ScanRecord, laser_mount or None when
+    /tf_static lacks the chain, the pose topic's frame)``; raises :class:`DetectionInputError`
+    with a one-line reason for a missing topic, a wrong type or a topic without messages.
     """
-    from pathlib import Path
+    from .storage import BagError, BagReader
 
-    from rosbags.highlevel import AnyReader
-    from rosbags.typesys import Stores, get_typestore
-
-    typestore = get_typestore(Stores.ROS2_JAZZY)
-    scans, odom, static = [], [], {}
-    odom_child = scan_frame = None
-    with AnyReader([Path(bag_path)], default_typestore=typestore) as reader:
-        wanted = [c for c in reader.connections if c.topic in (scan_topic, odom_topic, '/tf_static')]
-        if not any(c.topic == scan_topic for c in wanted) or not any(c.topic == odom_topic for c in wanted):
-            raise DetectionInputError('%s: needs topics %s and %s' % (bag_path, scan_topic, odom_topic))
-        for connection, _, raw in reader.messages(connections=wanted):
-            msg = reader.deserialize(raw, connection.msgtype)
-            if connection.topic == scan_topic:
-                scan_frame = msg.header.frame_id
-                scans.append((_stamp(msg.header), np.asarray(msg.ranges, dtype=float), msg.angle_min,
-                              msg.angle_increment, msg.range_min, msg.range_max, msg.angle_max))
-            elif connection.topic == odom_topic:
-                odom_child = msg.child_frame_id
-                pose = msg.pose.pose
-                odom.append((_stamp(msg.header), pose.position.x, pose.position.y, _yaw(pose.orientation)))
-            else:
-                for tf in msg.transforms:
-                    t = tf.transform
-                    static[tf.child_frame_id] = (tf.header.frame_id,
-                                                 (t.translation.x, t.translation.y, _yaw(t.rotation)))
-    if not odom:
-        raise DetectionInputError('%s: no messages on %s' % (bag_path, odom_topic))
+    scans, poses, static = [], [], {}
+    odom_child = scan_frame = pose_frame = None
     try:
-        mount = _laser_mount_from_tf(static, odom_child, scan_frame)
-    except DetectionInputError:
-        mount = None
-    odom = np.array(sorted(odom))
+        with BagReader(bag_path) as reader:
+            topics = reader.topics
+            for topic, types, what in ((scan_topic, (SCAN_TYPE,), 'scan'), (odom_topic, POSE_TYPES, 'pose')):
+                if topic not in topics:
+                    raise DetectionInputError('%s: no %s topic %s (topics: %s)'
+                                              % (bag_path, what, topic, ', '.join(sorted(topics)) or 'none'))
+                if topics[topic].msgtype not in types:
+                    raise DetectionInputError('%s: %s is %s, the %s topic must be %s'
+                                              % (bag_path, topic, topics[topic].msgtype, what, ' or '.join(types)))
+            pose_type = topics[odom_topic].msgtype
+            wanted = [scan_topic, odom_topic] + ([TF_STATIC] if TF_STATIC in topics else [])
+            for topic, _, msg in reader.decoded(wanted):
+                if topic == scan_topic:
+                    scan_frame = msg.header.frame_id
+                    scans.append((_stamp(msg.header), np.asarray(msg.ranges, dtype=float), msg.angle_min,
+                                  msg.angle_increment, msg.range_min, msg.range_max, msg.angle_max))
+                elif topic == odom_topic:
+                    stamp, x, y, yaw, pose_frame, child = _pose_of(msg, pose_type)
+                    odom_child = child or odom_child
+                    poses.append((stamp, x, y, yaw))
+                else:
+                    for tf in msg.transforms:
+                        t = tf.transform
+                        static[tf.child_frame_id] = (tf.header.frame_id,
+                                                     (t.translation.x, t.translation.y, _yaw(t.rotation)))
+    except BagError as error:
+        raise DetectionInputError(str(error)) from None
+    if not poses:
+        raise DetectionInputError('%s: no messages on %s' % (bag_path, odom_topic))
+    if not scans:
+        raise DetectionInputError('%s: no messages on %s' % (bag_path, scan_topic))
+    mount = None
+    base = base_frame or odom_child
+    if base is not None and scan_frame is not None:
+        try:
+            mount = _laser_mount_from_tf(static, base, scan_frame)
+        except DetectionInputError:
+            mount = None
+    odom = np.array(sorted(poses))
     yaw = np.unwrap(odom[:, 3])
     records = []
     for stamp, ranges, angle_min, inc, rmin, rmax, angle_max in scans:
@@ -118,7 +145,7 @@ def read_scan_bag(bag_path, scan_topic='/scan', odom_topic='/odom', scan_latency
                 float(np.interp(when, odom[:, 0], yaw)))
         records.append(ScanRecord(stamp, pose, ranges, float(angle_min), float(inc), float(rmin),
                                   float(rmax), float(angle_max)))
-    return records, mount
+    return records, mount, pose_frame
 
 
 def replay_bag(bag_path, config=None, scan_topic='/scan', odom_topic='/odom', laser_mount=None,
@@ -129,7 +156,7 @@ def replay_bag(bag_path, config=None, scan_topic='/scan', odom_topic='/odom', la
     laser mounting comes from the bag's ``/tf_static`` unless ``laser_mount`` is given.
     """
     config = config or load_leader_follower_config(profile='person')
-    records, mount = read_scan_bag(bag_path, scan_topic, odom_topic, scan_latency)
+    records, mount, _ = read_scan_bag(bag_path, scan_topic, odom_topic, scan_latency)
     if laser_mount is None:
         if mount is None:
             raise DetectionInputError('%s: /tf_static has no transform to the scan frame; pass laser_mount'

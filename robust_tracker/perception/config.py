@@ -18,6 +18,8 @@ class SegmentationConfig:
     jump_distance: float             # m
     max_gap_beams: int               # beams
     min_points: int                  # returns
+    edge_margin: float               # m
+    continuation_tolerance: float    # m
 
 
 @dataclass(frozen=True)
@@ -35,7 +37,6 @@ class GateConfig:
 class TrackerConfig:
     """Constant-velocity Kalman filter and state machine (section ``tracker:``)."""
 
-    center_offset: float             # m
     measurement_std: float           # m
     accel_psd: float                 # m^2/s^3
     initial_velocity_std: float      # m/s
@@ -50,6 +51,13 @@ class TrackerConfig:
     acquire_motion_z: float          # -
     occlusion_timeout: float         # s
     lost_timeout: float              # s
+    object_timeout: float            # s
+    static_demote_time: float        # s
+    reacquire_radius: float          # m
+    reacquire_window: float          # s
+    distinct_distance: float         # m
+    group_max_width: float           # m
+    cut_std_factor: float            # -
 
 
 @dataclass(frozen=True)
@@ -61,8 +69,7 @@ class BackgroundConfig:
     time_constant: float             # s
     min_time: float                  # s
     max_scan_interval: float         # s
-    cluster_fraction: float          # -
-    leader_radius: float             # m
+    clear_margin: float              # m
 
 
 @dataclass(frozen=True)
@@ -94,7 +101,8 @@ def load_leader_follower_config(path=None, profile=None):
 
     The top-level sections describe the paper's set-up (a Pioneer 2DX leader). ``profile`` names
     an entry of the file's ``profiles:`` mapping whose sections override individual keys, e.g.
-    ``'person'`` for a walking person seen at leg height. Every value is range-checked; a missing
+    ``'person'`` for a walking person seen at leg height (an empty ``profiles: {name: {}}`` entry
+    is the defaults under that name). Every value is range-checked; a missing
     or invalid one raises :class:`ConfigError` naming the file and the key.
     """
     path = path or config_path('leader_follower.yaml')
@@ -125,7 +133,9 @@ def load_leader_follower_config(path=None, profile=None):
     segmentation = SegmentationConfig(
         jump_distance=num('segmentation.jump_distance', positive=True),
         max_gap_beams=integer('segmentation.max_gap_beams', 0),
-        min_points=integer('segmentation.min_points', 1))
+        min_points=integer('segmentation.min_points', 1),
+        edge_margin=num('segmentation.edge_margin', minimum=0.0),
+        continuation_tolerance=num('segmentation.continuation_tolerance', minimum=0.0))
     gate = GateConfig(
         min_range=num('gate.min_range', minimum=0.0),
         max_range=num('gate.max_range', positive=True),
@@ -137,7 +147,6 @@ def load_leader_follower_config(path=None, profile=None):
     if not gate.min_width < gate.max_width:
         raise ConfigError('%s: gate.min_width must be < gate.max_width' % path)
     tracker = TrackerConfig(
-        center_offset=num('tracker.center_offset', minimum=0.0),
         measurement_std=num('tracker.measurement_std', positive=True),
         accel_psd=num('tracker.accel_psd', positive=True),
         initial_velocity_std=num('tracker.initial_velocity_std', positive=True),
@@ -151,7 +160,14 @@ def load_leader_follower_config(path=None, profile=None):
         acquire_window=num('tracker.acquire_window', positive=True),
         acquire_motion_z=num('tracker.acquire_motion_z', minimum=0.0),
         occlusion_timeout=num('tracker.occlusion_timeout', minimum=0.0),
-        lost_timeout=num('tracker.lost_timeout', positive=True))
+        lost_timeout=num('tracker.lost_timeout', positive=True),
+        object_timeout=num('tracker.object_timeout', positive=True),
+        static_demote_time=num('tracker.static_demote_time', positive=True),
+        reacquire_radius=num('tracker.reacquire_radius', minimum=0.0),
+        reacquire_window=num('tracker.reacquire_window', minimum=0.0),
+        distinct_distance=num('tracker.distinct_distance', positive=True),
+        group_max_width=num('tracker.group_max_width', positive=True),
+        cut_std_factor=num('tracker.cut_std_factor', minimum=1.0))
     if tracker.occlusion_timeout > tracker.lost_timeout:
         raise ConfigError('%s: tracker.occlusion_timeout must be <= tracker.lost_timeout' % path)
     if tracker.track_max_range < gate.max_range:
@@ -162,8 +178,7 @@ def load_leader_follower_config(path=None, profile=None):
         time_constant=num('background.time_constant', positive=True),
         min_time=num('background.min_time', positive=True),
         max_scan_interval=num('background.max_scan_interval', positive=True),
-        cluster_fraction=num('background.cluster_fraction', positive=True, maximum=1.0),
-        leader_radius=num('background.leader_radius', minimum=0.0))
+        clear_margin=num('background.clear_margin', positive=True))
     if background.cell_size * background.grid_cells < 4.0 * tracker.track_max_range:
         raise ConfigError('%s: background grid (cell_size * grid_cells) must span >= 4 * tracker.track_max_range'
                           % path)

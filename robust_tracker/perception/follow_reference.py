@@ -188,3 +188,43 @@ class BreadcrumbReference:
         fx, fy, _ = check_pose(follower_pose, 'follower pose', allow_xy=True)
         self.add_leader(leader_xy, (fx, fy))
         return self.reference(follower_pose)
+
+
+def point_at_distance(track, leader_xy, follow_distance):
+    """The point of the leader's track at straight-line distance ``follow_distance`` from the leader.
+
+    The paper's Fig. 13b keeps the *Euclidean* leader-follower distance; this is the reference
+    for that mode (``distance_mode: euclidean``). ``track``: the leader's positions, oldest first,
+    shape (n, 2) [m] (e.g. :attr:`BreadcrumbReference.crumbs`); ``leader_xy``: the leader now.
+    Walking back along the track from the leader, the first point whose distance from the leader
+    reaches ``follow_distance`` is returned (on a track that loops back near the leader the
+    nearest such point along the track, never an older pass). Returns ``(x, y, heading, arc_gap)``
+    with ``heading`` the track's direction there [rad] and ``arc_gap`` the arc length from that
+    point to the leader [m], or ``None`` when the whole track lies within ``follow_distance`` of
+    the leader (the follower should then hold). Raises :class:`DetectionInputError` for bad input.
+    """
+    lx, ly = check_point(leader_xy, 'leader position')
+    distance = float(follow_distance)
+    if not (math.isfinite(distance) and distance > 0.0):
+        raise DetectionInputError('follow_distance must be a finite number > 0 m, got %r' % (follow_distance,))
+    pts = np.asarray(track, dtype=float).reshape(-1, 2)
+    if not np.all(np.isfinite(pts)):
+        raise DetectionInputError('track must hold finite (x, y) points')
+    if pts.shape[0] == 0 or math.hypot(pts[-1, 0] - lx, pts[-1, 1] - ly) > 1e-9:
+        pts = np.vstack([pts, [lx, ly]])
+    d = np.hypot(pts[:, 0] - lx, pts[:, 1] - ly)
+    far = np.flatnonzero(d >= distance)
+    if far.shape[0] == 0:
+        return None
+    i = int(far[-1])                      # newest point at or beyond the distance; i + 1 is within
+    a, b = pts[i], pts[i + 1]
+    e = b - a
+    f = a - (lx, ly)
+    # |f + u e|^2 - distance^2 is convex in u, >= 0 at u = 0 and < 0 at u = 1: its smaller root
+    qa, qb, qc = float(e @ e), 2.0 * float(f @ e), float(f @ f) - distance * distance
+    disc = max(qb * qb - 4.0 * qa * qc, 0.0)
+    u = 0.0 if qa <= 0.0 else min(max((-qb - math.sqrt(disc)) / (2.0 * qa), 0.0), 1.0)
+    x, y = a + u * e
+    seg = np.hypot(*np.diff(pts[i:], axis=0).T)
+    arc_gap = float((1.0 - u) * seg[0] + seg[1:].sum())
+    return float(x), float(y), math.atan2(e[1], e[0]), arc_gap

@@ -95,37 +95,50 @@ def check_scan(ranges, angle_min, angle_increment, range_min, range_max, angle_m
     return r, angle_min, angle_increment, range_min, range_max
 
 
-def segment_arrays(r, angle_min, angle_increment, range_min, range_max, jump_distance, max_gap_beams,
-             min_points):
-    """Vectorised clustering of a validated scan; returns :class:`Segments`."""
-    n = r.shape[0]
+def beam_layout(n_beams, angle_increment):
+    """``(n, full_circle)``: beams used and whether the scan closes on itself (the last beam
+    neighbours the first); a 361st beam that repeats the first direction is dropped."""
     period = int(round(_TWO_PI / angle_increment))
-    full_circle = n >= period            # the scan closes on itself: last beam neighbours the first
-    if full_circle:
-        n = period                       # a 361st beam repeats the first direction: drop it
-        r = r[:n]
+    if n_beams >= period:
+        return period, True
+    return n_beams, False
+
+
+def segment_arrays(r, angle_min, angle_increment, range_min, range_max, jump_distance, max_gap_beams,
+                   min_points):
+    """Vectorised clustering of a validated scan; returns :class:`Segments`."""
+    n, full_circle = beam_layout(r.shape[0], angle_increment)
+    r = r[:n]
     with np.errstate(invalid='ignore'):
         valid = np.isfinite(r) & (r >= range_min) & (r <= range_max)
     idx = np.flatnonzero(valid)
+    rv = r[idx]
+    ang = angle_min + idx * angle_increment
+    return segment_points(idx, rv, rv * np.cos(ang), rv * np.sin(ang), n, full_circle, jump_distance,
+                          max_gap_beams, min_points)
+
+
+def segment_points(idx, rv, px, py, n, full_circle, jump_distance, max_gap_beams, min_points):
+    """Clustering of given returns: beam indices ``idx`` (increasing), ranges ``rv`` and sensor-frame
+    points ``px, py`` of ``n`` beams (``full_circle``: beam ``n - 1`` neighbours beam 0). Consecutive
+    returns join when at most ``max_gap_beams`` beams lie between them and they are at most
+    ``jump_distance`` apart; clusters of fewer than ``min_points`` returns are dropped. Returns
+    :class:`Segments`."""
     empty = np.zeros(0)
     if idx.shape[0] == 0:
         return Segments(empty, empty, empty, np.zeros(0, int), np.zeros(0, int), np.zeros(0, int), empty)
-    rv = r[idx]
-    ang = angle_min + idx * angle_increment
-    px, py = rv * np.cos(ang), rv * np.sin(ang)
     step = np.hypot(np.diff(px), np.diff(py))
     joined = (np.diff(idx) - 1 <= max_gap_beams) & (step <= jump_distance)
     breaks = np.flatnonzero(~joined) + 1
     starts = np.concatenate(([0], breaks))
     ends = np.concatenate((breaks, [idx.shape[0]]))            # exclusive
-    order = np.arange(idx.shape[0])
     if full_circle and starts.shape[0] > 1:
         gap = idx[0] + n - idx[-1] - 1
         wrap_step = math.hypot(px[0] - px[-1], py[0] - py[-1])
         if gap <= max_gap_beams and wrap_step <= jump_distance:
             # the last cluster continues into the first: rotate the points so it comes first
             shift = starts[-1]
-            order = np.concatenate((order[shift:], order[:shift]))
+            order = np.concatenate((np.arange(shift, idx.shape[0]), np.arange(shift)))
             px, py, rv, idx = px[order], py[order], rv[order], idx[order]
             count_last = ends[-1] - starts[-1]
             starts = np.concatenate(([0], starts[1:-1] + count_last))
@@ -135,7 +148,7 @@ def segment_arrays(r, angle_min, angle_increment, range_min, range_max, jump_dis
     starts, ends, count = starts[keep], ends[keep], count[keep]
     if starts.shape[0] == 0:
         return Segments(empty, empty, empty, np.zeros(0, int), np.zeros(0, int), np.zeros(0, int), empty,
-                         px, py)
+                        px, py)
     csx = np.concatenate(([0.0], np.cumsum(px)))
     csy = np.concatenate(([0.0], np.cumsum(py)))
     sx = csx[ends] - csx[starts]
@@ -146,7 +159,7 @@ def segment_arrays(r, angle_min, angle_increment, range_min, range_max, jump_dis
     bounds = np.stack((starts, ends), axis=1).ravel()
     min_range = np.minimum.reduceat(np.append(rv, np.inf), bounds)[::2]
     return Segments(sx / count, sy / count, width, count, idx[starts], idx[last], min_range,
-                     px, py, starts, ends)
+                    px, py, starts, ends)
 
 
 def segment_scan(ranges, angle_min, angle_increment, range_min, range_max, jump_distance=None,

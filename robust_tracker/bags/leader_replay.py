@@ -1,0 +1,118 @@
+"""Offline leader-detection replay: check a detector setting on your own recording.
+
+    python -m robust_tracker.bags.leader_replay --bag BAG --scan-topic /scan --pose-topic /odom \\
+        [--laser-offset X,Y,YAW] [--config YAML] [--profile NAME] --output estimates.csv
+
+(issue 11 asked for ``python -m robust_tracker.leader_detection --bag BAG --scan-topic T --pose-topic T
+[--laser-offset X,Y,YAW] [--config YAML] --output estimates.csv``: these are its options; the command
+lives in ``bags/`` because it reads bags, and only ``bags/`` and ``nodes/`` may use ROS types)
+reads the bag (rosbag2 mcap or sqlite3, ROS 1 ``.bag``, through ``rosbags``; no ROS needed), runs
+every scan through :class:`robust_tracker.perception.leader_tracker.LeaderTracker` with the robot
+pose interpolated from the pose topic (``nav_msgs/Odometry`` or ``geometry_msgs/PoseStamped``) and
+writes one CSV row per scan::
+
+    stamp,state,track_id,x,y,vx,vy,width,length
+
+in the pose topic's frame (s, m, m/s; x..length empty while SEARCHING or LOST, width/length empty
+until the leader has moved). The laser mounting comes from the bag's ``/tf_static`` (pose child
+frame -> scan frame) unless ``--laser-offset`` gives it (x [m], y [m], yaw [rad] in the robot's
+base frame). Bad input (no such bag, missing topic, wrong type, unreadable config) exits with
+status 2 and a one-line error. At the end one summary line goes to stderr.
+"""
+import argparse
+import csv
+import math
+import sys
+
+from ..config import ConfigError
+from ..perception.config import DetectionInputError, load_leader_follower_config
+from ..perception.leader_tracker import LeaderState, LeaderTracker
+from .scan_replay import read_scan_bag
+
+CSV_HEADER = ('stamp', 'state', 'track_id', 'x', 'y', 'vx', 'vy', 'width', 'length')
+
+
+def parse_offset(text):
+    """``'X,Y,YAW'`` -> (x, y, yaw) floats (m, m, rad)."""
+    try:
+        values = tuple(float(v) for v in text.split(','))
+    except ValueError:
+        raise DetectionInputError('--laser-offset must be X,Y,YAW numbers (m, m, rad), got %r' % (text,)) from None
+    if len(values) != 3 or not all(math.isfinite(v) for v in values):
+        raise DetectionInputError('--laser-offset must be three finite numbers X,Y,YAW (m, m, rad), got %r'
+                                  % (text,))
+    return values
+
+
+def _fmt(value):
+    return '' if value is None else '%.6f' % value
+
+
+def estimate_row(estimate):
+    """One CSV row (list of strings) for a :class:`LeaderEstimate`."""
+    if estimate.position is None:
+        x = y = vx = vy = None
+    else:
+        (x, y), (vx, vy) = estimate.position, estimate.velocity
+    return ['%.9f' % estimate.stamp, estimate.state.value, str(estimate.track_id),
+            _fmt(x), _fmt(y), _fmt(vx), _fmt(vy), _fmt(estimate.width), _fmt(estimate.length)]
+
+
+def replay(bag, scan_topic, pose_topic, output, laser_offset=None, config_file=None, profile=None,
+           scan_latency=0.0):
+    """Replay ``bag`` into ``output`` (a path); returns a summary dict (scans, locked, tracks, frame)."""
+    config = load_leader_follower_config(config_file, profile=profile)
+    records, mount, frame = read_scan_bag(bag, scan_topic, pose_topic, scan_latency)
+    if laser_offset is None:
+        if mount is None:
+            raise DetectionInputError('%s: /tf_static has no transform from the pose frame to the scan frame; '
+                                      'pass --laser-offset X,Y,YAW' % (bag,))
+        laser_offset = mount
+    tracker = LeaderTracker(config, laser_mount=laser_offset)
+    locked, tracks = 0, set()
+    with open(output, 'w', newline='', encoding='utf-8') as handle:
+        writer = csv.writer(handle)
+        writer.writerow(CSV_HEADER)
+        for record in records:
+            estimate = tracker.update(*record.tracker_args())
+            writer.writerow(estimate_row(estimate))
+            if estimate.state == LeaderState.TRACKING and estimate.detected:
+                locked += 1
+            if estimate.track_id:
+                tracks.add(estimate.track_id)
+    return {'scans': len(records), 'locked': locked, 'tracks': len(tracks), 'frame': frame,
+            'laser_offset': tuple(laser_offset)}
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(
+        prog='python -m robust_tracker.bags.leader_replay',
+        description='Replay a bag\'s laser scans through the leader tracker and write one CSV row per scan '
+                    '(stamp,state,track_id,x,y,vx,vy,width,length in the pose topic\'s frame).')
+    parser.add_argument('--bag', required=True, help='rosbag2 folder, .mcap, .db3 or ROS 1 .bag')
+    parser.add_argument('--scan-topic', default='/scan', help='sensor_msgs/LaserScan topic (default /scan)')
+    parser.add_argument('--pose-topic', default='/odom',
+                        help='nav_msgs/Odometry or geometry_msgs/PoseStamped topic (default /odom)')
+    parser.add_argument('--laser-offset', metavar='X,Y,YAW',
+                        help='laser pose in the robot base frame [m, m, rad]; default: from /tf_static')
+    parser.add_argument('--config', help='leader_follower YAML (default: the packaged config/leader_follower.yaml)')
+    parser.add_argument('--profile', help="a profile of the config's profiles: section (e.g. 'person')")
+    parser.add_argument('--scan-latency', type=float, default=0.0,
+                        help='s the scan stamps lag the measurement (pose looked up at stamp - latency)')
+    parser.add_argument('--output', required=True, help='CSV file to write')
+    args = parser.parse_args(argv)
+    try:
+        offset = None if args.laser_offset is None else parse_offset(args.laser_offset)
+        summary = replay(args.bag, args.scan_topic, args.pose_topic, args.output, offset, args.config,
+                         args.profile, args.scan_latency)
+    except (DetectionInputError, ConfigError, OSError) as error:
+        print('leader_replay: error: %s' % (str(error).splitlines()[0] if str(error) else error), file=sys.stderr)
+        return 2
+    print('leader_replay: %d scans, %d locked (%.3f), %d track(s), frame %r, laser offset (%.3f, %.3f, %.3f) -> %s'
+          % (summary['scans'], summary['locked'], summary['locked'] / max(summary['scans'], 1), summary['tracks'],
+             summary['frame'], *summary['laser_offset'], args.output), file=sys.stderr)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
