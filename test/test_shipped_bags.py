@@ -337,7 +337,7 @@ def test_replayed_scans_reproduce_the_leader_reference(children, ros_context):
 
 def _filter_l1_gain(config, period):
     """l1 norm of the position response of the steady-state constant-velocity Kalman filter
-    (per axis, as in leader_detection.LeaderTracker) to a unit measurement impulse: the largest
+    (per axis, as in perception.leader_tracker.LeaderTracker) to a unit measurement impulse: the largest
     position deviation a measurement perturbation bounded by 1 m can cause."""
     q, r = config.tracker.accel_psd, config.tracker.measurement_std ** 2
     F = np.array([[1.0, period], [0.0, 1.0]])

@@ -184,6 +184,12 @@ class HinfTracker(TrackingController):
         self._lag = float(limits.velocity_time_constant)
         # exp(-T0 / tau): the base's first-order velocity lag over one sample
         self._lag_decay = math.exp(-self.sample_time / self._lag) if self._lag > 0.0 else 0.0
+        # the feed-forward is sampled this far ahead [s], and a command may be this long times
+        # the acceleration limit away from the base's predicted velocity [s] (both from the
+        # robot file; bench/bench_ablation.py varies them)
+        self._preview = self._lag
+        self._command_horizon = max(self._lag, self.sample_time)
+        self._reset_on_arrival = True
         self.mode = 'idle'
         self.last_command = (0.0, 0.0)
         self.last_error = None
@@ -263,7 +269,7 @@ class HinfTracker(TrackingController):
                 aim = (xr, yr)          # the aim point of eq. (55) is only used by 'bearing'
             # the feed-forward one lag time constant ahead: through 1/(tau s + 1) it arrives on
             # time (to first order in tau)
-            ahead = tau + self._lag
+            ahead = tau + self._preview
             _, _, _, vr, wr = trajectory.sample(ahead)
             if settings.turn_window > 0.0 and vr != 0.0 and self._near_corner(ahead):
                 # a turn faster than the base can: its mean rate over the window, so the base
@@ -286,7 +292,7 @@ class HinfTracker(TrackingController):
             # the stretch the reference covers in turn_window at path_speed, centred one lag
             # ahead; the reference itself slows into a sharp turn (virtual time slows at corners)
             half = 0.5 * settings.path_speed * settings.turn_window
-            centre = self._arc + settings.path_speed * self._lag
+            centre = self._arc + settings.path_speed * self._preview
             turn = self._path_heading(centre + half) - self._path_heading(centre - half)
             speed *= max(0.0, math.cos(settings.corner_slowdown * turn))
             self._arc = min(trajectory.length, self._arc + speed * self.sample_time)
@@ -361,8 +367,9 @@ class HinfTracker(TrackingController):
             self._frozen_heading = None
             # the state carries what tracking the moving reference needed (the integral action
             # against a gain error, the feed-forward's lag); at rest none of it is needed
-            self._runner.reset()
-            self._feedback = (0.0, 0.0)
+            if self._reset_on_arrival:
+                self._runner.reset()
+                self._feedback = (0.0, 0.0)
 
         c0, s0 = self._cos0, self._sin0
         if self.mode == 'arriving':
@@ -530,7 +537,7 @@ class HinfTracker(TrackingController):
         v = clamp(v, limits.max_linear_velocity)
         w = clamp(w, limits.max_angular_velocity)
         base_v, base_w = self._base_velocity
-        horizon = max(self._lag, dt)
+        horizon = self._command_horizon
         if rate_limited:
             v = base_v + clamp(v - base_v, limits.max_linear_acceleration * horizon)
             w = base_w + clamp(w - base_w, limits.max_angular_acceleration * horizon)

@@ -63,7 +63,7 @@ from std_msgs.msg import Float64  # noqa: E402
 from ..config import ConfigError  # noqa: E402
 from ..sim.laser import load_laser_config  # noqa: E402
 from ..perception.config import DetectionInputError, load_leader_follower_config  # noqa: E402
-from ..perception.follow_reference import BreadcrumbReference  # noqa: E402
+from ..perception.follow_reference import BreadcrumbReference, point_at_distance  # noqa: E402
 from ..perception.leader_tracker import LeaderTracker  # noqa: E402
 from .conversions import pose_from_odometry, seconds_to_stamp, stamp_to_seconds, trajectory_to_path  # noqa: E402
 from ..reference.trajectories import Trajectory  # noqa: E402
@@ -222,28 +222,20 @@ def timed_reference(track, arc_gap, speed, horizon, step=REFERENCE_STEP, heading
 def euclidean_arc_gap(track, distance):
     """Arc length [m] from the end of ``track`` (the leader) back to its last point whose
     straight-line distance to the end is ``distance`` (the paper's Fig. 13b distance), or the whole
-    track's length when no point of it is that far from the leader."""
+    track's length when no point of it is that far from the leader
+    (:func:`robust_tracker.perception.follow_reference.point_at_distance`)."""
     pts = np.asarray(track, dtype=float).reshape(-1, 2)
     distance = float(distance)
     if not (math.isfinite(distance) and distance >= 0.0):
         raise FollowerInputError('euclidean_arc_gap: distance must be finite and >= 0, got %r'
                                  % distance)
-    if pts.shape[0] < 2:
+    if pts.shape[0] < 2 or distance == 0.0:
         return 0.0
-    arc = _arc(pts)
-    chord = np.hypot(*(pts - pts[-1]).T)
-    beyond = np.flatnonzero(chord >= distance)
-    if not beyond.size:
-        return float(arc[-1])
-    j = int(beyond[-1])        # the last vertex at least `distance` away; the crossing follows it
-    if j == pts.shape[0] - 1:
-        return 0.0
-    # on segment j -> j+1 the chord falls from >= distance to < distance: solve |p(u) - end| = d
-    a, d = pts[j] - pts[-1], pts[j + 1] - pts[j]
-    qa, qb, qc = float(d @ d), 2.0 * float(a @ d), float(a @ a) - distance * distance
-    u = 0.0 if qa <= 0.0 else (-qb - math.sqrt(max(qb * qb - 4.0 * qa * qc, 0.0))) / (2.0 * qa)
-    u = min(max(u, 0.0), 1.0)
-    return float(arc[-1] - (arc[j] + u * (arc[j + 1] - arc[j])))
+    try:
+        found = point_at_distance(pts, pts[-1], distance)
+    except DetectionInputError as error:
+        raise FollowerInputError('euclidean_arc_gap: %s' % error) from None
+    return float(_arc(pts)[-1]) if found is None else found[3]
 
 
 def follower_arc_gap(track, follower_xy):
