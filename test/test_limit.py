@@ -1,0 +1,90 @@
+"""The physical limit (robust_tracker.evaluate.limit): sensitivities, bounds, and that it is a bound."""
+import math
+
+import numpy as np
+import pytest
+
+from robust_tracker.evaluate.closed_loop import make_controller, run_closed_loop
+from robust_tracker.evaluate.limit import _Model, _replay, physical_limit, window_rms
+from robust_tracker.evaluate.variation import PlantVariation
+from robust_tracker.reference.trajectories import Trajectory
+from robust_tracker.sim.robot import load_robot_limits
+
+LIMITS = load_robot_limits()
+
+
+def _arc(duration=6.0, speed=0.25, radius=1.0, period=0.05):
+    t = np.arange(0.0, duration + 1e-9, period)
+    angle = speed * t / radius
+    return Trajectory('arc', t, radius * np.sin(angle), radius * (1.0 - np.cos(angle)))
+
+
+@pytest.mark.parametrize('delay', [0.0, 0.04])
+def test_forward_sensitivities_match_finite_differences(delay):
+    model = _Model(LIMITS, 0.1, 2, 0.46, delay, 0.9, 1.1, (0.1, -0.2, 0.3))
+    rng = np.random.default_rng(1)
+    commands = rng.uniform(-0.5, 0.5, (12, 2))
+    poses, velocities, jac_pose, jac_vel = model.simulate(commands, sensitivities=True)
+    step = 1e-6
+    for column in (0, 3, 8, 17):
+        bumped = commands.copy().ravel()
+        bumped[column] += step
+        poses2, velocities2 = model.simulate(bumped.reshape(12, 2))
+        np.testing.assert_allclose((poses2 - poses) / step, jac_pose[:, :, column], atol=1e-5)
+        np.testing.assert_allclose((velocities2 - velocities) / step, jac_vel[:, :, column],
+                                   atol=1e-5)
+
+
+def test_model_matches_the_simulator_below_the_rate_limit():
+    """Commands that never ask more than a_max tau of the base: the model (5 substeps) and the
+    real simulator give the same poses to within a millimetre."""
+    n = 40
+    commands = np.column_stack([np.linspace(0.0, 0.12, n), np.linspace(0.0, 0.5, n)])
+    model = _Model(LIMITS, 0.1, 5, LIMITS.velocity_time_constant, 0.0, 1.0, 1.0, (0.0, 0.0, 0.0))
+    poses, _ = model.simulate(commands)
+    times = 0.1 * np.arange(n)
+    _, real = _replay(LIMITS, commands, (0.0, 0.0, 0.0), times, np.zeros(n), np.zeros(n), 0.1, 5,
+                      LIMITS.velocity_time_constant, 0.0, 1.0, 1.0)
+    np.testing.assert_allclose(poses, real, atol=1e-3)
+
+
+def test_limit_is_no_worse_than_its_warm_starts_and_respects_the_speed_limits():
+    trajectory = _arc()
+    runs = [run_closed_loop(make_controller(name, LIMITS), trajectory, LIMITS)
+            for name in ('hinf', 'kanayama')]
+    result = physical_limit(trajectory, LIMITS, [run.commands for run in runs],
+                            max_evaluations=60)
+    for run in runs:
+        assert result.rms_position_error_m <= window_rms(run, trajectory) + 1e-12
+    assert np.all(np.abs(result.commands[:, 0]) <= LIMITS.max_linear_velocity + 1e-12)
+    assert np.all(np.abs(result.commands[:, 1]) <= LIMITS.max_angular_velocity + 1e-12)
+    assert result.rms_position_error_m < 0.9 * min(window_rms(run, trajectory) for run in runs)
+    assert math.isfinite(result.restart_change) and result.seconds > 0.0
+    # the reported figure is the replay in the real simulator of the reported commands
+    times = float(trajectory.t[0]) + 0.1 * np.arange(len(result.commands))
+    ref_x, ref_y, _, _, _ = trajectory.sample(times)
+    rms, _ = _replay(LIMITS, result.commands, trajectory.initial_pose(), times, ref_x, ref_y,
+                     0.1, 5, LIMITS.velocity_time_constant, 0.0, 1.0, 1.0)
+    assert rms == pytest.approx(result.rms_position_error_m)
+
+
+def test_a_slower_plant_has_a_higher_limit():
+    trajectory = _arc()
+    warm = [run_closed_loop(make_controller('hinf', LIMITS), trajectory, LIMITS).commands]
+    nominal = physical_limit(trajectory, LIMITS, warm, max_evaluations=40)
+    slow = physical_limit(trajectory, LIMITS, warm, variation=PlantVariation(lag=0.8),
+                          max_evaluations=40)
+    assert slow.rms_position_error_m > nominal.rms_position_error_m
+
+
+def test_window_rms_holds_a_short_run_at_its_last_pose():
+    trajectory = _arc()
+    run = run_closed_loop(make_controller('hinf', LIMITS), trajectory, LIMITS)
+    full = window_rms(run, trajectory)
+    assert full == pytest.approx(window_rms(run, trajectory, hold_time=5.0))
+    assert window_rms(run, trajectory, hold_time=30.0) < full     # more samples at the goal
+
+
+def test_no_warm_start_is_an_error():
+    with pytest.raises(ValueError, match='warm start'):
+        physical_limit(_arc(), LIMITS, [])
