@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Robustness benchmark: every controller on every built-in trajectory over a family of varied plants.
 
-    python bench/bench_robustness.py [--quick] [--json PATH] [--processes N]
+    python bench/bench_robustness.py [--quick] [--json PATH] [--processes N] [--controllers A,B]
 
 The controllers keep their nominal model and settings; only the simulated plant varies
 (robust_tracker.evaluate.variation.PlantVariation: velocity lag, pure command delay, V and W gain
@@ -17,7 +17,9 @@ counts, seed):
 - one-factor sweeps around nominal (each value alone): per plant corner, each controller's mean
   RMS over the trajectories, its divergences and hinf / best peer.
 
---quick uses the file's quick: section (fewer draws, the sweeps' extremes). Runs are spread over
+--quick uses the file's quick: section (fewer draws, the sweeps' extremes); --controllers runs only
+the listed controllers (default: all of robust_tracker.evaluate.closed_loop.CONTROLLERS; MPPI is
+by far the slowest). Runs are spread over
 a multiprocessing Pool of os.cpu_count() processes; progress goes to stderr. --json PATH writes
 the summary and every run's figures.
 """
@@ -261,7 +263,15 @@ def main(argv=None):
     parser.add_argument('--processes', type=int, default=None,
                         help='worker processes (default: os.cpu_count())')
     parser.add_argument('--config', metavar='YAML', help='default: config/robustness.yaml')
+    parser.add_argument('--controllers', metavar='A,B', default=','.join(CONTROLLERS),
+                        help='comma-separated controllers to run (default: %(default)s)')
     options = parser.parse_args(argv)
+    controllers = tuple(name.strip() for name in options.controllers.split(',') if name.strip())
+    unknown = [name for name in controllers if name not in CONTROLLERS]
+    if not controllers or unknown or len(set(controllers)) != len(controllers):
+        print('bench_robustness: error: --controllers must list distinct names from %s, got %r'
+              % (', '.join(CONTROLLERS), options.controllers), file=sys.stderr)
+        return 2
     try:
         config = load_robustness_config(options.config, quick=options.quick)
     except ConfigError as error:
@@ -280,7 +290,8 @@ def main(argv=None):
                   file=sys.stderr, flush=True)
             step[0] = done + max(1, total // 10)
 
-    result = run_benchmark(config, processes=options.processes, progress=progress)
+    result = run_benchmark(config, controllers=controllers, processes=options.processes,
+                           progress=progress)
     elapsed = time.perf_counter() - started
     print(format_tables(result))
     print('\n%d runs in %.1f s wall on %d processes%s' % (

@@ -5,8 +5,10 @@
 Every controller runs on every built-in trajectory with the Pioneer 2DX limits of
 config/pioneer2dx.yaml in the same simulator (no odometry noise), each with its configured
 (tuned) parameters. Prints one table: RMS/max position error (time-indexed reference), RMS/max
-cross-track error (path geometry), time to goal, mean controller microseconds per step, and the
-simulator's real-time factor.
+cross-track error (path geometry), time to goal, final error, the controller's wall time per
+step (mean and 99th percentile over the run's steps, microseconds), and the simulator's real-time
+factor. Last, MPPI's step time at Nav2's default 56 time steps (its configured horizon is tuned;
+the batch is Nav2's 1000 in both), on the figure-eight.
 """
 import math
 import os
@@ -15,6 +17,9 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
+import numpy as np  # noqa: E402
+
+from robust_tracker.control.mppi import load_mppi_params  # noqa: E402
 from robust_tracker.evaluate.closed_loop import CONTROLLERS, evaluate  # noqa: E402
 from robust_tracker.sim.robot import load_robot_limits  # noqa: E402
 from robust_tracker.sim.simulator import PioneerSimulator  # noqa: E402
@@ -34,9 +39,9 @@ def simulator_real_time_factor(limits, seconds=200.0, dt=0.02):
 
 def main():
     limits = load_robot_limits()
-    header = ('%-13s %-13s %9s %9s %9s %9s %8s %7s %6s' % (
+    header = ('%-13s %-13s %9s %9s %9s %9s %8s %7s %8s %8s' % (
         'trajectory', 'controller', 'rms pos', 'max pos', 'rms xtrk', 'max xtrk', 'goal [s]',
-        'final', 'us/step'))
+        'final', 'us/step', 'p99 us'))
     print(header)
     print('-' * len(header))
     wins = []
@@ -44,21 +49,29 @@ def main():
         trajectory = builtin_trajectory(name)
         rows = {}
         for controller in CONTROLLERS:
-            _, metrics = evaluate(controller, trajectory, limits)
+            run, metrics = evaluate(controller, trajectory, limits)
             rows[controller] = metrics
-            print('%-13s %-13s %8.1fmm %8.1fmm %8.1fmm %8.1fmm %8s %5.1fmm %6.1f' % (
+            p99 = 1e6 * float(np.percentile(run.step_seconds, 99))
+            print('%-13s %-13s %8.1fmm %8.1fmm %8.1fmm %8.1fmm %8s %5.1fmm %8.1f %8.1f' % (
                 name, controller, 1e3 * metrics['rms_position_error_m'],
                 1e3 * metrics['max_position_error_m'], 1e3 * metrics['rms_cross_track_error_m'],
                 1e3 * metrics['max_cross_track_error_m'],
                 '%.1f' % metrics['time_to_goal_s'] if math.isfinite(metrics['time_to_goal_s'])
                 else 'never', 1e3 * metrics['final_position_error_m'],
-                metrics['controller_step_us']))
+                metrics['controller_step_us'], p99))
         best = min(rows, key=lambda c: rows[c]['rms_position_error_m'])
         wins.append((name, best))
     print('-' * len(header))
     print('lowest RMS position error: ' + ', '.join('%s: %s' % item for item in wins))
     print('simulator real-time factor (one robot, dt = 0.02 s): %.0fx' %
           simulator_real_time_factor(limits))
+    if 'mppi' in CONTROLLERS:
+        run, metrics = evaluate('mppi', builtin_trajectory('figure_eight'), limits, time_steps=56)
+        print('mppi at Nav2 time_steps 56 (batch_size %d), figure_eight: %.0f us/step mean, '
+              '%.0f us p99, RMS position error %.1f mm' % (
+                  load_mppi_params().batch_size, metrics['controller_step_us'],
+                  1e6 * float(np.percentile(run.step_seconds, 99)),
+                  1e3 * metrics['rms_position_error_m']))
 
 
 if __name__ == '__main__':

@@ -41,6 +41,49 @@ baselines:
     yaw_goal_tolerance: 0.25                   # rad (Nav2 SimpleGoalChecker default)
     max_robot_pose_search_dist: 1.0            # m, progress search window along the path
 
+  # Nav2 MPPI (nav2_mppi_controller, Jazzy): robust_tracker/control/mppi.py. Nav2's parameter
+  # names; Nav2's defaults except where marked (the module docstring says why).
+  mppi:
+    batch_size: 1000               # rollouts per iteration (Nav2 default)
+    time_steps: 28                 # steps per rollout, horizon 28 x 0.1 = 2.8 s = Nav2's horizon
+                                   #   (tuned, docs/baseline_tuning.md; Nav2 default 56 steps x 0.05 s)
+    model_dt: 0.1                  # s, rollout step; MUST equal sample_time (Nav2 default 0.05 s
+                                   #    for its 20 Hz loop; Nav2 refuses model_dt < controller period)
+    iteration_count: 1             # optimisation iterations per control sample (Nav2 default)
+    temperature: 0.3               # softmax temperature, cost units (tuned; = Nav2 default)
+    gamma: 0.015                   # control-cost trade-off (Nav2 default)
+    vx_std: 0.2                    # m/s, sampling std of the linear velocity (Nav2 default)
+    wz_std: 0.4                    # rad/s, sampling std of the angular velocity (Nav2 default)
+    vx_min: -0.35                  # m/s, most negative linear velocity (Nav2 default)
+    # vx_max, wz_max, ax_max, ax_min, az_max: not set = the robot's limits (config/pioneer2dx.yaml);
+    # set them here (m/s, rad/s, m/s^2, m/s^2 <= 0, rad/s^2) to restrict MPPI further.
+    regenerate_noises: false       # true: new noise every cycle; false: drawn once per reset (Nav2 default)
+    open_loop: true                # true: rollouts start from the last command, false: from the
+                                   #       speed measured from the poses (tuned; Nav2 default false)
+    seed: 0                        # seed of the noise generator (deterministic runs)
+    prune_distance: 1.7            # m, local plan length ahead of the robot (Nav2 path handler default)
+    path_resolution: 0.05          # m, spacing of the local plan's points (a 5 cm costmap's plan)
+    max_robot_pose_search_dist: 1.0  # m, progress search window along the path (as pure_pursuit)
+    yaw_goal_tolerance: 0.25       # rad (Nav2 SimpleGoalChecker default)
+    goal_timeout: 10.0             # s, stop this long after the reference ends if the goal was
+                                   #    not reached (= kanayama.goal_timeout)
+    # Critics: Nav2 Jazzy defaults (docs.nav2.org MPPI configuration guide); thresholds in m of
+    # remaining path, offsets in plan points (path_resolution apart), angles in rad.
+    critics:
+      ConstraintCritic: {enabled: true, cost_weight: 4.0, cost_power: 1}
+      GoalCritic: {enabled: true, cost_weight: 5.0, cost_power: 1, threshold_to_consider: 1.4}
+      GoalAngleCritic: {enabled: true, cost_weight: 3.0, cost_power: 1, threshold_to_consider: 0.5}
+      PathAlignCritic: {enabled: true, cost_weight: 10.0, cost_power: 1, threshold_to_consider: 0.5,
+                        offset_from_furthest: 20, trajectory_point_step: 4, use_path_orientations: false}
+      PathFollowCritic: {enabled: true, cost_weight: 5.0, cost_power: 1, threshold_to_consider: 1.4,
+                         offset_from_furthest: 6}
+      PathAngleCritic: {enabled: true, cost_weight: 2.2, cost_power: 1, threshold_to_consider: 0.5,
+                        offset_from_furthest: 4, max_angle_to_furthest: 0.785398, mode: 0}
+      PreferForwardCritic: {enabled: true, cost_weight: 5.0, cost_power: 1, threshold_to_consider: 0.5}
+      # ours, timed trajectories only: mean distance of each rollout point to the reference at
+      # that point's own time [m], times cost_weight
+      TrackingCritic: {enabled: true, cost_weight: 50.0, cost_power: 1}   # cost_weight tuned
+
   # Search spaces of baselines.tune(): the Cartesian product of the axes (an axis entry that is
   # a mapping sets several parameters together). At most `budget` configurations each.
   tuning:
@@ -68,3 +111,11 @@ baselines:
           - {use_regulated_linear_velocity_scaling: false}
           - {use_regulated_linear_velocity_scaling: true, regulated_linear_scaling_min_radius: 0.9}
         rotate_to_heading_min_angle: [0.785, 1.2] # rad
+    # MPPI: 2 x 3 x 2 x 2 = 24. Fixed before the search (after two exploratory runs, Nav2 defaults
+    # and open_loop: true; docs/baseline_tuning.md).
+    mppi:
+      axes:
+        open_loop: [false, true]                  # Nav2 default false
+        TrackingCritic.cost_weight: [5.0, 15.0, 50.0]   # our timed-trajectory critic
+        time_steps: [28, 56]                      # horizon 2.8 s (Nav2's) or 5.6 s (Nav2's step count)
+        temperature: [0.3, 0.1]                   # Nav2 default 0.3

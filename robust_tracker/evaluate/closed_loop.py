@@ -1,6 +1,6 @@
 """Closed-loop evaluator: one controller, one trajectory, the Pioneer simulator, the metrics.
 
-    python -m robust_tracker.evaluate --controller {hinf,kanayama,pure_pursuit}
+    python -m robust_tracker.evaluate --controller {hinf,kanayama,pure_pursuit,mppi}
         (--trajectory NAME | --trajectory-file CSV) [--robot YAML] [--seed N] [--noise]
         [--lag S] [--delay S] [--v-scale K] [--w-scale K] [--slip SIGMA]
         [--start-offset=DX,DY,DTHETA] [--json] [--plot PNG]
@@ -25,6 +25,7 @@ import numpy as np
 from ..config import ConfigError
 from ..control.hinf import make_hinf_tracker
 from ..control.kanayama import KanayamaController
+from ..control.mppi import MppiController
 from ..control.pure_pursuit import PurePursuitController
 from ..reference.trajectories import BUILTIN_TRAJECTORIES, TrajectoryError, builtin_trajectory, load_csv
 from ..sim.robot import load_odometry_noise, load_robot_limits
@@ -33,7 +34,7 @@ from .metrics import default_divergence, tracking_metrics
 from .plotting import RunTrace, draw_run_figure
 from .variation import NOMINAL, PlantVariation, PlantVariationError, parse_start_offset
 
-CONTROLLERS = ('hinf', 'kanayama', 'pure_pursuit')
+CONTROLLERS = ('hinf', 'kanayama', 'pure_pursuit', 'mppi')
 
 
 def make_controller(name, limits, **overrides):
@@ -44,6 +45,8 @@ def make_controller(name, limits, **overrides):
         return KanayamaController(limits, **overrides)
     if name == 'pure_pursuit':
         return PurePursuitController(limits, **overrides)
+    if name == 'mppi':
+        return MppiController(limits, **overrides)
     raise ConfigError('unknown controller %r (choose from %s)' % (name, ', '.join(CONTROLLERS)))
 
 

@@ -5,7 +5,7 @@ Same harness, score and budget for all: every built-in trajectory through the cl
 evaluator, score = mean RMS position error, a configuration that misses any goal ranks last, a
 grid larger than the budget (``baselines.tuning.budget``) refused.
 
-    python -m robust_tracker.evaluate.tuning {hinf,kanayama,pure_pursuit}   # ranked table
+    python -m robust_tracker.evaluate.tuning {hinf,kanayama,mppi,pure_pursuit}   # ranked table
 """
 import argparse
 import dataclasses
@@ -17,12 +17,14 @@ from ..config import ConfigError, config_path, load_yaml, require
 from ..control.baselines import load_baseline_config
 from ..control.hinf import make_hinf_tracker
 from ..control.kanayama import KanayamaController
+from ..control.mppi import MppiController
 from ..control.pure_pursuit import PurePursuitController
 from ..reference.trajectories import BUILTIN_TRAJECTORIES, builtin_trajectory
 from ..sim.robot import load_robot_limits
 from .closed_loop import run_closed_loop, run_metrics
 
-BASELINE_CLASSES = {'kanayama': KanayamaController, 'pure_pursuit': PurePursuitController}
+BASELINE_CLASSES = {'kanayama': KanayamaController, 'pure_pursuit': PurePursuitController,
+                    'mppi': MppiController}
 
 
 @dataclasses.dataclass
