@@ -8,7 +8,7 @@ import argparse
 import os
 import sys
 
-from .design import synthesis as design
+from .design.cli import main as design_main
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -23,7 +23,7 @@ def main(args=None):
     os.makedirs(options.output_dir, exist_ok=True)
     controller = os.path.join(options.output_dir, 'controller.yaml')
     print('== Offline H-infinity design (paper §2-5) ==', flush=True)
-    status = design.main(['--output', controller, '--plot-dir', options.output_dir])
+    status = design_main(['--output', controller, '--plot-dir', options.output_dir])
     if status != 0:
         return status
     from .evaluate.closed_loop import CONTROLLERS, evaluate, plot_run

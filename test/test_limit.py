@@ -88,3 +88,26 @@ def test_window_rms_holds_a_short_run_at_its_last_pose():
 def test_no_warm_start_is_an_error():
     with pytest.raises(ValueError, match='warm start'):
         physical_limit(_arc(), LIMITS, [])
+
+
+def test_evaluator_limit_is_below_every_controller_on_the_same_window(tmp_path):
+    import json
+    import subprocess
+    import sys
+    csv = tmp_path / 'arc.csv'
+    trajectory = _arc()
+    csv.write_text('t,x,y\n' + '\n'.join('%.3f,%.6f,%.6f' % row for row in
+                                          zip(trajectory.t, trajectory.x, trajectory.y)))
+    result = subprocess.run([sys.executable, '-m', 'robust_tracker.evaluate', '--controller',
+                             'limit', '--trajectory-file', str(csv), '--lag', '0.6', '--json'],
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    metrics = json.loads(result.stdout)
+    assert metrics['controller'] == 'limit' and metrics['plant_variation']['lag_s'] == 0.6
+    for name in ('hinf', 'kanayama', 'pure_pursuit', 'mppi'):
+        assert metrics['%s_over_limit' % name] >= 1.0 - 1e-9, name
+    refused = subprocess.run([sys.executable, '-m', 'robust_tracker.evaluate', '--controller',
+                              'limit', '--trajectory-file', str(csv), '--slip', '0.1'],
+                             capture_output=True, text=True, timeout=120)
+    assert refused.returncode == 2 and refused.stderr.count('\n') == 1
+    assert 'deterministic' in refused.stderr

@@ -30,6 +30,7 @@ from ..control.pure_pursuit import PurePursuitController
 from ..reference.trajectories import BUILTIN_TRAJECTORIES, TrajectoryError, builtin_trajectory, load_csv
 from ..sim.robot import load_odometry_noise, load_robot_limits
 from ..sim.simulator import PioneerSimulator
+from .limit import physical_limit, window_rms
 from .metrics import default_divergence, tracking_metrics
 from .plotting import RunTrace, draw_run_figure
 from .variation import NOMINAL, PlantVariation, PlantVariationError, parse_start_offset
@@ -180,9 +181,35 @@ def _start_offset(text):
         raise argparse.ArgumentTypeError(str(error)) from None
 
 
+def limit_metrics(trajectory, limits, variation=None):
+    """The physical limit (:mod:`.limit`) of ``trajectory`` on the (varied, noise-free) plant,
+    warm-started from every controller's run on the same plant, and each controller's RMS over
+    the same window with its ratio to the limit. Returns (result, metrics dict)."""
+    variation = variation or NOMINAL
+    if variation.slip:
+        raise ConfigError('the physical limit is for a deterministic plant: --slip must be 0')
+    runs = {name: run_closed_loop(make_controller(name, limits), trajectory, limits,
+                                  variation=variation) for name in CONTROLLERS}
+    start = variation.start_pose(trajectory.initial_pose())
+    result = physical_limit(trajectory, limits, [run.commands for run in runs.values()],
+                            variation=variation, start_pose=start)
+    limit = result.rms_position_error_m
+    metrics = {'rms_position_error_m': limit, 'rms_model_m': result.rms_model_m,
+               'solver_status': result.status, 'solver_message': result.message,
+               'solver_evaluations': result.evaluations,
+               'restart_change': result.restart_change, 'seconds': result.seconds}
+    for name, run in runs.items():
+        rms = window_rms(run, trajectory)
+        metrics['%s_window_rms_m' % name] = rms
+        metrics['%s_over_limit' % name] = rms / limit if limit > 0 else math.inf
+    return result, metrics
+
+
 def main(args=None):
     parser = _Parser(prog='python -m robust_tracker.evaluate', description=__doc__.splitlines()[0])
-    parser.add_argument('--controller', choices=CONTROLLERS, default='hinf')
+    parser.add_argument('--controller', choices=CONTROLLERS + ('limit',), default='hinf',
+                        help="'limit': the physical limit (robust_tracker.evaluate.limit), not a "
+                             'controller: the best RMS any controller could reach here')
     source = parser.add_mutually_exclusive_group(required=True)
     source.add_argument('--trajectory', choices=BUILTIN_TRAJECTORIES)
     source.add_argument('--trajectory-file', metavar='CSV', help='CSV with header t,x,y[,theta]')
@@ -222,8 +249,17 @@ def main(args=None):
         trajectory = (builtin_trajectory(options.trajectory) if options.trajectory
                       else load_csv(options.trajectory_file))
         noise = options.noise or options.seed is not None
-        run, metrics = evaluate(options.controller, trajectory, limits, seed=options.seed,
-                                noise=noise, variation=variation)
+        if options.controller == 'limit':
+            if noise:
+                raise ConfigError('the physical limit is for a noise-free plant: no --noise '
+                                  'or --seed')
+            if options.plot:
+                raise ConfigError('--plot is for controllers, not the limit')
+            run = None
+            _, metrics = limit_metrics(trajectory, limits, variation)
+        else:
+            run, metrics = evaluate(options.controller, trajectory, limits, seed=options.seed,
+                                    noise=noise, variation=variation)
     except (ConfigError, TrajectoryError) as error:
         print('evaluate: error: %s' % error, file=sys.stderr)
         return 2
