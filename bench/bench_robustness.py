@@ -36,7 +36,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import numpy as np  # noqa: E402
 
 from robust_tracker.config import ConfigError  # noqa: E402
-from robust_tracker.evaluate.closed_loop import CONTROLLERS, evaluate  # noqa: E402
+from robust_tracker.evaluate.closed_loop import CONTROLLERS, evaluate, limit_metrics  # noqa: E402
 from robust_tracker.evaluate.metrics import default_divergence  # noqa: E402
 from robust_tracker.evaluate.variation import (family_draws, load_robustness_config,  # noqa: E402
                                                sweep_corners)
@@ -245,6 +245,48 @@ def format_tables(result):
     return '\n'.join(lines)
 
 
+def _limit_task(task):
+    """(corner index, trajectory name, limit metrics) for one noise-free sweep corner."""
+    index, draw, name = task
+    if 'limits' not in _CACHE:
+        _CACHE['limits'] = load_robot_limits()
+    _, metrics = limit_metrics(_trajectory(name), _CACHE['limits'], draw.variation)
+    return index, name, metrics
+
+
+def sweep_limits(config, controllers, trajectories=BUILTIN_TRAJECTORIES, processes=None):
+    """The physical limit (``evaluate --controller limit``) at every deterministic sweep corner
+    (no slip, no odometry noise): per corner the mean limit over the trajectories and each
+    controller's mean RMS over the same window divided by it."""
+    corners = sweep_corners(config)
+    tasks = [(index, draw, name) for index, (_, _, draw) in enumerate(corners)
+             if not draw.noise and not draw.variation.slip for name in trajectories]
+    with multiprocessing.Pool(processes or os.cpu_count() or 1) as pool:
+        results = pool.map(_limit_task, tasks, chunksize=1)
+    rows = []
+    for index, (_, _, draw) in enumerate(corners):
+        mine = [m for i, _, m in results if i == index]
+        if not mine:
+            continue
+        limit = float(np.mean([m['rms_position_error_m'] for m in mine]))
+        rows.append({'corner': draw.label, 'limit_m': limit, 'over_limit': {
+            c: float(np.mean([m['%s_window_rms_m' % c] for m in mine])) / limit
+            for c in controllers}})
+    return rows
+
+
+def format_limits(rows, controllers):
+    lines = ['', 'Physical limit at the deterministic sweep corners (mean over the trajectories of '
+             'the best RMS any controller could reach; each controller\'s mean over the same '
+             'window / the limit)']
+    header = '%-26s %9s' % ('plant corner', 'limit') + ''.join(' %13s' % c for c in controllers)
+    lines += [header, '-' * len(header)]
+    for row in rows:
+        lines.append('%-26s %7.0fmm' % (row['corner'], 1e3 * row['limit_m']) +
+                     ''.join(' %13.2f' % row['over_limit'][c] for c in controllers))
+    return '\n'.join(lines)
+
+
 def _json_ready(value):
     if isinstance(value, dict):
         return {key: _json_ready(item) for key, item in value.items()}
@@ -263,6 +305,9 @@ def main(argv=None):
     parser.add_argument('--processes', type=int, default=None,
                         help='worker processes (default: os.cpu_count())')
     parser.add_argument('--config', metavar='YAML', help='default: config/robustness.yaml')
+    parser.add_argument('--limit', action='store_true',
+                        help='also the physical limit at the deterministic sweep corners '
+                             '(minutes: one optimisation per corner and trajectory)')
     parser.add_argument('--controllers', metavar='A,B', default=','.join(CONTROLLERS),
                         help='comma-separated controllers to run (default: %(default)s)')
     options = parser.parse_args(argv)
@@ -293,7 +338,11 @@ def main(argv=None):
     result = run_benchmark(config, controllers=controllers, processes=options.processes,
                            progress=progress)
     elapsed = time.perf_counter() - started
+    if options.limit:
+        result['sweep_limits'] = sweep_limits(config, controllers, processes=options.processes)
     print(format_tables(result))
+    if options.limit:
+        print(format_limits(result['sweep_limits'], controllers))
     print('\n%d runs in %.1f s wall on %d processes%s' % (
         len(result['runs']), elapsed, options.processes or os.cpu_count() or 1,
         ' (--quick)' if options.quick else ''))

@@ -1,6 +1,6 @@
 """H-infinity tracker vs the Kanayama and Regulated-Pure-Pursuit baselines, same harness.
 
-    python bench/bench_tracking.py
+    python bench/bench_tracking.py [--limit]
 
 Every controller runs on every built-in trajectory with the Pioneer 2DX limits of
 config/pioneer2dx.yaml in the same simulator (no odometry noise), each with its configured
@@ -10,7 +10,9 @@ step (mean and 99th percentile over the run's steps, microseconds), and the simu
 factor. Last, MPPI's step time at Nav2's default 56 time steps (its configured horizon is tuned;
 the batch is Nav2's 1000 in both), on the figure-eight.
 """
+import argparse
 import math
+import multiprocessing
 import os
 import sys
 import time
@@ -20,7 +22,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import numpy as np  # noqa: E402
 
 from robust_tracker.control.mppi import load_mppi_params  # noqa: E402
-from robust_tracker.evaluate.closed_loop import CONTROLLERS, evaluate  # noqa: E402
+from robust_tracker.evaluate.closed_loop import CONTROLLERS, evaluate, limit_metrics  # noqa: E402
 from robust_tracker.sim.robot import load_robot_limits  # noqa: E402
 from robust_tracker.sim.simulator import PioneerSimulator  # noqa: E402
 from robust_tracker.reference.trajectories import BUILTIN_TRAJECTORIES, builtin_trajectory  # noqa: E402
@@ -37,7 +39,37 @@ def simulator_real_time_factor(limits, seconds=200.0, dt=0.02):
     return seconds / (time.perf_counter() - started)
 
 
-def main():
+def _limit_row(name):
+    """(trajectory, limit metrics) of one built-in (robust_tracker.evaluate.limit)."""
+    _, metrics = limit_metrics(builtin_trajectory(name), load_robot_limits())
+    return name, metrics
+
+
+def print_limits(processes=None):
+    """The physical limit per trajectory and every controller's RMS over the same window (the
+    reference's duration + 5 s) with its ratio to the limit."""
+    with multiprocessing.Pool(processes or os.cpu_count() or 1) as pool:
+        rows = pool.map(_limit_row, BUILTIN_TRAJECTORIES)
+    print()
+    print('physical limit (evaluate --controller limit): RMS position error over the reference + 5 s')
+    print('| trajectory | limit [mm] | ' + ' | '.join('%s [mm] (x limit)' % c for c in CONTROLLERS)
+          + ' | solver evaluations | restart change | time |')
+    print('|---|---|' + '---|' * len(CONTROLLERS) + '---|---|---|')
+    for name, metrics in rows:
+        print('| %s | %.1f | %s | %d | %+.2f %% | %.1f s |' % (
+            name, 1000 * metrics['rms_position_error_m'],
+            ' | '.join('%.1f (%.2f)' % (1000 * metrics['%s_window_rms_m' % c],
+                                        metrics['%s_over_limit' % c]) for c in CONTROLLERS),
+            metrics['solver_evaluations'], 100 * metrics['restart_change'], metrics['seconds']),
+            flush=True)
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--limit', action='store_true',
+                        help='also the physical limit per trajectory and the ratios to it '
+                             '(about a minute on 2 cores)')
+    options = parser.parse_args(argv)
     limits = load_robot_limits()
     header = ('%-13s %-13s %9s %9s %9s %9s %8s %7s %8s %8s' % (
         'trajectory', 'controller', 'rms pos', 'max pos', 'rms xtrk', 'max xtrk', 'goal [s]',
@@ -72,6 +104,8 @@ def main():
                   load_mppi_params().batch_size, metrics['controller_step_us'],
                   1e6 * float(np.percentile(run.step_seconds, 99)),
                   1e3 * metrics['rms_position_error_m']))
+    if options.limit:
+        print_limits()
 
 
 if __name__ == '__main__':
