@@ -37,7 +37,8 @@ import numpy as np
 
 from ..config import ConfigError, config_path, load_yaml, require, require_section
 from ..reference.angles import wrap_angle
-from .controller_file import load_controller
+from ..reference.trajectories import TrajectoryError
+from .controller_file import ControllerFileError, load_controller
 from .interface import TrackingController, TrackingInputError, check_pose, clamp
 
 ERROR_FRAMES = ('robot', 'reference', 'bearing')
@@ -169,6 +170,9 @@ class HinfTracker(TrackingController):
 
     def __init__(self, controller, limits, settings):
         super().__init__(limits, controller.sample_time)
+        if not math.isfinite(controller.operating_heading):
+            raise ControllerFileError('the controller\'s operating heading theta0 must be finite, '
+                                      'got %r' % (controller.operating_heading,))
         self.controller = controller
         self.settings = settings
         # a speed schedule runs one K_rd at a time: the one whose verified speed range holds
@@ -353,7 +357,10 @@ class HinfTracker(TrackingController):
         if self.goal_reached or self.mode in ('stopped', 'fault'):
             return self._stop()
         settings = self.settings
-        xr, yr, thr, xa, ya, vr, wr, ended = self._reference(time, x, y)
+        try:
+            xr, yr, thr, xa, ya, vr, wr, ended = self._reference(time, x, y)
+        except TrajectoryError as error:      # e.g. a path whose projection overflowed
+            return self._fail('the reference is unusable at t = %.3f s: %s' % (time, error))
         # one sum: NaN and inf propagate (a sum that overflows is refused too: no reference
         # near 1e308 m is usable)
         if not math.isfinite(xr + yr + thr + xa + ya + vr + wr):
@@ -424,6 +431,9 @@ class HinfTracker(TrackingController):
         if len(self._runners) > 1:
             self._schedule(error)
         wanted = self._runner.output(error)
+        if not math.isfinite(wanted[0] + wanted[1] + error[0] + error[1] + error[2]):
+            return self._fail('the controller output is not finite (state %s)' % (
+                ', '.join('%.3g' % value for value in self._runner.x)))
         # the heading gate holds back the feedback's forward speed while the robot faces away
         v = wanted[0] * gate + feedforward[0]
         w = wanted[1] + feedforward[1]

@@ -33,6 +33,14 @@ def clamp(value, limit):
     return value
 
 
+def limited_command(v, w, limits):
+    """(V, W) within the robot's speed limits, or (0, 0) when either is not finite (an overflow
+    of an absurd input must stop the robot, never drive it at a limit)."""
+    if not (isfinite(v) and isfinite(w)):
+        return 0.0, 0.0
+    return clamp(v, limits.max_linear_velocity), clamp(w, limits.max_angular_velocity)
+
+
 class TrackingController:
     """Base class: a discrete-time tracking law run every ``sample_time`` seconds.
 

@@ -7,8 +7,9 @@ import math
 
 from ..reference.angles import wrap_angle
 from ..sim.robot import load_robot_limits
-from .baselines import KanayamaParams, PathProgress, SpeedEstimate, check_trajectory, finite_time, load_baseline_config, make_params
-from .interface import TrackingController, TrackingInputError, check_pose, clamp
+from .baselines import (KanayamaParams, PathProgress, SpeedEstimate, check_trajectory,
+                        finite_time, load_baseline_config, make_params)
+from .interface import TrackingController, TrackingInputError, check_pose, limited_command
 
 
 class KanayamaController(TrackingController):
@@ -132,8 +133,7 @@ class KanayamaController(TrackingController):
         self.error = (e_x, e_y, e_theta)
         v = vr * math.cos(e_theta) + p.k_x * e_x
         w = wr + vr * (p.k_y * e_y + p.k_theta * math.sin(e_theta))
-        return (clamp(v, self.limits.max_linear_velocity),
-                clamp(w, self.limits.max_angular_velocity))
+        return limited_command(v, w, self.limits)
 
     def lyapunov(self, error=None):
         """Kanayama's Lyapunov function (e_x^2 + e_y^2)/2 + (1 - cos e_theta)/K_y [m^2]."""

@@ -82,7 +82,8 @@ import numpy as np
 from ..config import ConfigError, config_path, load_yaml, require_section
 from ..reference.angles import wrap_angle
 from ..sim.robot import load_robot_limits
-from .baselines import BASELINES_YAML, PathProgress, SpeedEstimate, check_trajectory, finite_time, load_baseline_config
+from .baselines import (BASELINES_YAML, PathProgress, SpeedEstimate, check_trajectory, finite_time,
+                        load_baseline_config)
 from .interface import TrackingController, TrackingInputError, check_pose, clamp
 
 

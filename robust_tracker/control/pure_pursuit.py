@@ -7,8 +7,10 @@ import math
 
 from ..reference.angles import wrap_angle
 from ..sim.robot import load_robot_limits
-from .baselines import PathProgress, PurePursuitParams, SpeedEstimate, check_trajectory, finite_time, load_baseline_config, make_params, trajectory_nominal_speed
-from .interface import TrackingController, TrackingInputError, check_pose, clamp
+from .baselines import (PathProgress, PurePursuitParams, SpeedEstimate, check_trajectory,
+                        finite_time, load_baseline_config, make_params,
+                        trajectory_nominal_speed)
+from .interface import TrackingController, TrackingInputError, check_pose, limited_command
 
 
 def circle_segment_intersection(p1, p2, radius):
@@ -202,5 +204,4 @@ class PurePursuitController(TrackingController):
                                                  p.approach_velocity_scaling_dist)
                 v = min(abs(v), self.desired_linear_vel)
                 w = v * curvature
-        return (clamp(v, self.limits.max_linear_velocity),
-                clamp(w, self.limits.max_angular_velocity))
+        return limited_command(v, w, self.limits)

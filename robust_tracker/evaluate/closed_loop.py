@@ -27,7 +27,8 @@ from ..control.hinf import make_hinf_tracker
 from ..control.kanayama import KanayamaController
 from ..control.mppi import MppiController
 from ..control.pure_pursuit import PurePursuitController
-from ..reference.trajectories import BUILTIN_TRAJECTORIES, TrajectoryError, builtin_trajectory, load_csv
+from ..reference.trajectories import (BUILTIN_TRAJECTORIES, TrajectoryError, builtin_trajectory,
+                                      load_csv)
 from ..sim.robot import load_odometry_noise, load_robot_limits
 from ..sim.simulator import PioneerSimulator
 from .limit import physical_limit, window_rms

@@ -52,8 +52,10 @@ import math  # noqa: E402
 import numpy as np  # noqa: E402
 from geometry_msgs.msg import PointStamped  # noqa: E402
 from nav_msgs.msg import Odometry, Path  # noqa: E402
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult  # noqa: E402
-from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException  # noqa: E402
+from rcl_interfaces.msg import (FloatingPointRange, ParameterDescriptor,  # noqa: E402
+                                SetParametersResult)
+from rclpy.exceptions import (InvalidParameterTypeException,  # noqa: E402
+                              InvalidParameterValueException)
 from rclpy.node import Node  # noqa: E402
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from rclpy.qos import qos_profile_sensor_data  # noqa: E402
@@ -65,7 +67,8 @@ from ..sim.laser import load_laser_config  # noqa: E402
 from ..perception.config import DetectionInputError, load_leader_follower_config  # noqa: E402
 from ..perception.follow_reference import BreadcrumbReference, point_at_distance  # noqa: E402
 from ..perception.leader_tracker import LeaderTracker  # noqa: E402
-from .conversions import pose_from_odometry, seconds_to_stamp, stamp_to_seconds, trajectory_to_path  # noqa: E402
+from .conversions import (pose_from_odometry, seconds_to_stamp, stamp_to_seconds,  # noqa: E402
+                          trajectory_to_path)
 from ..reference.trajectories import Trajectory  # noqa: E402
 _IMPORTS.done()
 

@@ -27,7 +27,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from ..config import ConfigError  # noqa: E402
 from .conversions import trajectory_to_path  # noqa: E402
-from ..reference.trajectories import BUILTIN_TRAJECTORIES, builtin_trajectory, load_csv  # noqa: E402
+from ..reference.trajectories import (BUILTIN_TRAJECTORIES, builtin_trajectory,  # noqa: E402
+                                      load_csv)
 _IMPORTS.done()
 
 PATH_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,

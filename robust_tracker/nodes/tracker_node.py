@@ -50,7 +50,8 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rcl_interfaces.msg import SetParametersResult  # noqa: E402
 from rclpy.clock import Clock, ClockType  # noqa: E402
 from rclpy.duration import Duration  # noqa: E402
-from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException  # noqa: E402
+from rclpy.exceptions import (InvalidParameterTypeException,  # noqa: E402
+                              InvalidParameterValueException)
 from rclpy.node import Node  # noqa: E402
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from rclpy.qos import qos_profile_sensor_data  # noqa: E402
@@ -60,7 +61,8 @@ from ..config import ConfigError, config_path  # noqa: E402
 from ..control.controller_file import load_controller  # noqa: E402
 from ..control.hinf import HinfTracker, load_tracker_settings, resolve_controller_file  # noqa: E402
 from ..sim.robot import load_robot_limits  # noqa: E402
-from .conversions import PathArrays, odometry_problem, path_to_trajectory, pose_from_odometry  # noqa: E402
+from .conversions import (PathArrays, odometry_problem, path_to_trajectory,  # noqa: E402
+                          pose_from_odometry)
 from .conversions import stamp_to_seconds, tracking_error_message, velocity_command  # noqa: E402
 from ..sim.simulator import arc_step  # noqa: E402
 from ..control.interface import TrackingInputError  # noqa: E402

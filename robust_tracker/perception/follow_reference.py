@@ -6,7 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import DetectionInputError, LeaderFollowerConfig, ReferenceConfig, check_point, check_pose, load_leader_follower_config
+from .config import (DetectionInputError, LeaderFollowerConfig, ReferenceConfig, check_point,
+                     check_pose, load_leader_follower_config)
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,8 @@ from typing import Optional
 import numpy as np
 
 from .background import BackgroundMap
-from .config import DetectionInputError, LeaderFollowerConfig, check_pose, finite_number, load_leader_follower_config
+from .config import (DetectionInputError, LeaderFollowerConfig, check_pose, finite_number,
+                     load_leader_follower_config)
 from .segmentation import Cluster, beam_layout, check_scan, segment_points
 
 _TWO_PI = 2.0 * math.pi
