@@ -149,16 +149,6 @@ def make_params(params_cls, key, params, overrides):
 # Shared per-step helpers
 # ----------------------------------------------------------------------------------------------
 
-def finite_time(time):
-    try:
-        value = float(time)
-    except (TypeError, ValueError):
-        raise TrackingInputError('time must be a number, got %r' % (time,)) from None
-    if not math.isfinite(value):
-        raise TrackingInputError('time must be finite, got %r' % (time,))
-    return value
-
-
 def check_trajectory(trajectory):
     if not isinstance(trajectory, Trajectory):
         raise TrackingInputError('trajectory must be a robust_tracker.reference.trajectories.Trajectory, '

@@ -39,7 +39,7 @@ from ..config import ConfigError, config_path, load_yaml, require, require_secti
 from ..reference.angles import wrap_angle
 from ..reference.trajectories import TrajectoryError
 from .controller_file import ControllerFileError, load_controller
-from .interface import TrackingController, TrackingInputError, check_pose, clamp
+from .interface import TrackingController, TrackingInputError, check_pose, check_time, clamp
 
 ERROR_FRAMES = ('robot', 'reference', 'bearing')
 
@@ -348,12 +348,7 @@ class HinfTracker(TrackingController):
         x, y, theta = check_pose(pose)
         if self.trajectory is None:
             raise TrackingInputError('step() before reset(): no trajectory to track')
-        try:
-            time = float(time)
-        except (TypeError, ValueError):
-            raise TrackingInputError('time must be a number, got %r' % (time,)) from None
-        if not math.isfinite(time):
-            raise TrackingInputError('time must be finite, got %r' % (time,))
+        time = check_time(time)
         if self.goal_reached or self.mode in ('stopped', 'fault'):
             return self._stop()
         settings = self.settings

@@ -33,6 +33,17 @@ def clamp(value, limit):
     return value
 
 
+def check_time(time):
+    """Return ``time`` [s] as a finite float."""
+    try:
+        value = float(time)
+    except (TypeError, ValueError):
+        raise TrackingInputError('time must be a number, got %r' % (time,)) from None
+    if not isfinite(value):
+        raise TrackingInputError('time must be finite, got %r' % (time,))
+    return value
+
+
 def limited_command(v, w, limits):
     """(V, W) within the robot's speed limits, or (0, 0) when either is not finite (an overflow
     of an absurd input must stop the robot, never drive it at a limit)."""

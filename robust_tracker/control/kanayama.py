@@ -8,8 +8,9 @@ import math
 from ..reference.angles import wrap_angle
 from ..sim.robot import load_robot_limits
 from .baselines import (KanayamaParams, PathProgress, SpeedEstimate, check_trajectory,
-                        finite_time, load_baseline_config, make_params)
-from .interface import TrackingController, TrackingInputError, check_pose, limited_command
+                        load_baseline_config, make_params)
+from .interface import (TrackingController, TrackingInputError, check_pose, check_time,
+                        limited_command)
 
 
 class KanayamaController(TrackingController):
@@ -54,7 +55,7 @@ class KanayamaController(TrackingController):
         """Start tracking ``trajectory`` from ``pose``; its first time t[0] is aligned with
         ``time`` [s] (the evaluator passes t[0], so trajectory time = controller time)."""
         pose = check_pose(pose)
-        time = finite_time(time)
+        time = check_time(time)
         self.trajectory = check_trajectory(trajectory)
         self._time_origin = time - float(trajectory.t[0])
         self._final = trajectory.final_pose()
@@ -105,7 +106,7 @@ class KanayamaController(TrackingController):
     def step(self, time, pose):
         """One sample: Kanayama's law for the measured ``pose`` at ``time`` [s]; returns (V, W)."""
         x, y, theta = check_pose(pose)
-        time = finite_time(time)
+        time = check_time(time)
         if self.trajectory is None:
             raise TrackingInputError('step() before reset(): no trajectory to track')
         self._speed.update(time, x, y, theta)

@@ -82,9 +82,9 @@ import numpy as np
 from ..config import ConfigError, config_path, load_yaml, require_section
 from ..reference.angles import wrap_angle
 from ..sim.robot import load_robot_limits
-from .baselines import (BASELINES_YAML, PathProgress, SpeedEstimate, check_trajectory, finite_time,
+from .baselines import (BASELINES_YAML, PathProgress, SpeedEstimate, check_trajectory,
                         load_baseline_config)
-from .interface import TrackingController, TrackingInputError, check_pose, clamp
+from .interface import TrackingController, TrackingInputError, check_pose, check_time, clamp
 
 
 # Savitzky-Golay quadratic, 9-point coefficients (Nav2 utils::savitskyGolayFilter)
@@ -516,7 +516,7 @@ class MppiController(TrackingController):
         """Start tracking ``trajectory`` from ``pose``; its first time t[0] is aligned with
         ``time`` [s]. Zeroes the control sequence and its history and re-seeds the noise."""
         pose = check_pose(pose)
-        time = finite_time(time)
+        time = check_time(time)
         self.trajectory = check_trajectory(trajectory)
         p = self.params
         self._time_origin = time - float(trajectory.t[0])
@@ -612,7 +612,7 @@ class MppiController(TrackingController):
     def step(self, time, pose):
         """One control sample for the measured ``pose`` at ``time`` [s]; returns (V, W)."""
         x, y, theta = check_pose(pose)
-        time = finite_time(time)
+        time = check_time(time)
         if self.trajectory is None:
             raise TrackingInputError('step() before reset(): no trajectory to track')
         self._speed.update(time, x, y, theta)

@@ -8,9 +8,10 @@ import math
 from ..reference.angles import wrap_angle
 from ..sim.robot import load_robot_limits
 from .baselines import (PathProgress, PurePursuitParams, SpeedEstimate, check_trajectory,
-                        finite_time, load_baseline_config, make_params,
+                        load_baseline_config, make_params,
                         trajectory_nominal_speed)
-from .interface import TrackingController, TrackingInputError, check_pose, limited_command
+from .interface import (TrackingController, TrackingInputError, check_pose, check_time,
+                        limited_command)
 
 
 def circle_segment_intersection(p1, p2, radius):
@@ -102,7 +103,7 @@ class PurePursuitController(TrackingController):
         """Start following ``trajectory``'s path from ``pose`` (``time`` [s] starts the speed
         estimate)."""
         pose = check_pose(pose)
-        time = finite_time(time)
+        time = check_time(time)
         self.trajectory = check_trajectory(trajectory)
         self._xs, self._ys = trajectory.x.tolist(), trajectory.y.tolist()
         self._length = trajectory.length
@@ -159,7 +160,7 @@ class PurePursuitController(TrackingController):
     def step(self, time, pose):
         """One sample of Regulated Pure Pursuit for the measured ``pose``; returns (V, W)."""
         x, y, theta = check_pose(pose)
-        time = finite_time(time)
+        time = check_time(time)
         if self.trajectory is None:
             raise TrackingInputError('step() before reset(): no path to follow')
         self._speed.update(time, x, y, theta)
