@@ -442,3 +442,17 @@ def test_unknown_or_retired_setting_is_refused():
     from robust_tracker.config import ConfigError
     with pytest.raises(ConfigError, match='unknown tracker setting.*feedforward_preview'):
         load_tracker_settings(feedforward_preview=0.25)
+
+
+def test_configured_settings_are_the_winner_of_the_hinf_search():
+    """config/tracker.yaml holds the best configuration of its own 24-point search
+    (`python -m robust_tracker.evaluate.tuning hinf`, docs/hinf_tuning.md); re-run it and update
+    both if this fails."""
+    from robust_tracker.evaluate.tuning import hinf_tuning_grid, tune_hinf
+    grid = hinf_tuning_grid()
+    assert len(grid) <= 24
+    rows = tune_hinf(grid, limits=LIMITS)
+    assert rows[0].failures == 0
+    settings = load_tracker_settings()
+    for key, value in rows[0].overrides.items():
+        assert getattr(settings, key) == value, (key, getattr(settings, key), value)
