@@ -381,3 +381,21 @@ def _pose_jitter_bound(path):
     moving = np.abs(leader[:, 1]) > 0.05
     radius = np.min(np.abs(leader[moving, 1]) / np.maximum(np.abs(leader[moving, 2]), 1e-9))
     return gain * measured + config.reference.crumb_spacing ** 2 / (8.0 * radius)
+
+
+def test_report_of_the_leader_bag_gives_leader_following_metrics(tmp_path):
+    """The leader-following bag has no single reference path; bag_report gives it the figures of
+    §6.1 instead of "no metrics": the follower's distance to the leader's own track once it has
+    joined it (Fig. 13a) and the spread of the leader-follower distance (Fig. 13b)."""
+    result = _python('robust_tracker.bags.report', LEADER_BAG, '--json', '--output',
+                     str(tmp_path / 'r'))
+    assert result.returncode == 0, result.stderr
+    report = json.loads(result.stdout)
+    assert 'note' not in report
+    assert 0.0 < report['follower_joined_leader_track_s'] < 15.0
+    assert report['follower_rms_distance_to_leader_track_m'] < 0.1
+    assert report['follower_rms_distance_to_leader_track_m'] <= \
+        report['follower_max_distance_to_leader_track_m']
+    assert report['leader_distance_p5_m'] <= report['mean_leader_distance_m'] <= \
+        report['leader_distance_p95_m']
+    assert report['min_leader_distance_m'] <= report['leader_distance_p5_m']

@@ -275,6 +275,40 @@ def run_metrics(data, goal_tolerance=None):
     return metrics, trajectory, start, None
 
 
+def leader_following_metrics(data, join_distance=None):
+    """Figures of a leader-following run (paper §6.1, Fig. 13), or None without a leader track:
+    the follower's distance to the leader's own track (Fig. 13a) from the first time it came
+    within ``join_distance`` [m] of it (default: ``reference.crumb_spacing`` of the leader
+    follower's config), and the spread of the leader-follower distance (Fig. 13b)."""
+    if data.leader_x is None or data.leader_x.size < 2 or data.odom_x is None:
+        return None
+    from ..perception.config import load_leader_follower_config
+    from ..reference.trajectories import Trajectory, TrajectoryError
+    if join_distance is None:
+        join_distance = load_leader_follower_config().reference.crumb_spacing
+    track = np.column_stack([data.leader_x, data.leader_y])
+    keep = np.concatenate([[True], np.hypot(*np.diff(track, axis=0).T) > 1e-6])
+    metrics = {}
+    try:
+        path = Trajectory.from_path('leader', track[keep, 0], track[keep, 1])
+    except TrajectoryError:
+        path = None
+    if path is not None:
+        cross = np.asarray(path.project(data.odom_x, data.odom_y)[1])
+        joined = np.flatnonzero(cross <= join_distance)
+        if joined.size:
+            after = cross[joined[0]:]
+            metrics['follower_rms_distance_to_leader_track_m'] = float(np.sqrt(np.mean(after ** 2)))
+            metrics['follower_max_distance_to_leader_track_m'] = float(np.max(after))
+            metrics['follower_joined_leader_track_s'] = float(
+                data.odom_t[joined[0]] - data.odom_t[0])
+    if data.distance is not None and data.distance.size:
+        metrics['leader_distance_p5_m'] = float(np.percentile(data.distance, 5))
+        metrics['leader_distance_p95_m'] = float(np.percentile(data.distance, 95))
+        metrics['leader_distance_std_m'] = float(np.std(data.distance))
+    return metrics or None
+
+
 # --------------------------------------------------------------------------------------------
 # Figures
 # --------------------------------------------------------------------------------------------
@@ -369,10 +403,13 @@ def main(args=None):
     if data.distance is not None:
         summary['min_leader_distance_m'] = float(np.min(data.distance))
         summary['mean_leader_distance_m'] = float(np.mean(data.distance))
+    following = leader_following_metrics(data) if data.path_count > 1 else None
     if metrics is not None:
         summary.update(metrics)
-    else:
+    elif following is None:
         summary['note'] = note
+    if following is not None:
+        summary.update(following)
     summary['figures'] = figures
     if options.json:
         print(json.dumps(_json_ready(summary), sort_keys=True))
