@@ -32,7 +32,7 @@ from robust_tracker.perception import scenarios  # noqa: E402
 from robust_tracker.perception.config import load_leader_follower_config  # noqa: E402
 from robust_tracker.perception.leader_tracker import LeaderState, LeaderTracker  # noqa: E402
 from robust_tracker.perception.segmentation import segment_scan  # noqa: E402
-from robust_tracker.sim.laser import LaserConfig, load_laser_config, simulate_scan  # noqa: E402
+from robust_tracker.sim.laser import laser_config_from, load_laser_config, simulate_scan  # noqa: E402
 
 # (dx [m], dy [m], dyaw [deg]) added to the laser mounting the tracker is told (issue 11: "a +-3 cm / +-1 deg
 # change of the laser's mounting moves the lock rate of one recording between 0.00 and 0.73")
@@ -43,15 +43,7 @@ NEATO = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abs
 
 
 def neato_laser():
-    n = scenarios.NEATO_LASER
-    return LaserConfig(fov=math.radians(n['fov_deg']), angular_resolution=math.radians(n['angular_resolution_deg']),
-                       range_min=n['range_min'], range_max=n['range_max'], range_noise_std=n['range_noise_std'],
-                       scan_rate=n['scan_rate'], mount_x=n['mount_x'], mount_y=n['mount_y'],
-                       mount_yaw=math.radians(n['mount_yaw_deg']))
-
-
-def cast(sensor_pose, laser, circles, boxes, segments):
-    return simulate_scan(sensor_pose, laser, circles=circles, boxes=boxes, segments=segments)
+    return laser_config_from(scenarios.NEATO_LASER, 'NEATO_LASER')
 
 
 def synthetic_scans(laser, n=300):
@@ -105,7 +97,7 @@ def main():
     if not args.no_table:
         config = load_leader_follower_config()
         lasers = {'sick': load_laser_config(), 'neato': neato_laser()}
-        results = [scenarios.run_scenario(s, config, lasers[s.laser], cast, seed=0)[0]
+        results = [scenarios.run_scenario(s, config, lasers[s.laser], simulate_scan, seed=0)[0]
                    for s in scenarios.default_suite()]
         print('Scenario suite (defaults, seed 0; errors against the leader\'s ground-truth centre):')
         print(scenarios.format_table(results))

@@ -100,3 +100,14 @@ def sourced_env(colcon_workspace, ros2_cli):
     env['PYTHONUNBUFFERED'] = '1'
     env.pop('ROS_STATIC_PEERS', None)
     return env
+
+
+@pytest.fixture
+def procs():
+    """Background processes (objects with a ``popen``) a test starts; killed if still running."""
+    started = []
+    yield started
+    for proc in started:
+        if proc.popen.poll() is None:
+            proc.popen.kill()
+            proc.popen.wait()

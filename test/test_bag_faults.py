@@ -22,7 +22,7 @@ import pytest
 
 from robust_tracker.bags import storage
 from robust_tracker.bags.storage import BagError, BagReader, BagWriter
-from robust_tracker.processes import EXECUTABLE_MODULES
+from test_bag_tools import Proc, _cli
 
 TS = storage.jazzy_typestore()
 FLOAT64 = 'std_msgs/msg/Float64'
@@ -72,45 +72,10 @@ SOURCE = textwrap.dedent('''
 ''')
 
 
-def _cli(executable, *args):
-    return [sys.executable, '-m', EXECUTABLE_MODULES[executable]] + [str(a) for a in args]
-
-
-class _Recorder:
+def _recorder(tmp_path, env, bag, topic, preexec_fn=None):
     """bag_record in the background, output in files."""
-
-    def __init__(self, tmp_path, env, bag, topic, preexec_fn=None):
-        self.out, self.err = tmp_path / 'rec.out', tmp_path / 'rec.err'
-        with open(self.out, 'w') as out, open(self.err, 'w') as err:
-            self.popen = subprocess.Popen(
-                _cli('bag_record', '-o', bag, '--topics', topic, '--progress-period', 0),
-                env=env, stdout=out, stderr=err, preexec_fn=preexec_fn)
-
-    def stop(self, sig=signal.SIGINT, timeout=20):
-        if self.popen.poll() is None:
-            self.popen.send_signal(sig)
-        return self.popen.wait(timeout)
-
-    def kill(self):
-        if self.popen.poll() is None:
-            self.popen.kill()
-        self.popen.wait()
-
-    @property
-    def stdout(self):
-        return self.out.read_text()
-
-    @property
-    def stderr(self):
-        return self.err.read_text()
-
-
-@pytest.fixture
-def recorders():
-    started = []
-    yield started
-    for recorder in started:
-        recorder.kill()
+    return Proc(_cli('bag_record', '-o', bag, '--topics', topic, '--progress-period', 0), env,
+                tmp_path, 'rec', preexec_fn=preexec_fn)
 
 
 def _source(tmp_path, env, kind, topic, rate, count, depth=10):
@@ -151,31 +116,31 @@ def _wait_for(predicate, timeout):
 # --------------------------------------------------------------------------------------------
 
 @pytest.mark.parametrize('rate, seconds', [(2000, 3.0), (10000, 2.0)])
-def test_burst_of_small_messages_is_recorded_complete(tmp_path, ros_env, recorders, rate, seconds):
+def test_burst_of_small_messages_is_recorded_complete(tmp_path, ros_env, procs, rate, seconds):
     bag = tmp_path / 'burst'
-    recorder = _Recorder(tmp_path, ros_env, bag, '/burst')
-    recorders.append(recorder)
+    recorder = _recorder(tmp_path, ros_env, bag, '/burst')
+    procs.append(recorder)
     count = int(rate * seconds)
     # the publisher keeps 1000 messages for reliable resends, so what is measured is the recorder
     sent = _finish(_source(tmp_path, ros_env, 'float', '/burst', rate, count, depth=1000))
     assert sent['sent'] == count
-    assert recorder.stop(signal.SIGINT) == 0, recorder.stderr   # at once: no grace period
+    assert recorder.stop(signal.SIGINT, timeout=20) == 0, recorder.stderr   # at once: no grace period
     assert 'wrote %d messages' % count in recorder.stdout, (recorder.stdout, sent['seconds'])
     np.testing.assert_array_equal(_numbers(bag), np.arange(count))
 
 
-def test_full_disk_is_a_failure_not_a_success(tmp_path, ros_env, recorders):
+def test_full_disk_is_a_failure_not_a_success(tmp_path, ros_env, procs):
     limit = 256 * 1024   # bytes the recorder may write into any one file
 
     def small_disk():
         resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
 
     bag = tmp_path / 'full'
-    recorder = _Recorder(tmp_path, ros_env, bag, '/burst', preexec_fn=small_disk)
-    recorders.append(recorder)
+    recorder = _recorder(tmp_path, ros_env, bag, '/burst', preexec_fn=small_disk)
+    procs.append(recorder)
     source = _source(tmp_path, ros_env, 'float', '/burst', 2000, 8000)   # ~470 kB of records
     _finish(source)
-    code = recorder.stop(signal.SIGINT)
+    code = recorder.stop(signal.SIGINT, timeout=20)
     assert code != 0
     assert 'wrote' not in recorder.stdout, recorder.stdout
     stderr = recorder.stderr
@@ -189,10 +154,10 @@ def test_full_disk_is_a_failure_not_a_success(tmp_path, ros_env, recorders):
     np.testing.assert_array_equal(numbers, np.arange(numbers.size))
 
 
-def test_killed_recorder_leaves_a_bag_the_tools_read(tmp_path, ros_env, recorders):
+def test_killed_recorder_leaves_a_bag_the_tools_read(tmp_path, ros_env, procs):
     bag = tmp_path / 'killed'
-    recorder = _Recorder(tmp_path, ros_env, bag, '/odom')
-    recorders.append(recorder)
+    recorder = _recorder(tmp_path, ros_env, bag, '/odom')
+    procs.append(recorder)
     source = _source(tmp_path, ros_env, 'odom', '/odom', 100, 600)   # 6 s of odometry at 100 Hz
     assert _wait_for(lambda: 'subscribed to /odom' in recorder.stdout, 20), recorder.stdout
     time.sleep(4.0)   # about 3.5 s of messages, several flushes

@@ -88,11 +88,12 @@ def _cli(executable, *args):
 class Proc:
     """A CLI in the background with its output in files (no pipe can fill up)."""
 
-    def __init__(self, command, env, tmp_path, name):
+    def __init__(self, command, env, tmp_path, name, preexec_fn=None):
         self.out = tmp_path / ('%s.out' % name)
         self.err = tmp_path / ('%s.err' % name)
         with open(self.out, 'w') as out, open(self.err, 'w') as err:
-            self.popen = subprocess.Popen(command, env=env, stdout=out, stderr=err)
+            self.popen = subprocess.Popen(command, env=env, stdout=out, stderr=err,
+                                          preexec_fn=preexec_fn)
 
     def stop(self, sig=signal.SIGINT, timeout=15):
         if self.popen.poll() is None:
@@ -114,16 +115,6 @@ class Proc:
     @property
     def stderr(self):
         return self.err.read_text()
-
-
-@pytest.fixture
-def procs():
-    started = []
-    yield started
-    for proc in started:
-        if proc.popen.poll() is None:
-            proc.popen.kill()
-            proc.popen.wait()
 
 
 def _run(command, env, timeout=60):

@@ -15,7 +15,7 @@ import pytest
 from robust_tracker.perception import scenarios as S
 from robust_tracker.perception.config import load_leader_follower_config
 from robust_tracker.perception.leader_tracker import LeaderState
-from robust_tracker.sim.laser import LaserConfig, load_laser_config, simulate_scan
+from robust_tracker.sim.laser import laser_config_from, load_laser_config, simulate_scan
 
 NO_LEADER = {'corridor_no_leader', 'corridor_turn_no_leader', 'walls_box_no_leader'}
 FORCED_CAPTURE = 'leader_vanishes_at_box'
@@ -36,15 +36,7 @@ MEASURED_BELOW_TARGET = {
 
 
 def neato_laser():
-    n = S.NEATO_LASER
-    return LaserConfig(fov=math.radians(n['fov_deg']), angular_resolution=math.radians(n['angular_resolution_deg']),
-                       range_min=n['range_min'], range_max=n['range_max'], range_noise_std=n['range_noise_std'],
-                       scan_rate=n['scan_rate'], mount_x=n['mount_x'], mount_y=n['mount_y'],
-                       mount_yaw=math.radians(n['mount_yaw_deg']))
-
-
-def cast(sensor_pose, laser, circles, boxes, segments):
-    return simulate_scan(sensor_pose, laser, circles=circles, boxes=boxes, segments=segments)
+    return laser_config_from(S.NEATO_LASER, 'NEATO_LASER')
 
 
 @pytest.fixture(scope='module')
@@ -53,7 +45,7 @@ def results():
     lasers = {'sick': load_laser_config(), 'neato': neato_laser()}
     out = {}
     for scenario in S.default_suite():
-        out[scenario.name] = S.run_scenario(scenario, config, lasers[scenario.laser], cast, seed=0)
+        out[scenario.name] = S.run_scenario(scenario, config, lasers[scenario.laser], simulate_scan, seed=0)
     print('\n' + S.format_table([r for r, _ in out.values()]))
     return out, config
 
@@ -146,7 +138,7 @@ def test_a_mounting_error_of_3_cm_and_1_degree_keeps_the_lock(offset):
         laser = lasers[scenario.laser]
         mx, my, myaw = laser.mount
         tracker = LeaderTracker(config, laser_mount=(mx + dx, my + dy, myaw + math.radians(dyaw)))
-        result, history = S.run_scenario(scenario, config, laser, cast, seed=0, tracker=tracker)
+        result, history = S.run_scenario(scenario, config, laser, simulate_scan, seed=0, tracker=tracker)
         if scenario.name in NO_LEADER:
             assert all(e.state == LeaderState.SEARCHING for _, _, e, _ in history), scenario.name
             continue
@@ -163,6 +155,6 @@ def test_the_crossing_is_handled_whatever_the_noise(results):
     laser = load_laser_config()
     scenario = next(s for s in S.default_suite() if s.name == 'crossing_person')
     for seed in range(1, 5):
-        result, _ = S.run_scenario(scenario, config, laser, cast, seed=seed)
+        result, _ = S.run_scenario(scenario, config, laser, simulate_scan, seed=seed)
         assert result.wrong_target <= MEASURED_BELOW_TARGET['crossing_person']['wrong_target'], (seed, result)
         assert result.lock_rate >= 0.95, (seed, result)

@@ -114,7 +114,12 @@ class LaserConfig:
 def load_laser_config(path=None):
     """Read the ``laser:`` section of ``config/laser.yaml`` (or ``path``) into a :class:`LaserConfig`."""
     path = path or config_path('laser.yaml')
-    section = require_section(load_yaml(path), 'laser', path)
+    return laser_config_from(require_section(load_yaml(path), 'laser', path), path)
+
+
+def laser_config_from(section, path='<laser>'):
+    """A :class:`LaserConfig` from a mapping with the keys of ``config/laser.yaml`` (angles in
+    degrees, as in the file), validated."""
     deg = math.radians
     return LaserConfig(
         fov=deg(require(section, 'fov_deg', path, positive=True, maximum=360.0)),
