@@ -21,7 +21,7 @@ def _arc(duration=6.0, speed=0.25, radius=1.0, period=0.05):
 
 @pytest.mark.parametrize('delay', [0.0, 0.04])
 def test_forward_sensitivities_match_finite_differences(delay):
-    model = _Model(LIMITS, 0.1, 2, 0.46, delay, 0.9, 1.1, (0.1, -0.2, 0.3))
+    model = _Model(0.1, 2, 0.46, delay, 0.9, 1.1, (0.1, -0.2, 0.3))
     rng = np.random.default_rng(1)
     commands = rng.uniform(-0.5, 0.5, (12, 2))
     poses, velocities, jac_pose, jac_vel = model.simulate(commands, sensitivities=True)
@@ -40,7 +40,7 @@ def test_model_matches_the_simulator_below_the_rate_limit():
     real simulator give the same poses to within a millimetre."""
     n = 40
     commands = np.column_stack([np.linspace(0.0, 0.12, n), np.linspace(0.0, 0.5, n)])
-    model = _Model(LIMITS, 0.1, 5, LIMITS.velocity_time_constant, 0.0, 1.0, 1.0, (0.0, 0.0, 0.0))
+    model = _Model(0.1, 5, LIMITS.velocity_time_constant, 0.0, 1.0, 1.0, (0.0, 0.0, 0.0))
     poses, _ = model.simulate(commands)
     times = 0.1 * np.arange(n)
     _, real = _replay(LIMITS, commands, (0.0, 0.0, 0.0), times, np.zeros(n), np.zeros(n), 0.1, 5,

@@ -82,18 +82,18 @@ class UncertaintyFamily:
         """
         return self.varied_member(lam, self.actuator_time_constant, self.command_delay)
 
-    def varied_member(self, lam, time_constant, delay, gains=(1.0, 1.0)):
+    def varied_member(self, lam, time_constant, delay, gains=(1.0, 1.0), pade_order=None):
         """The member ``lam`` behind the velocity lag 1/(tau s + 1) (tau = ``time_constant``,
         none for 0), the input gains diag(k_V, k_W) and a pure command delay (Pade of
-        ``pade_order``, none for 0) on V and W: the plant family of the design's own
-        robust-stability check."""
+        ``pade_order``, default the family's; none for 0) on V and W: the plant family of the
+        design's own robust-stability check."""
         a, b, c, d = self.kinematics
         system = (a + lam * self.a1, (b + lam * self.b1) @ np.diag(gains), c + lam * self.c1,
                   d.copy())
         if time_constant > 0.0:
             system = with_actuator_lag(system, time_constant)
         if delay > 0.0:
-            system = with_input_delay(system, delay, self.pade_order)
+            system = with_input_delay(system, delay, pade_order or self.pade_order)
         return system
 
     def velocity(self, lam):

@@ -18,6 +18,7 @@ Pipeline, each step citing the paper:
 
 Run as ``design_controller`` or ``python -m robust_tracker.design`` (:mod:`.cli`).
 """
+import itertools
 import math
 import multiprocessing
 import time
@@ -118,7 +119,6 @@ def load_design_config(path=None):
         c1_diagonal=require(d, 'uncertainty.c1_diagonal', path),
         h_gains=require_list(d, 'weights.performance.gains', path, length=3),
         h_time_constants=require_list(d, 'weights.performance.time_constants', path, length=3),
-        h_numerators=None, h_denominators=None,
         lm_numerator=require_list(d, 'weights.robustness.numerator', path, length=2),
         lm_denominator=require_list(d, 'weights.robustness.denominator', path, length=2),
         control_weight=require(d, 'weights.control_weight', path, minimum=0.0),
@@ -254,7 +254,7 @@ def build_generalized_plant(config, family):
     a_g, b_g, c_g = family.a, family.b, family.c
     n_g = a_g.shape[0]
     eye3, zero3 = np.eye(3), np.zeros((3, 3))
-    zg3, z3g = np.zeros((n_g, 3)), np.zeros((3, n_g))
+    zg3 = np.zeros((n_g, 3))
     # H_i(s) = (n1 s + n0) / (d1 s + d0) = n1/d1 + (n0 - n1 d0 / d1) / (d1 s + d0)
     h_pole = np.array([den[1] / den[0] for den in config.h_denominators])
     h_feedthrough = np.array([num[0] / den[0] for num, den in
@@ -473,7 +473,7 @@ def tracking_loop(family_member, controller):
     """
     a_g, b_g, c_g, d_g = family_member
     a_k, b_k, c_k, d_k = controller
-    n_g, n_k = a_g.shape[0], a_k.shape[0]
+    n_k = a_k.shape[0]
     # u = Ck xk + Dk e, e = r - Cg xg (Dg = 0 for the unicycle family)
     a = np.block([[a_g - b_g @ d_k @ c_g, b_g @ c_k], [-b_k @ c_g, a_k]])
     b = np.vstack([b_g @ d_k, b_k])
@@ -581,23 +581,15 @@ def plant_family_stability(config, family, controller_d):
              spec['angular_gain'])]
     velocities = np.linspace(spec['velocity'][0], spec['velocity'][1], spec['points'])
     members, radii = [], []
-    checked = UncertaintyFamily(family.linear_velocity, family.heading, family.velocity_spread,
-                                family.b1, family.c1, pade_order=spec['pade_order'])
-    for velocity in velocities:
+    for velocity, tau, delay, k_v, k_w in itertools.product(velocities, *grid):
         lam = (velocity - family.linear_velocity) / family.velocity_spread \
             if family.velocity_spread > 0 else 0.0
-        for tau in grid[0]:
-            for delay in grid[1]:
-                for k_v in grid[2]:
-                    for k_w in grid[3]:
-                        plant = checked.varied_member(lam, float(tau), float(delay),
-                                                      (float(k_v), float(k_w)))
-                        loop = discrete_loop_matrix(zoh_discretize(plant, config.sample_time),
-                                                    controller_d)
-                        radii.append(float(np.max(np.abs(np.linalg.eigvals(loop)))))
-                        members.append({'velocity': float(velocity), 'lag': float(tau),
-                                        'delay': float(delay), 'linear_gain': float(k_v),
-                                        'angular_gain': float(k_w)})
+        plant = family.varied_member(lam, float(tau), float(delay), (float(k_v), float(k_w)),
+                                     pade_order=spec['pade_order'])
+        loop = discrete_loop_matrix(zoh_discretize(plant, config.sample_time), controller_d)
+        radii.append(float(np.max(np.abs(np.linalg.eigvals(loop)))))
+        members.append({'velocity': float(velocity), 'lag': float(tau), 'delay': float(delay),
+                        'linear_gain': float(k_v), 'angular_gain': float(k_w)})
     return members, np.array(radii)
 
 

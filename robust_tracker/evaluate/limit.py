@@ -56,7 +56,7 @@ class _Model:
     the mean velocity over the substep moves the pose along the exact arc of eq. (1). Commands
     act ``delay_substeps`` substeps late, scaled by (k_V, k_W)."""
 
-    def __init__(self, limits, period, substeps, lag, delay, v_scale, w_scale, start_pose):
+    def __init__(self, period, substeps, lag, delay, v_scale, w_scale, start_pose):
         self.period, self.substeps = period, substeps
         self.h = period / substeps
         self.lag = lag
@@ -159,7 +159,7 @@ def physical_limit(trajectory, limits, warm_starts, variation=None, start_pose=N
     times = t0 + period * np.arange(n)
     ref_x, ref_y, _, _, _ = trajectory.sample(times)
     pose0 = start_pose or trajectory.initial_pose()
-    model = _Model(limits, period, model_substeps, lag, delay, v_scale, w_scale, pose0)
+    model = _Model(period, model_substeps, lag, delay, v_scale, w_scale, pose0)
     low = np.tile([-limits.max_linear_velocity, -limits.max_angular_velocity], n)
     high = -low
 
