@@ -81,10 +81,18 @@ def test_closed_loop_over_dds_reaches_the_goal(ros_run):
 
 
 def test_errors_match_the_evaluator_within_20_percent(ros_run):
+    """The ROS loop's control instants fall at an uncontrolled phase of the trajectory's clock
+    (the reference is stamped at publication, the tracker's timer runs from its own start), and
+    the cross-track RMS on the abrupt path moves by ~40 % with that phase alone (8.9-13.0 mm).
+    So the ROS figures must lie within 20 % of the offline envelope over the phase."""
     trajectory, samples, start, _, logs_text = ros_run
     times = samples[:, 0] - start + trajectory.t[0]
     ros = tracking_metrics(times, samples[:, 1], samples[:, 2], trajectory)
-    _, offline = evaluate('hinf', trajectory, lead_time=START_DELAY)
+    first_run, first = evaluate('hinf', trajectory, lead_time=START_DELAY)
+    period = float(first_run.times[1] - first_run.times[0])
+    offline = [first] + [evaluate('hinf', trajectory, lead_time=START_DELAY + period * k / 5)[1]
+                         for k in range(1, 5)]
     for key in ('rms_position_error_m', 'rms_cross_track_error_m'):
-        assert ros[key] == pytest.approx(offline[key], rel=0.20), (key, ros[key], offline[key],
-                                                                   logs_text)
+        low = min(run[key] for run in offline)
+        high = max(run[key] for run in offline)
+        assert 0.8 * low <= ros[key] <= 1.2 * high, (key, ros[key], (low, high), logs_text)
