@@ -36,6 +36,8 @@ setup(
             'bag_record = robust_tracker.bags.record:main',
             'bag_play = robust_tracker.bags.play:main',
             'bag_report = robust_tracker.bags.report:main',
+            'identify_base = robust_tracker.bags.identify_base:main',
+            'formation_node = robust_tracker.nodes.formation_node:main',
         ],
     },
 )

@@ -21,6 +21,8 @@ EXECUTABLE_MODULES = {
     'bag_record': 'robust_tracker.bags.record',
     'bag_play': 'robust_tracker.bags.play',
     'bag_report': 'robust_tracker.bags.report',
+    'identify_base': 'robust_tracker.bags.identify_base',
+    'formation_node': 'robust_tracker.nodes.formation_node',
 }
 
 

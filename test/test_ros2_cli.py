@@ -41,7 +41,7 @@ def test_ros2_pkg_executables_lists_all_eight(sourced_env):
     assert done.returncode == 0, done.stderr
     listed = sorted(line.split()[1] for line in done.stdout.splitlines()
                     if line.startswith('robust_tracker '))
-    assert listed == console_scripts() and len(listed) == 8, done.stdout
+    assert listed == console_scripts() and len(listed) == 10, done.stdout
 
 
 def test_ros2_run_design_controller_writes_the_packaged_controller(sourced_env, tmp_path):
