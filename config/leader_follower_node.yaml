@@ -16,3 +16,5 @@
     reference_horizon: 2.0    # s, duration of each timed reference path
     distance_mode: euclidean  # euclidean: follow_distance in a straight line to the leader (Fig. 13b); along_track: arc length
     identity_jump: 0.5        # m, an estimate this far from its own one-scan prediction is logged as a possible identity switch
+    diagnostics_file: ''      # '' = the packaged config/diagnostics.yaml (thresholds of the /diagnostics levels)
+    hardware_id: ''           # hardware_id of the /diagnostics status; '' = the node's namespace and name

@@ -21,3 +21,6 @@
     max_path_coordinate: 100000.0  # [m] a path pose farther than this from the origin (x or y) is refused
     odom_quaternion_tolerance: 0.01  # [-] odometry with |quaternion norm - 1| above this is refused (zero velocity)
     clock_timeout: 1.0           # [s, wall] use_sim_time: /clock standing still this long stops the robot, with a warning
+    autostart: true              # configure + activate at startup (lifecycle node); false: wait for ros2 lifecycle set / a lifecycle manager
+    diagnostics_file: ''         # '' = the packaged config/diagnostics.yaml (thresholds of the /diagnostics levels)
+    hardware_id: ''              # hardware_id of the /diagnostics status; '' = the node's namespace and name

@@ -22,7 +22,7 @@ from robust_tracker.processes import stop_process
 from robust_tracker.reference.trajectories import Trajectory
 
 from test_tracker_node import (SPEED, call_set_parameters, commands_within_reach_of_the_base,  # noqa: F401
-                               output, start_tracker, why)
+                               output, start_tracker, value_of, why)
 
 DEADLINE = 1.0      # s, a signal ends every process within this (issue 12)
 T0 = load_controller().sample_time
@@ -93,11 +93,13 @@ def test_zero_quaternion_odometry_is_refused_with_zero_and_a_log_line(start_trac
         why(h, proc, 'zero-quaternion odometry did not stop the robot')
     h.spin_for(0.5)
     assert all((v, w) == (0.0, 0.0) for t, v, w, _ in h.cmds if t > mark + 0.15)
-    # the state is on /diagnostics, with the reason
+    # the state is on /diagnostics, with the reason (at least WARN: the state's level; the age
+    # of the last valid odometry may have made it ERROR meanwhile)
     from diagnostic_msgs.msg import DiagnosticStatus
     status = h.diagnostics[-1]
-    assert status.message == 'invalid_odom' and status.level == DiagnosticStatus.WARN
-    assert any(kv.key == 'odometry' and 'norm 0' in kv.value for kv in status.values)
+    assert value_of(status, 'state') == 'invalid_odom' and status.message.startswith('invalid_odom')
+    assert status.level in (DiagnosticStatus.WARN, DiagnosticStatus.ERROR)
+    assert 'norm 0' in value_of(status, 'stop reason')
     h.quaternion = (0.0, 0.0, 0.0, 1.0)
     mark = time.monotonic()
     assert h.spin_until(lambda: h.moving(mark), 5.0), why(h, proc, 'did not resume')

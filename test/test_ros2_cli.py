@@ -206,3 +206,54 @@ def test_launch_leader_follower_sim_distance_and_sigint_while_moving(launch):
     assert last[0] > mark and last[1] == 0.0 and last[2] == 0.0, 'last cmd_vel is not zero'
     assert all(math.isfinite(v) for _, v, _ in h.cmds)
     print('first leader_distance %.1f s after ros2 launch' % first_distance)
+
+
+def lifecycle(env, *args):
+    """``ros2 lifecycle VERB --no-daemon ...``; asked again when the verb's fresh node has not
+    discovered the target yet ("Node not found"), as :func:`param_set`."""
+    verb, rest = args[0], args[1:]
+    for _ in range(5):
+        done = ros2(env, 'lifecycle', verb, '--no-daemon', *rest, timeout=30)
+        if 'Node not found' not in done.stdout + done.stderr:
+            break
+    return done
+
+
+def test_ros2_lifecycle_get_and_set_on_tracker_node(sourced_env, ros_context):
+    """``ros2 run`` alone starts tracker_node active (autostart); ``ros2 lifecycle`` deactivates
+    it (nothing more on cmd_vel) and activates it again (commands resume)."""
+    proc = subprocess.Popen(['ros2', 'run', 'robust_tracker', 'tracker_node', '--ros-args',
+                             '-p', 'shutdown_ack_timeout:=0.2'], env=sourced_env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            start_new_session=True)
+    h = Listener(ros_context, stamped=False)
+    try:
+        # active and waiting for a path: zero commands every T0
+        assert h.spin_until(lambda: len(h.cmds) >= 2, 40.0), 'tracker_node did not start'
+        done = lifecycle(sourced_env, 'get', '/tracker_node')
+        assert done.returncode == 0 and done.stdout.strip() == 'active [3]', done.stdout + done.stderr
+        done = lifecycle(sourced_env, 'list', '/tracker_node')
+        assert '- deactivate [4]' in done.stdout and '- shutdown [7]' in done.stdout, done.stdout
+        done = lifecycle(sourced_env, 'set', '/tracker_node', 'deactivate')
+        assert done.returncode == 0 and 'Transitioning successful' in done.stdout, \
+            done.stdout + done.stderr
+        h.spin_until(lambda: False, 0.3)          # the last commands still on their way
+        mark = time.monotonic()
+        h.spin_until(lambda: False, 1.5)
+        assert not [c for c in h.cmds if c[0] > mark], 'commands while inactive'
+        assert h.cmds[-1][1:] == (0.0, 0.0)
+        assert lifecycle(sourced_env, 'get', '/tracker_node').stdout.strip() == 'inactive [2]'
+        done = lifecycle(sourced_env, 'set', '/tracker_node', 'activate')
+        assert done.returncode == 0 and 'Transitioning successful' in done.stdout, \
+            done.stdout + done.stderr
+        mark = time.monotonic()
+        assert h.spin_until(lambda: [c for c in h.cmds if c[0] > mark], 5.0), 'no commands after activate'
+        assert lifecycle(sourced_env, 'get', '/tracker_node').stdout.strip() == 'active [3]'
+        os.killpg(proc.pid, signal.SIGINT)
+        assert h.spin_until(lambda: proc.poll() is not None, 15.0), 'ros2 run did not exit'
+        text = proc.stdout.read()
+        assert proc.returncode == 0 and 'Traceback' not in text, text[-3000:]
+        assert 'deactivate: zero velocity published' in text and 'active: commanding' in text, text
+    finally:
+        stop_process(proc, signal.SIGINT, 15.0)
+        h.close()

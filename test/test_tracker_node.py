@@ -332,20 +332,29 @@ class Harness:
         self.executor.shutdown()
 
 
+def value_of(status, key):
+    """The value of ``key`` among a DiagnosticStatus's KeyValues (None if absent)."""
+    return next((kv.value for kv in status.values if kv.key == key), None)
+
+
 @pytest.fixture
 def start_tracker(ros_env, ros_context):
-    """start_tracker(*ros_args, stamped=False) -> (process, harness); both cleaned up."""
+    """start_tracker(*ros_args, stamped=False, ready='cmd_vel') -> (process, harness); both
+    cleaned up. ``ready``: what shows the node is up and DDS connected: 'cmd_vel' (an active
+    node publishes zero commands while it waits) or 'diagnostics' (published in every
+    lifecycle state)."""
     started = []
 
-    def _start(*ros_args, stamped=False):
+    def _start(*ros_args, stamped=False, ready='cmd_vel'):
         proc = subprocess.Popen(
             [sys.executable, '-m', 'robust_tracker.nodes.tracker_node', '--ros-args',
              '-p', 'shutdown_ack_timeout:=0.2', *ros_args],
             env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         harness = Harness(ros_context, stamped=stamped)
         started.append((proc, harness))
-        # the node publishes zero commands while it waits: their arrival means DDS is connected
-        assert harness.spin_until(lambda: len(harness.cmds) >= 2, 20.0), 'tracker did not start'
+        up = (lambda: len(harness.cmds) >= 2) if ready == 'cmd_vel' else \
+            (lambda: len(harness.diagnostics) >= 2)
+        assert harness.spin_until(up, 20.0), 'tracker did not start'
         return proc, harness
 
     yield _start
@@ -528,14 +537,21 @@ def test_bad_parameters_rejected_with_reason(start_tracker, tmp_path):
     assert proc.poll() is None
 
 
-def test_unreadable_controller_publishes_zero_until_fixed_stamped(start_tracker):
+def test_unreadable_controller_fails_configure_until_fixed_stamped(start_tracker):
+    """autostart with an unreadable controller: configure fails (one error line), the node stays
+    unconfigured (nothing on cmd_vel, ERROR on /diagnostics with the reason) until a parameter
+    change supplies a good file; then autostart configures and activates it."""
+    from diagnostic_msgs.msg import DiagnosticStatus
     from rclpy.parameter import Parameter
     proc, h = start_tracker('-p', 'controller_file:=/nonexistent/controller.yaml',
-                            '-p', 'use_stamped_cmd_vel:=true', stamped=True)
+                            '-p', 'use_stamped_cmd_vel:=true', stamped=True, ready='diagnostics')
     h.publish_line()
-    # wait for the commands rather than a fixed second: a loaded machine starts the node slowly
-    assert h.spin_until(lambda: len(h.cmds) >= 5, 10.0), why(h, proc, 'no commands')
-    assert all(v == 0.0 and w == 0.0 for _, v, w, _ in h.cmds)
+    h.spin_for(1.5)
+    assert not h.cmds, 'an unconfigured node published on cmd_vel'
+    status = h.diagnostics[-1]
+    assert status.level == DiagnosticStatus.ERROR and value_of(status, 'lifecycle') == 'unconfigured'
+    assert value_of(status, 'state') == 'configure_failed'
+    assert 'not found' in value_of(status, 'stop reason')
     assert proc.poll() is None
     [result] = call_set_parameters(h, [Parameter('controller_file', Parameter.Type.STRING,
                                                  config_path('controller.yaml'))])
@@ -546,7 +562,8 @@ def test_unreadable_controller_publishes_zero_until_fixed_stamped(start_tracker)
     assert type(msg).__name__ == 'TwistStamped' and msg.header.frame_id == 'base_link'
     assert msg.header.stamp.sec > 0
     text = output(proc)
-    assert 'not found' in text and 'Traceback' not in text
+    assert text.count('configure failed') == 1 and 'not found' in text, text
+    assert 'Traceback' not in text
 
 
 def test_sigint_publishes_zero_last(start_tracker):

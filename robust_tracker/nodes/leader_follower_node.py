@@ -23,6 +23,11 @@ Topics (relative names)
   ``leader_distance`` (pub, std_msgs/Float64): Euclidean leader-follower distance [m] of the
            estimate (the "relative distance" of Fig. 13b; bag_report reads this topic).
   ``leader_pose`` (pub, geometry_msgs/PointStamped): the tracked leader's centre in the odom frame.
+  ``/diagnostics`` (pub, diagnostic_msgs/DiagnosticArray, absolute as diagnostic_updater): one
+           status "robust_tracker: <namespace/>leader_follower_node" every second and on every lock
+           change: lock state (SEARCHING / TRACKING / OCCLUDED / LOST), track id and age, time
+           since the last detection, processed scans per second, scan age, skipped scans, leader
+           distance; levels by config/diagnostics.yaml (:mod:`robust_tracker.nodes.diagnostics`).
 
 Parameters (descriptors with ranges, validated in an on-set callback, settable at run time)
   ``config_file`` ('' = config/leader_follower.yaml), ``config_profile`` ('' or e.g. ``person``),
@@ -30,7 +35,8 @@ Parameters (descriptors with ranges, validated in an on-set callback, settable a
   YAML's ``reference.follow_distance``), ``lost_timeout`` (s, 0 = the YAML's
   ``tracker.lost_timeout``), ``odom_timeout`` (s), ``reference_rate`` (Hz, 0 = every scan),
   ``reference_horizon`` (s), ``distance_mode`` (``euclidean``, the paper's Fig. 13b
-  straight-line distance, or ``along_track``), ``identity_jump`` (m).
+  straight-line distance, or ``along_track``), ``identity_jump`` (m), ``diagnostics_file`` ('' =
+  config/diagnostics.yaml), ``hardware_id`` (of the diagnostics status, '' = the node's full name).
 
 A change of scan geometry (beam count, angles, range limits) at any time, also while searching,
 re-initialises the detection for the new geometry (one log line). A leader identity switch (a new
@@ -50,10 +56,12 @@ import dataclasses  # noqa: E402
 import math  # noqa: E402
 
 import numpy as np  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import PointStamped  # noqa: E402
 from nav_msgs.msg import Odometry, Path  # noqa: E402
 from rcl_interfaces.msg import (FloatingPointRange, ParameterDescriptor,  # noqa: E402
                                 SetParametersResult)
+from rclpy.clock import Clock, ClockType  # noqa: E402
 from rclpy.exceptions import (InvalidParameterTypeException,  # noqa: E402
                               InvalidParameterValueException)
 from rclpy.node import Node  # noqa: E402
@@ -69,6 +77,7 @@ from ..perception.follow_reference import BreadcrumbReference, point_at_distance
 from ..perception.leader_tracker import LeaderTracker  # noqa: E402
 from .conversions import (pose_from_odometry, seconds_to_stamp, stamp_to_seconds,  # noqa: E402
                           trajectory_to_path)
+from . import diagnostics  # noqa: E402
 from ..reference.trajectories import Trajectory  # noqa: E402
 _IMPORTS.done()
 
@@ -390,6 +399,10 @@ PARAMETERS = {
     'identity_jump': (0.5, _descriptor(
         'a leader estimate this far [m] from its own prediction one scan later is logged as a '
         'possible identity switch', 0.05, 10.0)),
+    'diagnostics_file': ('', _descriptor(
+        "thresholds of the /diagnostics levels; '' = the packaged config/diagnostics.yaml")),
+    'hardware_id': ('', _descriptor(
+        "hardware_id of the node's /diagnostics status; '' = the node's namespace and name")),
 }
 DISTANCE_MODES = ('euclidean', 'along_track')
 
@@ -420,6 +433,14 @@ class LeaderFollowerNode(Node):
         self._candidate = None
         self._geometry = None         # scan_geometry() the detection was built for
         self._previous = None         # last valid LeaderEstimate (identity switch check)
+        self._diagnostics_config = self._load_diagnostics(self._params['diagnostics_file'])
+        self._scan_window = diagnostics.RollingWindow(self._diagnostics_config.window)
+        self._track_seen = (0, None)  # (track id, scan stamp it was first seen at)
+        self._last_detection = None   # scan stamp of the last scan that detected the leader
+        self._last_distance = None    # m, last leader_distance published
+        self._skipped_scans = 0       # scans skipped: no odometry within odom_timeout
+        self._bad_scans = 0           # scans skipped: malformed
+        self._lock_state = None       # lock state last reported on /diagnostics
         try:
             self._install(build_config(self._params))
         except (ConfigError, ValueError) as error:
@@ -437,6 +458,12 @@ class LeaderFollowerNode(Node):
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
         self.create_timer(0.25, self._watchdog)
+        # absolute, as diagnostic_updater (the status name carries the namespace)
+        self._diagnostics_pub = self.create_publisher(DiagnosticArray, diagnostics.TOPIC, 10)
+        self._diagnostics_timer = self.create_timer(
+            self._diagnostics_config.period, self._publish_diagnostics,
+            clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._publish_diagnostics()
         self.get_logger().info(
             'following the leader seen in %s: reference %g m behind it on %s, lost after %g s'
             % (self.resolve_topic_name('scan'), self._config.reference.follow_distance,
@@ -460,6 +487,11 @@ class LeaderFollowerNode(Node):
         self._candidate = None
         if values['distance_mode'] not in DISTANCE_MODES:
             return SetParametersResult(successful=False, reason=check_parameters(values))
+        if 'diagnostics_file' in {p.name for p in parameters}:
+            try:
+                diagnostics.load_diagnostics_config(values['diagnostics_file'] or None)
+            except ConfigError as error:
+                return SetParametersResult(successful=False, reason=str(error))
         if {p.name for p in parameters} & set(PARAMETERS):
             try:
                 self._candidate = build_config(values)
@@ -472,6 +504,9 @@ class LeaderFollowerNode(Node):
         for parameter in parameters:
             if parameter.name in PARAMETERS:
                 self._params[parameter.name] = parameter.value
+        if 'diagnostics_file' in names:
+            self._diagnostics_config = self._load_diagnostics(self._params['diagnostics_file'])
+            self._diagnostics_timer.timer_period_ns = int(self._diagnostics_config.period * 1e9)
         if self._candidate is None or not names & {'config_file', 'config_profile', 'laser_file',
                                                    'follow_distance', 'lost_timeout'}:
             return
@@ -486,6 +521,13 @@ class LeaderFollowerNode(Node):
             self.get_logger().info('configuration reloaded: tracking restarted')
         self.get_logger().info('follow_distance %g m, lost_timeout %g s' % (
             config.reference.follow_distance, config.tracker.lost_timeout))
+
+    def _load_diagnostics(self, path):
+        try:
+            return diagnostics.load_diagnostics_config(path or None)
+        except ConfigError as error:
+            self.get_logger().error('diagnostics_file: %s; using the packaged thresholds' % error)
+            return diagnostics.load_diagnostics_config()
 
     def _install(self, built):
         config, mount = built
@@ -518,6 +560,7 @@ class LeaderFollowerNode(Node):
             return
         pose = self._odom.pose_at(stamp, self._params['odom_timeout'])
         if pose is None:
+            self._skipped_scans += 1
             self.get_logger().warning(
                 'skipping scan at t=%.3f s: no odometry within odom_timeout = %g s (latest %.3f s)'
                 % (stamp, self._params['odom_timeout'], self._odom.latest_stamp),
@@ -550,11 +593,19 @@ class LeaderFollowerNode(Node):
                                             msg.angle_increment, msg.range_min, msg.range_max,
                                             msg.angle_max)
         except DetectionInputError as error:
+            self._bad_scans += 1
             self.get_logger().warning('skipping bad scan: %s' % error,
                                       throttle_duration_sec=_WARN_PERIOD_S)
             return
         self._last_scan_wall = self._now()
         self._last_scan_stamp = stamp
+        self._scan_window.add(self._last_scan_wall)
+        if estimate.valid and estimate.track_id != self._track_seen[0]:
+            self._track_seen = (estimate.track_id, stamp)
+        if estimate.detected:
+            self._last_detection = stamp
+        if estimate.state.value != self._lock_state:
+            self._publish_diagnostics()   # every lock change at once, as well as each period
         if estimate.event is not None:
             self.get_logger().info(str(estimate.event))
         switch = identity_switch(self._previous, estimate, self._params['identity_jump'])
@@ -579,6 +630,7 @@ class LeaderFollowerNode(Node):
         point.point.x, point.point.y = float(lx), float(ly)
         self._pose_pub.publish(point)
         self._distance_pub.publish(Float64(data=float(ref.distance)))
+        self._last_distance = float(ref.distance)
         if ref.holding != self._holding:
             self.get_logger().debug('%s (leader %.2f m away, %.2f m ahead along its track)' % (
                 'holding' if ref.holding else 'following', ref.distance, ref.arc_gap))
@@ -619,6 +671,47 @@ class LeaderFollowerNode(Node):
         self._stopped_sent = True
         self._last_publish = None
         self.get_logger().warning(text)
+
+    # -- diagnostics -------------------------------------------------------------------------
+    def diagnostic_status(self):
+        """The node's diagnostic_msgs/DiagnosticStatus now: lock state (its level from
+        config/diagnostics.yaml), track age, processed scans per second and scan age."""
+        config = self._diagnostics_config
+        now = self._now()
+        lock = self._tracker.state.value
+        self._lock_state = lock
+        scan_rate = self._scan_window.rate(now)
+        scan_age = math.inf if self._last_scan_wall is None else now - self._last_scan_wall
+        level = diagnostics.state_level(lock, config.leader.warn_states, config.leader.error_states)
+        level, message = diagnostics.summary(
+            lock, level, diagnostics.leader_checks(config.leader, scan_rate, scan_age))
+        last = self._last_scan_stamp
+        track_id, started = self._track_seen
+        valid = lock in ('TRACKING', 'OCCLUDED') and track_id == self._tracker.track_id
+        values = [
+            ('lock state', lock),
+            ('track id', self._tracker.track_id),
+            ('track age [s]', last - started if valid and last is not None else None),
+            ('since last detection [s]', last - self._last_detection
+             if valid and last is not None and self._last_detection is not None else None),
+            ('scans per second [Hz]', scan_rate),
+            ('scan age [s]', scan_age),
+            ('scans skipped (no odometry)', self._skipped_scans),
+            ('scans skipped (malformed)', self._bad_scans),
+            ('following', 'true' if self._following else 'false'),
+            ('leader distance [m]', self._last_distance if valid else None),
+            ('follow distance [m]', self._config.reference.follow_distance),
+            ('statistics window [s]', config.window)]
+        return diagnostics.status_message(
+            diagnostics.status_name(self.get_fully_qualified_name()),
+            self._params['hardware_id'] or self.get_fully_qualified_name(), level, message,
+            values)
+
+    def _publish_diagnostics(self):
+        """One DiagnosticArray on /diagnostics."""
+        msg = DiagnosticArray(status=[self.diagnostic_status()])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self._diagnostics_pub.publish(msg)
 
     def _watchdog(self):
         """Scans stopped altogether (laser dead): stop after lost_timeout too."""

@@ -12,15 +12,32 @@ Topics
             [m] to the current reference point (timed: the reference at the node's time; untimed:
             the tracker's virtual-time reference), y = signed cross-track error [m] to the path
             (positive: robot left of the path), z = heading error [rad] (reference - robot).
+  ``/diagnostics`` (pub, diagnostic_msgs/DiagnosticArray; absolute, as diagnostic_updater): one
+            status "robust_tracker: <namespace/>tracker_node" every ``period`` of
+            config/diagnostics.yaml (1 s) and on every state change: lifecycle and control state
+            (waiting_for_path = idle, tracking, arriving, goal_reached, the stops with their reason),
+            odometry age and rate, path age, control-loop period (mean, max) and compute time per
+            cycle over the statistics window, the last tracking errors; OK / WARN / ERROR by the
+            thresholds of that file (:mod:`robust_tracker.nodes.diagnostics`).
+
+Lifecycle (a managed node, rclpy.lifecycle; services /tracker_node/change_state, get_state, ...):
+  unconfigured -> ``configure`` (loads and checks the files: an unusable one is FAILURE with one
+  error line, the node stays unconfigured) -> inactive (subscribed, nothing on cmd_vel) ->
+  ``activate`` -> active (cmd_vel every T0) -> ``deactivate`` (one zero command, then nothing) ->
+  inactive -> ``cleanup`` -> unconfigured; ``shutdown`` from any state (zero first when active),
+  also on SIGINT/SIGTERM. ``autostart`` (default true) configures and activates at startup, and
+  configures again after a parameter change when that first configure failed, so ``ros2 run``
+  alone tracks; ``autostart:=false`` waits for a lifecycle manager or ``ros2 lifecycle set``.
 
 Parameters (declared with descriptions and ranges; see config/tracker_node.yaml):
   ``controller_file``, ``robot_file``, ``tracker_file`` (paths, default the packaged
-  tracker.yaml's controller, pioneer2dx.yaml, tracker.yaml; an unusable file at startup is logged and
-  zero velocity published until a parameter change supplies a good one, an unusable file set at
-  run time is rejected with the reason), ``feedforward`` (bool), ``odom_timeout`` (s, 0.01-10),
-  ``use_stamped_cmd_vel`` (bool, read-only), ``cmd_vel_frame_id``, ``check_frame_id`` (bool),
-  ``frame_id`` ('' = the odometry's frame), ``ignore_path_stamps`` (bool),
-  ``shutdown_ack_timeout`` (s, 0-10).
+  tracker.yaml's controller, pioneer2dx.yaml, tracker.yaml; an unusable file makes configure fail,
+  an unusable file set at run time is rejected with the reason, in every lifecycle state),
+  ``feedforward`` (bool), ``odom_timeout`` (s, 0.01-10), ``use_stamped_cmd_vel`` (bool,
+  read-only), ``cmd_vel_frame_id``, ``check_frame_id`` (bool), ``frame_id`` ('' = the odometry's
+  frame), ``ignore_path_stamps`` (bool), ``shutdown_ack_timeout`` (s, 0-10), ``autostart`` (bool,
+  read-only), ``diagnostics_file`` ('' = config/diagnostics.yaml), ``hardware_id`` (of the
+  diagnostics status, '' = the node's full name).
 
 Timing of a timed path: the trajectory starts when the node accepts it (the first control sample
 with the path and valid odometry, i.e. within T0 of its arrival when odometry is flowing). If
@@ -28,10 +45,11 @@ the first pose stamp lies in the future the start waits until that stamp (the re
 the first point meanwhile); if it lies in the past (a latched path, a clock offset) the path is
 shifted to start now from its first point rather than jumping into the middle.
 
-The robot is stopped (zero command) when no controller is loaded, before a path and odometry
-have arrived, on stale odometry (``odom_timeout``), on non-finite odometry, after a rejected
+Nothing is published on cmd_vel unless the node is active. Active, the robot is stopped (zero
+command) before a path and odometry have arrived, on stale odometry (``odom_timeout``), on non-finite odometry, after a rejected
 path (NaN, bad stamps, wrong frame), on an empty path, at the goal, and on shutdown (SIGINT or
-SIGTERM: the zero is published and acknowledged before the context goes down).
+SIGTERM: the zero is published and acknowledged before the context goes down; on deactivate
+likewise).
 
 Only message conversion, parameters and state changes live here; the control law is
 :class:`robust_tracker.control.hinf.HinfTracker`, eqs. (54)-(55).
@@ -41,9 +59,10 @@ _IMPORTS = QuietImports(__name__, 'tracker_node')   # a signal during the import
 
 import math  # noqa: E402
 import sys  # noqa: E402
+import time  # noqa: E402
 
 import numpy as np  # noqa: E402
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import Twist, TwistStamped, Vector3Stamped  # noqa: E402
 from nav_msgs.msg import Odometry, Path  # noqa: E402
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor  # noqa: E402
@@ -52,7 +71,7 @@ from rclpy.clock import Clock, ClockType  # noqa: E402
 from rclpy.duration import Duration  # noqa: E402
 from rclpy.exceptions import (InvalidParameterTypeException,  # noqa: E402
                               InvalidParameterValueException)
-from rclpy.node import Node  # noqa: E402
+from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn  # noqa: E402
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from rclpy.qos import qos_profile_sensor_data  # noqa: E402
 from rclpy.serialization import deserialize_message  # noqa: E402
@@ -64,6 +83,7 @@ from ..sim.robot import load_robot_limits  # noqa: E402
 from .conversions import (PathArrays, odometry_problem, path_to_trajectory,  # noqa: E402
                           pose_from_odometry)
 from .conversions import stamp_to_seconds, tracking_error_message, velocity_command  # noqa: E402
+from . import diagnostics  # noqa: E402
 from ..sim.simulator import arc_step  # noqa: E402
 from ..control.interface import TrackingInputError  # noqa: E402
 from ..reference.angles import wrap_angle  # noqa: E402
@@ -73,13 +93,10 @@ _IMPORTS.done()
 PATH_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
-FALLBACK_PERIOD = 0.1     # s, timer period while no controller (hence no T0) is loaded
-WATCHDOG_PERIOD = 0.5     # s (steady clock), period of the /clock check and the diagnostics
-# diagnostics level of each node state (diagnostic_msgs/DiagnosticStatus)
-STATE_LEVELS = {'not_configured': DiagnosticStatus.ERROR, 'fault': DiagnosticStatus.ERROR,
-                'clock_stopped': DiagnosticStatus.WARN, 'stale_odom': DiagnosticStatus.WARN,
-                'invalid_odom': DiagnosticStatus.WARN, 'rejected_path': DiagnosticStatus.WARN,
-                'gave_up': DiagnosticStatus.WARN}
+WATCHDOG_PERIOD = 0.5     # s (steady clock), period of the /clock check
+STOP_STATES = ('not_configured', 'configure_failed', 'waiting_for_path', 'waiting_for_odom',
+               'invalid_odom', 'stale_odom', 'goal_reached', 'gave_up', 'stopped',
+               'rejected_path', 'fault', 'clock_stopped', 'unconfigured', 'inactive', 'finalized')
 
 
 # ---------------------------------------------------------------------------------------------
@@ -249,6 +266,15 @@ PARAMETERS = {
     'odom_quaternion_tolerance': (0.01, _descriptor(
         'odometry whose orientation quaternion norm differs from 1 by more than this is refused '
         '(zero velocity); a zero quaternion is a driver that never filled it', 1.0e-6, 0.5)),
+    'autostart': (True, _descriptor(
+        'configure and activate at startup (and again after a parameter change while the '
+        'startup configure failed), so that ros2 run alone tracks; false: wait for a lifecycle '
+        'manager (ros2 lifecycle set /tracker_node configure, activate); read-only',
+        read_only=True)),
+    'diagnostics_file': ('', _descriptor(
+        "thresholds of the /diagnostics levels; '' = the packaged config/diagnostics.yaml")),
+    'hardware_id': ('', _descriptor(
+        "hardware_id of the node's /diagnostics status; '' = the node's namespace and name")),
     'clock_timeout': (1.0, _descriptor(
         'with use_sim_time: /clock standing still this long [s, wall time] stops the robot with a '
         'throttled warning (the control timer runs on /clock and would just fall silent)',
@@ -260,8 +286,24 @@ _INT_RANGES = {name: (d.integer_range[0].from_value, d.integer_range[0].to_value
                for name, (_, d) in PARAMETERS.items() if d.integer_range}
 
 
-class TrackerNode(Node):
-    """Thin wrapper: Odometry + Path -> :class:`HinfTracker` -> cmd_vel every T0."""
+class TrackerNode(LifecycleNode):
+    """Thin wrapper: Odometry + Path -> :class:`HinfTracker` -> cmd_vel every T0, as a managed
+    (lifecycle) node.
+
+    * unconfigured: parameters only (and /diagnostics); nothing on cmd_vel.
+    * ``configure``: loads and checks the controller, robot and tracker files (an unusable one:
+      FAILURE, one error line, the node stays unconfigured); creates the publishers (lifecycle
+      publishers, disabled) and the odom / path subscriptions (a path arriving while inactive is
+      kept and tracked once active).
+    * ``activate``: starts the control timer: cmd_vel every T0 (zero while not tracking).
+    * ``deactivate``: publishes one zero command (acknowledged, bounded by
+      ``shutdown_ack_timeout``) and stops the timer; nothing more on cmd_vel while inactive. A
+      later activate resumes the path from rest with its time origin (as after stale odometry).
+    * ``cleanup``: forgets the controller, path and odometry, destroys the publishers and
+      subscriptions. ``shutdown`` (also on SIGINT/SIGTERM): zero command first when active.
+
+    With ``autostart`` (default) the node configures and activates itself at startup.
+    """
 
     def __init__(self):
         super().__init__('tracker_node')
@@ -269,21 +311,41 @@ class TrackerNode(Node):
         for name, (default, descriptor) in PARAMETERS.items():
             self._params[name] = self._declare(name, default, descriptor)
         self._stamped = self._params['use_stamped_cmd_vel']
-        self._cmd_pub = self.create_publisher(TwistStamped if self._stamped else Twist,
-                                              'cmd_vel', 10)
-        self._error_pub = self.create_publisher(Vector3Stamped, 'tracking_error', 10)
-        self.create_subscription(Odometry, 'odom', self._on_odom, qos_profile_sensor_data)
-        # raw: the path is read from its CDR bytes with numpy (PathArrays.from_cdr), so a large
-        # one neither stalls the control loop nor the shutdown; an identical republish is skipped
-        self.create_subscription(Path, 'path', self._on_path, PATH_QOS, raw=True)
-        self._diagnostics_pub = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
-
-        self._state = None
-        self._tracker = None
-        self._controller = self._limits = self._settings = None
+        self._diagnostics_config = self._load_diagnostics(self._params['diagnostics_file'])
+        # absolute, as diagnostic_updater: one /diagnostics for every robot (the status name
+        # carries the namespace); every other topic is relative
+        self._diagnostics_pub = self.create_publisher(DiagnosticArray, diagnostics.TOPIC, 10)
+        self._cmd_pub = self._error_pub = None
+        self._subscriptions_made = []
+        self._lifecycle = 'unconfigured'
+        self._configure_error = None     # why the last configure failed
+        self._autostart_pending = False  # autostart's configure failed: retried on a parameter change
+        self._timer = None
+        self._controller = self._limits = self._settings = self._tracker = None
         self._config_error = None
+        self._candidate = None
+        self._clock_seen = None       # (ROS time, steady time) of the last /clock progress
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._reset_run_state()
+
+        self.add_on_set_parameters_callback(self._validate_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+        self.create_timer(WATCHDOG_PERIOD, self._watchdog, clock=self._steady)
+        self._diagnostics_timer = self.create_timer(self._diagnostics_config.period,
+                                                    self._publish_diagnostics, clock=self._steady)
+        if self._params['autostart']:
+            self._autostart()
+        else:
+            self.get_logger().info('unconfigured (autostart false): waiting for the lifecycle '
+                                   'transitions configure and activate')
+        self._publish_diagnostics()
+
+    def _reset_run_state(self):
+        """Forget path, odometry and the tracking state (startup and cleanup)."""
+        self._state = None
         self._trajectory = None       # accepted path (Trajectory) and its frame
         self._path_frame = ''
+        self._path_received = None    # node clock when the path in use arrived
         self._terminal = None         # terminal path state, see control_state()
         self._start = None            # clock time of the path's first point, once reset
         self._needs_reset = True
@@ -295,20 +357,139 @@ class TrackerNode(Node):
         self._odom_frame = ''
         self._odom_received = None
         self._odom_valid = True
-        self._timer = None
-        self._candidate = None
         self._odom_problem = None
         self._fault = None            # why the last control sample was refused (non-finite)
+        self._reason = None           # why the robot is stopped (the state's log line)
         self._last_path_data = None   # CDR bytes of the last path message handled
-        self._clock_seen = None       # (ROS time, steady time) of the last /clock progress
-        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._errors = None           # last (position, cross-track, heading) tracking error
+        window = self._diagnostics_config.window
+        self._odom_window = diagnostics.RollingWindow(window)    # valid odometry arrivals
+        self._loop_window = diagnostics.RollingWindow(window)    # control samples, compute time
 
-        self._load_all()
-        self.add_on_set_parameters_callback(self._validate_parameters)
-        self.add_post_set_parameters_callback(self._apply_parameters)
+    def _load_diagnostics(self, path):
+        try:
+            return diagnostics.load_diagnostics_config(path or None)
+        except ConfigError as error:
+            self.get_logger().error('diagnostics_file: %s; using the packaged thresholds' % error)
+            return diagnostics.load_diagnostics_config()
+
+    # -- lifecycle ---------------------------------------------------------------------------
+    def _autostart(self):
+        """configure, then activate; a failed configure is retried on a parameter change."""
+        self._autostart_pending = False
+        if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+            self._autostart_pending = True
+            return
+        self.trigger_activate()
+
+    @property
+    def lifecycle_state(self):
+        """'unconfigured', 'inactive', 'active' or 'finalized'."""
+        return self._lifecycle
+
+    def on_configure(self, state):
+        """Load and check the files and parameters; create publishers and subscriptions."""
+        try:
+            built = self._build(self._params)
+        except ConfigError as error:
+            self._configure_error = self._config_error = str(error)
+            self.get_logger().error('configure failed: %s; the node stays unconfigured (a good '
+                                    'value: ros2 param set, then configure)' % error)
+            self._publish_diagnostics()
+            return TransitionCallbackReturn.FAILURE
+        self._configure_error = None
+        self._autostart_pending = False
+        self._cmd_pub = self.create_lifecycle_publisher(
+            TwistStamped if self._stamped else Twist, 'cmd_vel', 10)
+        self._error_pub = self.create_lifecycle_publisher(Vector3Stamped, 'tracking_error', 10)
+        self._subscriptions_made = [
+            self.create_subscription(Odometry, 'odom', self._on_odom, qos_profile_sensor_data),
+            # raw: the path is read from its CDR bytes with numpy (PathArrays.from_cdr), so a
+            # large one neither stalls the control loop nor the shutdown; an identical
+            # republish is skipped
+            self.create_subscription(Path, 'path', self._on_path, PATH_QOS, raw=True)]
+        self._reset_run_state()
+        self._install(built)
+        self._lifecycle = 'inactive'
+        self.get_logger().info('configured: controller %s (T0 = %g s)' % (
+            self._controller_file(), self._controller.sample_time))
+        self._publish_diagnostics()
+        return super().on_configure(state)
+
+    def on_activate(self, state):
+        """Enable the publishers and start the control timer (cmd_vel every T0)."""
+        result = super().on_activate(state)
+        if result != TransitionCallbackReturn.SUCCESS:
+            return result
+        self._lifecycle = 'active'
+        self._state = None            # the first sample reports its state
+        self._needs_reset = True
+        self._bumpless = False
+        self._loop_window.clear()
         self._timer = self.create_timer(self._period(), self._on_timer)
-        self.create_timer(WATCHDOG_PERIOD, self._watchdog, clock=self._steady)
-        self._on_timer()  # report the initial state at once
+        self.get_logger().info('active: commanding %s every %g s' % (
+            self.resolve_topic_name('cmd_vel'), self._period()))
+        self._on_timer(record=False)  # report the initial state at once
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_deactivate(self, state):
+        """One zero command (acknowledged, bounded), then nothing on cmd_vel."""
+        self._halt('deactivate')
+        self._lifecycle = 'inactive'
+        self._publish_diagnostics()
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state):
+        """Forget controller, path and odometry; destroy publishers and subscriptions."""
+        self._release()
+        self._lifecycle = 'unconfigured'
+        self.get_logger().info('cleaned up: unconfigured')
+        self._publish_diagnostics()
+        return super().on_cleanup(state)
+
+    def on_shutdown(self, state):
+        """From any state: a zero command first if the node was commanding."""
+        if self._lifecycle == 'active':
+            self._halt('shutdown')
+        else:
+            self.get_logger().info('shutdown (%s: nothing was commanded)' % self._lifecycle)
+        self._lifecycle = 'finalized'
+        self._publish_diagnostics()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_error(self, state):
+        """A transition raised: stop commanding, back to unconfigured."""
+        self.get_logger().error('lifecycle transition failed from %s: back to unconfigured'
+                                % state.label)
+        if self._lifecycle == 'active':
+            self._halt('error')
+        self._release()
+        self._lifecycle = 'unconfigured'
+        return TransitionCallbackReturn.SUCCESS
+
+    def _halt(self, why):
+        """Stop the control timer and publish one zero command, acknowledged (bounded)."""
+        if self._timer is not None:
+            self.destroy_timer(self._timer)
+            self._timer = None
+        self.stop_robot(why)
+        self._needs_reset = True
+        self._bumpless = False
+
+    def _release(self):
+        for subscription in self._subscriptions_made:
+            self.destroy_subscription(subscription)
+        self._subscriptions_made = []
+        for publisher in (self._cmd_pub, self._error_pub):
+            if publisher is not None:
+                self.destroy_lifecycle_publisher(publisher)
+        self._cmd_pub = self._error_pub = None
+        self._controller = self._limits = self._settings = self._tracker = None
+        self._reset_run_state()
+
+    def _controller_file(self):
+        return resolve_controller_file(self._settings, self._params['controller_file']) \
+            if self._settings is not None else self._params['controller_file']
 
     # -- parameters --------------------------------------------------------------------------
     def _declare(self, name, default, descriptor):
@@ -333,15 +514,6 @@ class TrackerNode(Node):
             raise ConfigError('%s: controller unusable (%s)' % (controller_file, error)) from None
         return controller, limits, settings, tracker
 
-    def _load_all(self):
-        try:
-            built = self._build(self._params)
-        except ConfigError as error:
-            self._config_error = str(error)
-            self._controller = self._tracker = None
-            return
-        self._install(built)
-
     def _install(self, built):
         previous = self._tracker
         self._controller, self._limits, self._settings, self._tracker = built
@@ -358,7 +530,8 @@ class TrackerNode(Node):
             self._timer.timer_period_ns = int(self._period() * 1e9)
 
     def _period(self):
-        return self._controller.sample_time if self._controller is not None else FALLBACK_PERIOD
+        """The control period: the loaded controller's T0 [s]."""
+        return self._controller.sample_time
 
     def _validate_parameters(self, parameters):
         """Reject out-of-range values and unusable files with the reason (the old values stay)."""
@@ -382,6 +555,11 @@ class TrackerNode(Node):
             params[parameter.name] = value
         names = {p.name for p in parameters}
         self._candidate = None
+        if 'diagnostics_file' in names:
+            try:
+                diagnostics.load_diagnostics_config(params['diagnostics_file'] or None)
+            except ConfigError as error:
+                return SetParametersResult(successful=False, reason=str(error))
         if names & {'controller_file', 'robot_file', 'tracker_file', 'feedforward'}:
             try:
                 self._candidate = self._build(params)
@@ -390,15 +568,23 @@ class TrackerNode(Node):
         return SetParametersResult(successful=True)
 
     def _apply_parameters(self, parameters):
+        names = {p.name for p in parameters}
         for parameter in parameters:
             if parameter.name in PARAMETERS:
                 self._params[parameter.name] = parameter.value
         self._last_path_data = None   # the next path (even an identical one) is read anew
-        if getattr(self, '_candidate', None) is not None:
-            self._install(self._candidate)
-            self._candidate = None
-            self.get_logger().info('configuration reloaded (controller %s, T0 = %g s)' % (
-                self._params['controller_file'], self._controller.sample_time))
+        if 'diagnostics_file' in names:
+            self._diagnostics_config = self._load_diagnostics(self._params['diagnostics_file'])
+            self._diagnostics_timer.timer_period_ns = int(self._diagnostics_config.period * 1e9)
+        candidate, self._candidate = self._candidate, None
+        if self._lifecycle in ('inactive', 'active'):
+            if candidate is not None:
+                self._install(candidate)
+                self.get_logger().info('configuration reloaded (controller %s, T0 = %g s)' % (
+                    self._params['controller_file'], self._controller.sample_time))
+        elif self._lifecycle == 'unconfigured' and self._autostart_pending and names & set(PARAMETERS):
+            self.get_logger().info('autostart: parameters changed, configuring again')
+            self._autostart()
 
     # -- subscriptions -----------------------------------------------------------------------
     def _now(self):
@@ -422,6 +608,7 @@ class TrackerNode(Node):
         self._odom_stamp = stamp_to_seconds(msg.header.stamp)
         self._odom_frame = msg.header.frame_id
         self._odom_received = self._now()
+        self._odom_window.add(self._odom_received)
 
     def _on_path(self, data):
         """A path's CDR bytes: an identical republish costs one comparison; otherwise the poses
@@ -445,32 +632,39 @@ class TrackerNode(Node):
                                             max_coordinate=self._params['max_path_coordinate'])
         except ValueError as error:   # TrajectoryError: NaN, bad stamps, too large, degenerate
             self.get_logger().warning('rejected path: %s' % error, throttle_duration_sec=2.0)
-            self._set_path(None, '', 'rejected_path', None)
+            self._set_path(None, '', 'rejected_path', None, 'rejected path: %s' % error)
             return
         if same_path(trajectory, self._trajectory) and arrays.frame_id == self._path_frame:
             return   # the same path again (other bytes, e.g. a new header stamp): no restart
         self._set_path(trajectory, arrays.frame_id, None, None)
 
-    def _set_path(self, trajectory, frame, terminal, text):
+    def _set_path(self, trajectory, frame, terminal, text, reason=None):
         # a path replacing the one being tracked switches bumplessly (K_rd state and the last
         # command carried over); after any stop the tracker starts from rest
         # (_bumpless stays set when a second path arrives before the first replacement took)
         self._bumpless = terminal is None and (self._state == 'tracking' or self._bumpless)
         self._trajectory = trajectory
         self._path_frame = frame
+        self._path_received = self._now() if trajectory is not None else None
+        self._errors = None
+        if reason is not None:
+            self._reason = reason
         self._terminal = terminal
         self._start = None
         self._needs_reset = True
         self._hint = None
         if terminal is not None:
             self._publish_zero()
-            self._enter(terminal, text, force=True)
+            self._enter(terminal, text, force=True, reason=reason)
         elif not self._bumpless:
             self._state = None   # a new path after a stop: report the next state; a bumpless
             #                      replacement (e.g. every scan while following) stays quiet
 
     # -- control -----------------------------------------------------------------------------
-    def _on_timer(self):
+    def _on_timer(self, record=True):
+        """One control sample; ``record``: count it in the loop statistics of /diagnostics
+        (not the extra sample at activation, which is off the timer's grid)."""
+        started = time.perf_counter()
         try:
             self._tick()
         except Exception as error:  # noqa: BLE001 - a robot must not keep its last command
@@ -478,6 +672,8 @@ class TrackerNode(Node):
             self.get_logger().error('control sample failed (%s: %s): zero velocity' % (
                 type(error).__name__, error), throttle_duration_sec=5.0)
             self._publish_zero()
+        if record:
+            self._loop_window.add(self._now(), time.perf_counter() - started)
 
     def _tick(self):
         now = self._now()
@@ -490,7 +686,7 @@ class TrackerNode(Node):
             if problem is not None:
                 self.get_logger().warning('rejected path: %s' % problem,
                                           throttle_duration_sec=2.0)
-                self._set_path(None, '', 'rejected_path', None)
+                self._set_path(None, '', 'rejected_path', None, 'rejected path: %s' % problem)
                 return
         if state != 'tracking':
             self._publish_zero()
@@ -554,12 +750,17 @@ class TrackerNode(Node):
             xr, yr, thr = trajectory.sample_arc(float(arc))
         position, cross, heading, self._hint = tracking_errors(
             trajectory, pose, (xr, yr, thr), self._hint)
+        self._errors = (position, cross, heading)
         self._error_pub.publish(tracking_error_message(
             self.get_clock().now().to_msg(), self._path_frame, position, cross, heading))
         return v, w
 
     # -- output ------------------------------------------------------------------------------
     def _publish(self, v, w):
+        """(v, w) on cmd_vel; nothing unless the node is active (a lifecycle node commands only
+        then)."""
+        if self._lifecycle != 'active' or self._cmd_pub is None:
+            return
         stamp = self.get_clock().now().to_msg() if self._stamped else None
         self._cmd_pub.publish(velocity_command(v, w, self._stamped, stamp,
                                                self._params['cmd_vel_frame_id']))
@@ -568,60 +769,139 @@ class TrackerNode(Node):
         self._publish(0.0, 0.0)
 
     def _watchdog(self):
-        """Every WATCHDOG_PERIOD of the steady clock: a /clock that stopped under use_sim_time
-        stops the robot with a throttled warning (the control timer, on /clock, falls silent);
-        the diagnostics are published."""
-        if self.get_parameter('use_sim_time').value:
-            now, steady = self._now(), self._steady.now().nanoseconds * 1e-9
-            if self._clock_seen is None or now != self._clock_seen[0]:
-                self._clock_seen = (now, steady)
-                if self._state == 'clock_stopped':
-                    self._state = None   # the next sample reports its state
-            elif steady - self._clock_seen[1] > self._params['clock_timeout']:
-                self._publish_zero()
-                self._needs_reset = True
-                self._bumpless = False
-                if self._state != 'clock_stopped':
-                    self._state = 'clock_stopped'
-                self.get_logger().warning(
-                    'use_sim_time: /clock has not advanced for %.1f s (stuck at %.3f s): zero '
-                    'velocity until it runs again' % (steady - self._clock_seen[1], now),
-                    throttle_duration_sec=5.0)
-        self._publish_diagnostics()
+        """Every WATCHDOG_PERIOD of the steady clock, while active: a /clock that stopped under
+        use_sim_time stops the robot with a throttled warning (the control timer, on /clock,
+        falls silent)."""
+        if self._lifecycle != 'active' or not self.get_parameter('use_sim_time').value:
+            return
+        now, steady = self._now(), self._steady.now().nanoseconds * 1e-9
+        if self._clock_seen is None or now != self._clock_seen[0]:
+            self._clock_seen = (now, steady)
+            if self._state == 'clock_stopped':
+                self._state = None   # the next sample reports its state
+        elif steady - self._clock_seen[1] > self._params['clock_timeout']:
+            self._publish_zero()
+            self._needs_reset = True
+            self._bumpless = False
+            if self._state != 'clock_stopped':
+                self._reason = '/clock has not advanced for %.1f s' % (steady - self._clock_seen[1])
+                self._state = 'clock_stopped'
+                self._publish_diagnostics()
+            self.get_logger().warning(
+                'use_sim_time: /clock has not advanced for %.1f s (stuck at %.3f s): zero '
+                'velocity until it runs again' % (steady - self._clock_seen[1], now),
+                throttle_duration_sec=5.0)
+
+    def diagnostic_state(self):
+        """The state /diagnostics reports: the lifecycle state unless active ('unconfigured',
+        'configure_failed', 'inactive', 'finalized'), else the control state ('tracking' becomes
+        'arriving' once the reference has ended and the tracker steers to the goal)."""
+        if self._lifecycle == 'unconfigured':
+            return 'configure_failed' if self._configure_error else 'unconfigured'
+        if self._lifecycle != 'active':
+            return self._lifecycle
+        state = self._state or 'starting'
+        if state == 'tracking' and self._tracker is not None and self._tracker.mode == 'arriving':
+            return 'arriving'
+        return state
+
+    def diagnostic_status(self):
+        """The node's diagnostic_msgs/DiagnosticStatus now (see robust_tracker.nodes.diagnostics)."""
+        config = self._diagnostics_config
+        thresholds = config.tracker
+        now = self._now()
+        state = self.diagnostic_state()
+        level = diagnostics.state_level(state, thresholds.warn_states, thresholds.error_states)
+        odom_age = odometry_age(now, self._odom_received)
+        odom_rate = self._odom_window.rate(now)
+        period_mean, period_max = self._loop_window.intervals(now)
+        compute_mean, compute_max = self._loop_window.values(now)
+        path_age = None if self._path_received is None else now - self._path_received
+        sample_time = self._controller.sample_time if self._controller is not None else None
+        moving = state in ('tracking', 'arriving')
+        errors = self._errors if moving else None
+        checks = []
+        if self._lifecycle == 'active':
+            checks = diagnostics.tracker_checks(
+                thresholds, sample_time, odom_age, odom_rate, path_age, period_mean, period_max,
+                compute_max, errors[0] if errors is not None else None)
+        level, message = diagnostics.summary(state, level, checks)
+        values = [('lifecycle', self._lifecycle), ('state', state)]
+        if state in STOP_STATES:
+            values.append(('stop reason', self._stop_reason(state)))
+        values += [
+            ('controller', self._controller_file() or 'none'),
+            ('sample time T0 [s]', sample_time),
+            ('odometry age [s]', odom_age),
+            ('odometry rate [Hz]', odom_rate),
+            ('path age [s]', path_age),
+            ('path poses', len(self._trajectory) if self._trajectory is not None else 0),
+            ('loop period mean [s]', period_mean),
+            ('loop period max [s]', period_max),
+            ('compute time mean [s]', compute_mean),
+            ('compute time max [s]', compute_max),
+            ('tracking error [m]', self._errors[0] if self._errors else None),
+            ('cross-track error [m]', self._errors[1] if self._errors else None),
+            ('heading error [rad]', self._errors[2] if self._errors else None),
+            ('statistics window [s]', config.window)]
+        return diagnostics.status_message(
+            diagnostics.status_name(self.get_fully_qualified_name()),
+            self._params['hardware_id'] or self.get_fully_qualified_name(), level, message,
+            values, digits=4)
+
+    def _stop_reason(self, state):
+        if state == 'configure_failed':
+            return self._configure_error
+        if state == 'unconfigured':
+            return 'not configured yet (autostart false: waiting for configure)'
+        if state == 'inactive':
+            return 'inactive: not commanding (waiting for activate)'
+        if state == 'finalized':
+            return 'shut down'
+        if state == 'starting':
+            return 'starting'
+        return self._reason or self._describe(state) or state
 
     def _publish_diagnostics(self):
-        state = self._state or 'starting'
-        status = DiagnosticStatus(level=STATE_LEVELS.get(state, DiagnosticStatus.OK),
-                                  name='%s: state' % self.get_fully_qualified_name(),
-                                  message=state, hardware_id='')
-        if state == 'fault':
-            status.values.append(KeyValue(key='fault', value=str(self._fault)))
-        if state == 'invalid_odom':
-            status.values.append(KeyValue(key='odometry', value=str(self._odom_problem)))
-        if state == 'not_configured':
-            status.values.append(KeyValue(key='configuration', value=str(self._config_error)))
-        msg = DiagnosticArray(status=[status])
+        """One DiagnosticArray on /diagnostics (every diagnostics period and on state changes)."""
+        msg = DiagnosticArray(status=[self.diagnostic_status()])
         msg.header.stamp = self.get_clock().now().to_msg()
         self._diagnostics_pub.publish(msg)
 
-    def stop_robot(self):
-        """Publish a zero command and wait (at most ``shutdown_ack_timeout``) until reliable
-        subscribers acknowledge it. The publisher is synchronous (rmw_fastrtps default): the
-        sample is on the wire when publish() returns; the wait covers a retransmission."""
+    def stop_robot(self, why='shutdown'):
+        """Publish a zero command (only while active) and wait (at most
+        ``shutdown_ack_timeout``) until reliable subscribers acknowledge it. The publisher is
+        synchronous (rmw_fastrtps default): the sample is on the wire when publish() returns; the
+        wait covers a retransmission."""
+        if self._lifecycle != 'active' or self._cmd_pub is None:
+            return
         self._publish_zero()
         timeout = self._params['shutdown_ack_timeout']
         acked = self._cmd_pub.wait_for_all_acked(Duration(nanoseconds=int(timeout * 1e9)))
-        self.get_logger().info('shutdown: zero velocity published%s' % (
-            '' if acked else ' (not yet acknowledged after %g s)' % timeout))
+        self.get_logger().info('%s: zero velocity published%s' % (
+            why, '' if acked else ' (not yet acknowledged after %g s)' % timeout))
 
-    def _enter(self, state, text=None, force=False):
+    def shut_down(self):
+        """SIGINT/SIGTERM (:func:`.shutdown.run`'s stop hook): the lifecycle shutdown transition
+        (a zero command first when active); a transition that cannot run still stops the robot."""
+        if self._lifecycle == 'finalized':
+            return
+        try:
+            self.trigger_shutdown()
+        except Exception as error:  # noqa: BLE001 - the zero must go out whatever failed
+            self.get_logger().error('shutdown transition failed (%s)' % error)
+        if self._lifecycle != 'finalized':
+            self.stop_robot()
+
+    def _enter(self, state, text=None, force=False, reason=None):
         """Log one line when the state changes (quiet in steady state)."""
         if state == self._state and not force:
             return
         self._state = state
-        self._publish_diagnostics()
         if text is None:
             text = self._describe(state)
+        self._reason = reason if reason is not None else text
+        self._publish_diagnostics()
         if text is None:
             return
         # one call site per severity: rclpy refuses a severity change at the same call site
@@ -670,7 +950,7 @@ class TrackerNode(Node):
 def main(args=None):
     """``ros2 run robust_tracker tracker_node``: SIGINT/SIGTERM at any point end it with exit code
     0, the zero command published (and acknowledged) last (:mod:`.shutdown`)."""
-    return run(TrackerNode, 'tracker_node', args, stop=TrackerNode.stop_robot,
+    return run(TrackerNode, 'tracker_node', args, stop=TrackerNode.shut_down,
                on_error=TrackerNode._publish_zero)
 
 
