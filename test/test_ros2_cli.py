@@ -147,9 +147,11 @@ def param_set(env, node, name, value):
 
 
 def test_launch_tracking_sim_param_set_goal_and_clean_sigint(launch, sourced_env, tmp_path):
-    # a short timed path: 3 m along +x at 0.25 m/s from the origin (where the simulator starts)
+    # a timed path: 6 m along +x at 0.25 m/s from the origin (where the simulator starts); 24 s,
+    # so that the parameter change below still lands while tracking when `ros2 param set` takes
+    # 15 s on a loaded machine (seen at load 7 with a 12 s path: the goal came first)
     csv = tmp_path / 'short.csv'
-    csv.write_text('t,x,y\n' + ''.join('%.1f,%.3f,0.0\n' % (0.5 * k, 0.125 * k) for k in range(25)))
+    csv.write_text('t,x,y\n' + ''.join('%.1f,%.3f,0.0\n' % (0.5 * k, 0.125 * k) for k in range(49)))
     proc, h = launch('tracking_sim.launch.py', 'trajectory_file:=%s' % csv,
                      'use_stamped_cmd_vel:=true', stamped=True)
     assert h.spin_until(h.moving, 40.0), 'not moving\n' + interrupt(proc, h)
