@@ -21,6 +21,7 @@ Run as ``design_controller`` or ``python -m robust_tracker.design`` (:mod:`.cli`
 import itertools
 import math
 import multiprocessing
+import os
 import time
 from dataclasses import dataclass, field
 
@@ -83,6 +84,9 @@ class DesignConfig:
     # The plant family the sampled loop must be stable over before a controller is written
     # (optional section plant_family): lag, delay, gain ranges and grid points.
     plant_family: dict = None
+    # The robot file the design was made for (design_controller --robot): a RobotModel, or None
+    # for a design YAML alone.
+    robot: object = None
 
     def __post_init__(self):
         if self.h_numerators is None:
@@ -644,6 +648,9 @@ class DesignResult:
     timings: dict
     family_members: list = field(default_factory=list)
     family_radii: np.ndarray = None
+    # design_controller --robot: the free-fit check ({'members': [...], 'radii': array}) and
+    # the reduction order chosen for the robot (None for a design YAML alone)
+    robot_checks: dict = None
 
     @property
     def lm_bounds_family(self):
@@ -766,3 +773,186 @@ def _difference(sys1, sys2):
     n1, n2 = a1.shape[0], a2.shape[0]
     a = np.block([[a1, np.zeros((n1, n2))], [np.zeros((n2, n1)), a2]])
     return a, np.vstack([b1, b2]), np.hstack([c1, -c2]), d1 - d2
+
+
+# ---------------------------------------------------------------------------------------------
+# A design for a robot file (design_controller --robot)
+# ---------------------------------------------------------------------------------------------
+
+def _pair(mapping, key, path):
+    values = require_list(mapping, key, path, length=2)
+    if not values[0] <= values[1]:
+        raise ConfigError('%s: %s must be [low, high], got %r' % (path, key, values))
+    return values
+
+
+@dataclass
+class RobotModel:
+    """What a design needs of a robot file (``config/pioneer2dx.yaml``'s format): the velocity
+    lag and delay of ``robot:``, its top speed, and, from an ``identify_base`` file's
+    ``identification:`` section, the gains, the spread across segments and the free fit."""
+
+    source: str
+    name: str
+    velocity_time_constant: float        # s
+    command_delay: float                 # s
+    max_linear_velocity: float           # m/s
+    identified: bool = False
+    fold_delay: bool = False             # velocity_time_constant is the lag-only fit
+    gains: tuple = (1.0, 1.0)            # (K_V, K_W) [-] of the model in robot:
+    gain_ranges: tuple = None            # ((low, high) V, (low, high) W) across segments
+    time_constant_range: tuple = None    # (low, high) [s] across segments, both channels
+    delay_range: tuple = None            # (low, high) [s] across segments (free fit)
+    free_fit: dict = None                # {'time_constant', 'delay', 'gains'} of the free fit
+
+
+def load_robot_model(path):
+    """Read a robot file into a :class:`RobotModel` (through :mod:`robust_tracker.config`; one
+    :class:`ConfigError` line on failure)."""
+    data = load_yaml(path)
+    robot = require_section(data, 'robot', path)
+    model = RobotModel(
+        source=path, name=str(robot.get('name', 'robot')),
+        velocity_time_constant=require(robot, 'velocity_time_constant', path, positive=True),
+        command_delay=(require(robot, 'command_delay', path, minimum=0.0, maximum=1.0)
+                       if 'command_delay' in robot else 0.0),
+        max_linear_velocity=require(robot, 'max_linear_velocity', path, positive=True))
+    identification = data.get('identification')
+    if identification is None:
+        return model
+    if not isinstance(identification, dict):
+        raise ConfigError('%s: identification: must be a mapping' % path)
+    model.identified = True
+    model.fold_delay = require(identification, 'fold_delay', path, kind=bool)
+    prefix = 'lag_only_' if model.fold_delay else ''
+    model.gains = tuple(require_list(identification, 'joint.%sgains' % prefix, path, length=2))
+    ranges = {}
+    for key in ('gain_range', 'time_constant_range', 'delay_range'):
+        if model.fold_delay and key == 'delay_range':
+            continue
+        ranges[key] = [_pair(identification, '%s.%s%s' % (channel, prefix, key), path)
+                       for channel in ('linear', 'angular')]
+    model.gain_ranges = tuple(tuple(r) for r in ranges['gain_range'])
+    model.time_constant_range = (min(r[0] for r in ranges['time_constant_range']),
+                                 max(r[1] for r in ranges['time_constant_range']))
+    if 'delay_range' in ranges:
+        model.delay_range = (min(r[0] for r in ranges['delay_range']),
+                             max(r[1] for r in ranges['delay_range']))
+    model.free_fit = {
+        'time_constant': require(identification, 'joint.time_constant', path, minimum=0.0),
+        'delay': require(identification, 'joint.delay', path, minimum=0.0, maximum=1.0),
+        'gains': tuple(require_list(identification, 'joint.gains', path, length=2))}
+    if min(model.gains + model.free_fit['gains']) <= 0.0:
+        raise ConfigError('%s: identification gains must be > 0' % path)
+    return model
+
+
+@dataclass
+class RobotDesignSettings:
+    """``config/design_robot.yaml``: how a robot file becomes a design."""
+
+    base: str
+    pade_order: int
+    time_constant_margin: float     # -
+    delay_margin: float             # s
+    linear_gain_margin: float       # -
+    angular_gain_margin: float      # -
+    velocity: list                  # [low, high] m/s
+    reduction_error_bound_max: float
+    check_free_fit: bool
+    source: str
+
+
+def load_robot_design_settings(path=None):
+    """Read and validate ``config/design_robot.yaml``."""
+    path = path or config_path('design_robot.yaml')
+    d = require_section(load_yaml(path), 'robot_design', path)
+    base = require(d, 'base', path, kind=str)
+    settings = RobotDesignSettings(
+        base=base if os.sep in base else config_path(base),   # a bare name is one in config/
+        pade_order=require(d, 'pade_order', path, kind=int, minimum=1, maximum=10),
+        time_constant_margin=require(d, 'margins.time_constant', path, minimum=0.0,
+                                     maximum=0.95),
+        delay_margin=require(d, 'margins.delay', path, minimum=0.0, maximum=1.0),
+        linear_gain_margin=require(d, 'margins.linear_gain', path, minimum=0.0, maximum=0.95),
+        angular_gain_margin=require(d, 'margins.angular_gain', path, minimum=0.0, maximum=0.95),
+        velocity=_pair(d, 'velocity', path),
+        reduction_error_bound_max=require(d, 'reduction_error_bound_max', path, positive=True),
+        check_free_fit=require(d, 'check_free_fit', path, kind=bool),
+        source=path)
+    if not settings.velocity[0] > 0.0:
+        raise ConfigError('%s: velocity must be [low, high] with low > 0 m/s' % path)
+    return settings
+
+
+def robot_design_config(robot, settings, base_path=None):
+    """The :class:`DesignConfig` for ``robot`` (a :class:`RobotModel`): ``base_path`` (default
+    ``settings.base``) with G11 behind the robot's velocity lag (and its command delay, Pade of
+    ``settings.pade_order``), and the plant family around that model: lag tau (1 -/+ margin),
+    delay [d - margin, d + margin] (from 0), gains K (1 -/+ margin), each widened to the
+    identified range across segments, at the speeds ``settings.velocity`` capped at the robot's
+    ``max_linear_velocity``."""
+    config = load_design_config(base_path or settings.base)
+    if config.plant_family is None:
+        raise ConfigError('%s: the base design of a robot design needs a plant_family: section '
+                          '(its grid points and Pade order)' % config.source)
+    tau, delay = robot.velocity_time_constant, robot.command_delay
+    config.actuator_time_constant = tau
+    config.command_delay = delay
+    config.pade_order = settings.pade_order if delay > 0.0 else config.pade_order
+    high = min(settings.velocity[1], robot.max_linear_velocity)
+    if high <= settings.velocity[0]:
+        raise ConfigError('%s: max_linear_velocity %g m/s is not above the lowest speed of the '
+                          'design family (%g m/s, %s)' % (robot.source, robot.max_linear_velocity,
+                                                          settings.velocity[0], settings.source))
+    lag = [tau * (1.0 - settings.time_constant_margin), tau * (1.0 + settings.time_constant_margin)]
+    delays = [max(0.0, delay - settings.delay_margin), delay + settings.delay_margin]
+    gains = []
+    for index, margin in enumerate((settings.linear_gain_margin, settings.angular_gain_margin)):
+        gains.append([robot.gains[index] * (1.0 - margin), robot.gains[index] * (1.0 + margin)])
+        if robot.gain_ranges is not None:
+            low, upper = robot.gain_ranges[index]
+            gains[index] = [min(gains[index][0], low), max(gains[index][1], upper)]
+    if robot.time_constant_range is not None:
+        lag = [min(lag[0], robot.time_constant_range[0]), max(lag[1], robot.time_constant_range[1])]
+    if robot.delay_range is not None:
+        delays = [min(delays[0], robot.delay_range[0]), max(delays[1], robot.delay_range[1])]
+    def tidy(values):   # 6 significant digits: no float noise in the report and the file
+        return [float('%.6g' % value) for value in values]
+
+    family = dict(config.plant_family)
+    family.update(velocity=tidy([settings.velocity[0], high]), velocity_time_constant=tidy(lag),
+                  command_delay=tidy(delays), linear_gain=tidy(gains[0]),
+                  angular_gain=tidy(gains[1]))
+    config.plant_family = family
+    config.robot = robot
+    return config
+
+
+def member_stability(config, family, controller_d, member, pade_order):
+    """Spectral radius of the sampled loop with K_rd for one plant ``member`` (a dict of
+    'velocity' [m/s], 'lag' [s], 'delay' [s], 'linear_gain', 'angular_gain'; the delay by its
+    Pade approximation of ``pade_order``)."""
+    lam = ((member['velocity'] - family.linear_velocity) / family.velocity_spread
+           if family.velocity_spread > 0 else 0.0)
+    plant = family.varied_member(lam, float(member['lag']), float(member['delay']),
+                                 (float(member['linear_gain']), float(member['angular_gain'])),
+                                 pade_order=pade_order)
+    loop = discrete_loop_matrix(zoh_discretize(plant, config.sample_time), controller_d)
+    return float(np.max(np.abs(np.linalg.eigvals(loop))))
+
+
+def free_fit_members(config, robot):
+    """The members of the free-fit check: the identified tau and delay at every family speed
+    (``points`` of them) and every corner of the family's gain ranges (the free fit's gains
+    among them)."""
+    spec = config.plant_family
+    fit = robot.free_fit
+    members = []
+    for velocity in np.linspace(spec['velocity'][0], spec['velocity'][1], spec['points']):
+        for k_v in sorted(set(spec['linear_gain'] + [fit['gains'][0]])):
+            for k_w in sorted(set(spec['angular_gain'] + [fit['gains'][1]])):
+                members.append({'velocity': float(velocity), 'lag': fit['time_constant'],
+                                'delay': fit['delay'], 'linear_gain': float(k_v),
+                                'angular_gain': float(k_w)})
+    return members
