@@ -3,6 +3,8 @@
     ros2 launch robust_tracker tracking_sim.launch.py [trajectory:=abrupt] [odom_noise:=false]
                                                       [use_stamped_cmd_vel:=false]
                                                       [trajectory_file:=my_path.csv]
+                                                      [robot_file:=my_base.yaml]
+                                                      [controller_file:=my_controller.yaml]
 
 Starts three nodes of this package, each with its parameter file from the installed
 share/robust_tracker/config:
@@ -14,6 +16,9 @@ share/robust_tracker/config:
   cmd_vel out;
 * ``reference_publisher`` (config/reference_publisher.yaml): the built-in ``trajectory`` (or the
   ``t,x,y[,theta]`` CSV ``trajectory_file``) as a nav_msgs/Path on ``path``.
+
+``robot_file`` (from ``identify_base``) goes to both the simulator and the tracker, and
+``controller_file`` (from ``design_controller --robot``) to the tracker: your own base in the loop.
 
 All topics are relative, so ``PushRosNamespace`` / ``__ns`` puts the whole loop in a namespace.
 """
@@ -39,6 +44,8 @@ def generate_launch_description():
     odom_noise = LaunchConfiguration('odom_noise')
     stamped = LaunchConfiguration('use_stamped_cmd_vel')
     trajectory_file = LaunchConfiguration('trajectory_file')
+    robot_file = LaunchConfiguration('robot_file')
+    controller_file = LaunchConfiguration('controller_file')
     # the simulator starts on the built-in trajectory, or at the origin for a trajectory file
     start_at = PythonExpression(["'' if '", trajectory_file, "' else '", trajectory, "'"])
     return LaunchDescription([
@@ -53,6 +60,12 @@ def generate_launch_description():
                               description="t,x,y[,theta] CSV to track instead of the built-in "
                                           "trajectory (starting at the origin facing +x); '' = "
                                           "the built-in"),
+        DeclareLaunchArgument('robot_file', default_value='',
+                              description="robot YAML for the simulated base and the tracker's "
+                                          "limits (identify_base); '' = config/pioneer2dx.yaml"),
+        DeclareLaunchArgument('controller_file', default_value='',
+                              description="controller YAML (design_controller); '' = the "
+                                          "tracker's configured one"),
         Node(
             package=PACKAGE, executable='pioneer_sim_node', name='pioneer_sim_node',
             output='screen',
@@ -60,11 +73,14 @@ def generate_launch_description():
                 'start_at_trajectory': ParameterValue(start_at, value_type=str),
                 'odom_noise': ParameterValue(odom_noise, value_type=bool),
                 'use_stamped_cmd_vel': ParameterValue(stamped, value_type=bool),
+                'robot_file': ParameterValue(robot_file, value_type=str),
             }]),
         Node(
             package=PACKAGE, executable='tracker_node', name='tracker_node', output='screen',
             parameters=[_config('tracker_node.yaml'), {
                 'use_stamped_cmd_vel': ParameterValue(stamped, value_type=bool),
+                'robot_file': ParameterValue(robot_file, value_type=str),
+                'controller_file': ParameterValue(controller_file, value_type=str),
             }]),
         Node(
             package=PACKAGE, executable='reference_publisher', name='reference_publisher',
