@@ -2,7 +2,7 @@
 # The controller matrices and the sample time T0 come from the file named by controller_file
 # below (config/controller.yaml, the paper's design; config/controller_lagaware.yaml the lag-aware one).
 # What the tracker takes from the robot file instead of a setting (config/pioneer2dx.yaml): the
-# feed-forward is sampled one velocity_time_constant ahead; commands stay within
+# feed-forward is sampled velocity_time_constant + command_delay ahead; commands stay within
 # max_*_acceleration x velocity_time_constant of the base's predicted velocity (the base's own
 # acceleration limit takes over there); corners are where the reference turns faster than
 # max_angular_velocity. Each setting below and each of those choices is ablated in

@@ -456,3 +456,19 @@ def test_configured_settings_are_the_winner_of_the_hinf_search():
     settings = load_tracker_settings()
     for key, value in rows[0].overrides.items():
         assert getattr(settings, key) == value, (key, getattr(settings, key), value)
+
+
+def test_the_feedforward_previews_the_robot_files_command_delay_too():
+    """A base with a transport delay in its robot file (a Neato-like free fit: 0.071 s lag,
+    0.368 s delay): the tracker that previews lag + delay tracks the abrupt path better on that
+    plant than one told the same lag and no delay."""
+    from robust_tracker.evaluate.variation import PlantVariation
+    limits = dataclasses.replace(load_robot_limits(), velocity_time_constant=0.071)
+    delayed = dataclasses.replace(limits, command_delay=0.368)
+    trajectory = builtin_trajectory('abrupt')
+    plant = PlantVariation(delay=0.368)
+    told = run_metrics(run_closed_loop(make_hinf_tracker(delayed), trajectory, delayed,
+                                       variation=plant), trajectory)
+    untold = run_metrics(run_closed_loop(make_hinf_tracker(limits), trajectory, limits,
+                                         variation=plant), trajectory)
+    assert told['rms_position_error_m'] < 0.9 * untold['rms_position_error_m'], (told, untold)

@@ -188,10 +188,12 @@ class HinfTracker(TrackingController):
         self._lag = float(limits.velocity_time_constant)
         # exp(-T0 / tau): the base's first-order velocity lag over one sample
         self._lag_decay = math.exp(-self.sample_time / self._lag) if self._lag > 0.0 else 0.0
-        # the feed-forward is sampled this far ahead [s], and a command may be this long times
-        # the acceleration limit away from the base's predicted velocity [s] (both from the
-        # robot file; bench/bench_ablation.py varies them)
-        self._preview = self._lag
+        # the feed-forward is sampled this far ahead [s]: a command acts after the base's
+        # command_delay and is followed after its lag (a Neato-like base with its free fit, 0.071 s
+        # lag + 0.368 s delay: 104 mm RMS on the abrupt path instead of 125 with the lag alone);
+        # a command may be lag times the acceleration limit away from the base's predicted
+        # velocity [s] (both from the robot file; bench/bench_ablation.py varies them)
+        self._preview = self._lag + float(limits.command_delay)
         self._command_horizon = max(self._lag, self.sample_time)
         self._reset_on_arrival = True
         self.mode = 'idle'
