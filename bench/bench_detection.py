@@ -7,8 +7,9 @@ Prints
      asserts the same numbers);
   2. the lock on the real Neato person_follower bag (if ../shared/data is present), also with the
      laser mounting off by +-3 cm / +-1 deg;
-  3. microseconds per scan (median over --repeat passes of each sequence) of segment_scan alone and
-     of LeaderTracker.update (segmentation + background map + all-object tracking + leader filter):
+  3. microseconds per scan (wall: median over --repeat passes of each sequence; CPU of this process:
+     the fastest pass) of segment_scan alone and of LeaderTracker.update (segmentation + background
+     map + all-object tracking + leader outline model + leader filter):
        * synthetic-181: the packaged 181-beam SICK-like laser, a Pioneer circling in a room with a box;
        * synthetic-361: the same scene seen by the Neato-like 360-degree laser (361 beams);
        * real-361: the 181 scans of the Neato person_follower bag.
@@ -71,22 +72,26 @@ def real_scans():
 
 
 def time_workload(name, config, mount, scans, repeat):
+    """Per scan: wall time (median over the passes) and CPU time of this process (fastest pass: on
+    a shared machine the least disturbed one) of segment_scan and of LeaderTracker.update."""
     seg = config.segmentation
-    seg_times, track_times = [], []
+    seg_times, track_times, track_cpu = [], [], []
     for _ in range(repeat):
         t0 = time.perf_counter()
         for _, _, ranges, amin, inc, rmin, rmax, amax in scans:
             segment_scan(ranges, amin, inc, rmin, rmax, seg.jump_distance, seg.max_gap_beams, seg.min_points, amax)
         seg_times.append((time.perf_counter() - t0) / len(scans))
         tracker = LeaderTracker(config, laser_mount=mount)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for scan in scans:
             tracker.update(*scan)
         track_times.append((time.perf_counter() - t0) / len(scans))
+        track_cpu.append((time.process_time() - c0) / len(scans))
     beams = len(scans[0][2])
     seg_us, track_us = 1e6 * statistics.median(seg_times), 1e6 * statistics.median(track_times)
     print('%-14s %4d scans x %3d beams: segment_scan %7.1f us/scan, LeaderTracker.update %7.1f us/scan '
-          '(%.1f x segment_scan)' % (name, len(scans), beams, seg_us, track_us, track_us / seg_us))
+          '(%.1f x segment_scan; CPU, fastest pass: %.1f us/scan)'
+          % (name, len(scans), beams, seg_us, track_us, track_us / seg_us, 1e6 * min(track_cpu)))
 
 
 def main():

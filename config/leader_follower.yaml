@@ -50,9 +50,36 @@ tracker:
                             #    keeps its track: it is the object that was seen moving before it stopped
   reacquire_radius: 1.0     # m, after LOST, a mover this close to the last leader position is taken
   reacquire_window: 5.0     # s,   first (nearest to it) for this long; then the nearest to the robot
+  velocity_gate: 0.6        # m/s, an established mover (not part of the leader within acquire_window) whose
+                            #    fitted velocity differs from the leader's by more than this is another object
+                            #    (a person crossing between the robots) and never feeds the leader's filter
   distinct_distance: 1.5    # m, an established mover that was this far from the detected leader within
                             #    acquire_window is another object (a person crossing between the robots)
                             #    and never feeds the leader's filter; a person's other leg is never this far
+
+# The leader's outline, learnt over its track (robust_tracker.perception.leader_shape.LeaderShape): a
+# person's legs, or a rigid body's rectangle (width x length along its heading) from which the centre is
+# placed given the faces a scan shows (a robot seen from behind: its back face + half its length).
+shape:
+  history: 50               # detections remembered for the kind of leader, its leg sizes and visible extents
+  size_history: 100         # uncut views remembered for the rectangle's width and length (medians)
+  min_samples: 3            # views before a learnt size replaces its prior (the length: a square)
+  person_share: 0.3         # -, share of detections that are groups of leg-sized clusters: a person
+  merged_legs: 1.6          # leg diameters, a person's single cluster this wide holds both legs
+  min_speed: 0.15           # m/s, a slower leader keeps its last heading
+  rigid_samples: 5          # widths seen before a leader may count as rigid
+  rigid_multi: 0.05         # -, a rigid leader is a group of clusters in at most this share of detections
+  rigid_spread: 0.05        # m, ... and the interquartile range of its widths is at most this
+                            #    (a person's vary between one leg and both)
+  heading_gain: 0.5         # -, share of a new face direction taken into the heading
+  max_turn_deg: 28.6        # deg, a face direction farther than this from the heading is not the leader's
+                            #    (a rigid body turns gradually; something merged into the view)
+  min_visible: 0.6          # -, an uncut view of a rigid leader spans at least this share of its smaller
+                            #    side (a passer-by's leg in front of it does not)
+  max_visible: 1.2          # -, ... and at most this share of its diagonal, once its length is known
+  face_band: 0.04           # m, returns within this of the nearest return across a face of the rectangle
+                            #    form that face (its position is their mean: the nearest return alone lies
+                            #    ~2 noise std short)
 
 # Static-background map in the odometry frame: returns in cells (or next to cells) that have held
 # returns for min_time (decaying with time_constant) are walls/furniture and are removed before

@@ -565,3 +565,123 @@ def test_point_at_straight_line_distance_on_the_track(config):
         point_at_distance(track, leader, -1.0)
     with pytest.raises(DetectionInputError):
         point_at_distance([(0.0, float('inf'))], leader, D)
+
+
+# -- background map: the torus's seams ---------------------------------------------------------
+def test_background_is_the_same_on_both_sides_of_the_torus_seam(config):
+    """A wall seen across the grid's seam is static on both sides: a point in the first cell past
+    the seam is static through its neighbour on the other side (the border that repeats the
+    opposite edge), and the seam-free fast path bins like the wrapped one."""
+    from robust_tracker.perception.background import BackgroundMap
+    cfg = config.background
+    bg = BackgroundMap(cfg)
+    bg.centre_on(0.0, 0.0)
+    seam = cfg.cell_size * (cfg.grid_cells // 2)           # half a grid from the centre
+    before = np.array([[seam - 0.5 * cfg.cell_size, 1.05]])
+    after = np.array([[seam + 0.5 * cfg.cell_size, 1.05], [-seam + 0.5 * cfg.cell_size, 1.05]])
+    scans = int(2 * cfg.min_time / 0.1)                     # twice min_time of 0.1 s credits
+    for k in range(scans):
+        bg.add(before, 0.1 * k, 0.1)
+    t = 0.1 * (scans - 1)
+    assert bg.is_static(before, t).all()
+    assert bg.is_static(after, t).all()                     # the next cell, across the seam (either way round)
+    assert not bg.is_static(np.array([[seam + 2.5 * cfg.cell_size, 1.05]]), t).any()
+    # the fast path (points within a disc clear of the seams) gives the same cells as the wrapped one
+    x, y = np.random.default_rng(0).uniform(-3.0, 3.0, (2, 50))
+    fast = bg.cells(x, y, (0.0, 0.0), 5.0)
+    assert fast[0] is None
+    np.testing.assert_array_equal(fast[2], bg.cells(x, y)[2])
+
+
+# -- the leader's outline ------------------------------------------------------------------------
+def _rectangle_view(centre, heading, length, width, sensor, spacing=0.02, noise=0.0, rng=None):
+    """A LeaderView of the faces of a rectangle that a sensor at ``sensor`` sees (uncut)."""
+    from robust_tracker.perception.leader_shape import LeaderView
+    c, s = math.cos(heading), math.sin(heading)
+    corners = [(-0.5 * length, -0.5 * width), (0.5 * length, -0.5 * width), (0.5 * length, 0.5 * width),
+               (-0.5 * length, 0.5 * width)]
+    pts = []
+    for (a, b), (e, f) in zip(corners, corners[1:] + corners[:1]):
+        ax, ay = centre[0] + c * a - s * b, centre[1] + s * a + c * b
+        bx, by = centre[0] + c * e - s * f, centre[1] + s * e + c * f
+        nx, ny = by - ay, -(bx - ax)                           # outward normal (counter-clockwise corners)
+        if nx * (sensor[0] - ax) + ny * (sensor[1] - ay) <= 0.0:
+            continue                                           # a face turned away from the sensor
+        n = max(2, int(math.hypot(bx - ax, by - ay) / spacing))
+        pts += [(ax + (bx - ax) * (i + 0.5) / n, ay + (by - ay) * (i + 0.5) / n) for i in range(n)]
+    pts.sort(key=lambda p: math.atan2(p[1] - sensor[1], p[0] - sensor[0]))   # beam order
+    px, py = (np.array(v) for v in zip(*pts))
+    if noise:
+        px, py = px + rng.normal(0, noise, px.shape), py + rng.normal(0, noise, py.shape)
+    ext = math.hypot(px[-1] - px[0], py[-1] - py[0])
+    near = float(np.min(np.hypot(px - sensor[0], py - sensor[1])))
+    return LeaderView(float(px.mean()), float(py.mean()), ((float(px.mean()), float(py.mean())),), (px, py),
+                      True, True, ext, near, ext <= 0.25)
+
+
+def test_a_rigid_leaders_centre_comes_from_its_learnt_rectangle(config):
+    """A 0.4 x 0.2 m robot: views from behind and from behind-left teach it its width and length;
+    then a view from straight behind (the back face only, 0.2 m) places the centre 0.2 m behind
+    that face, not at the 0.1 m of a square, and the centroid of the returns is far off."""
+    from robust_tracker.perception.leader_shape import LeaderShape
+    shape = LeaderShape(config.tracker, config.shape, config.gate.max_width, heading=0.0)
+    rng = np.random.default_rng(1)
+    centre, length, width = (2.0, 0.0), 0.40, 0.20
+    for k in range(12):                     # from behind, then from behind and to the left
+        sensor = (0.0, 0.0) if k % 2 else (0.6, 1.0)
+        shape.measure(_rectangle_view(centre, 0.0, length, width, sensor, noise=0.005, rng=rng), sensor, centre,
+                      (0.4, 0.0))
+    assert shape.size() == pytest.approx((width, length), abs=0.02)
+    assert shape.rigid
+    view = _rectangle_view(centre, 0.0, length, width, (0.0, 0.0), noise=0.005, rng=rng)
+    x, y, noise = shape.measure(view, (0.0, 0.0), (2.02, 0.01), (0.4, 0.0))
+    assert math.hypot(x - centre[0], y - centre[1]) < 0.015
+    assert abs(view.x - centre[0]) > 0.15                  # the returns' centroid: the back face
+    assert noise[0] > 0 and noise[2] > 0 and noise[0] * noise[2] > noise[1] ** 2
+
+
+def test_a_rigid_leader_is_not_a_leg_in_front_of_it(config):
+    """Once its rectangle is learnt, an uncut outline of a leg's size, or a group of clusters, is
+    not the rigid leader; a cut outline (partly hidden) still may be."""
+    from robust_tracker.perception.leader_shape import LeaderShape, LeaderView
+    shape = LeaderShape(config.tracker, config.shape, config.gate.max_width, heading=0.0)
+    centre = (2.0, 0.0)
+    for _ in range(8):
+        shape.measure(_rectangle_view(centre, 0.0, 0.44, 0.38, (0.0, 0.0)), (0.0, 0.0), centre, (0.4, 0.0))
+    assert shape.rigid
+    a = np.linspace(-1.2, 1.2, 9)
+    leg = (1.5 + 0.06 * np.cos(math.pi + a) * -1.0, 0.06 * np.sin(a))
+    leg_view = LeaderView(1.5, 0.0, ((1.5, 0.0),), leg, True, True, 0.12, 1.44, True)
+    assert not shape.compatible(leg_view, (0.0, 0.0), centre)
+    cut = LeaderView(1.5, 0.0, ((1.5, 0.0),), leg, True, False, 0.12, 1.44, True)
+    assert shape.compatible(cut, (0.0, 0.0), centre)
+    group = LeaderView(1.5, 0.0, ((1.5, 0.1), (1.5, -0.1)), leg, True, True, 0.3, 1.44, True)
+    assert not shape.compatible(group, (0.0, 0.0), centre)
+    assert shape.compatible(_rectangle_view(centre, 0.0, 0.44, 0.38, (0.0, 0.0)), (0.0, 0.0), centre)
+
+
+def test_a_person_with_one_leg_hidden_is_placed_behind_it(config):
+    """A person (two-leg detections teach the leg size and separation): a scan that shows one leg,
+    with the other where the prediction puts it in that leg's shadow, places the person half the
+    separation behind the visible leg along the ray; one showing a leg off to the side of the
+    prediction keeps that leg's centre with a cut measurement's noise."""
+    from robust_tracker.perception.leader_shape import LeaderShape, LeaderView
+    cfg = config.tracker
+    shape = LeaderShape(cfg, config.shape, config.gate.max_width, heading=0.0)
+    empty = (np.zeros(2), np.zeros(2))
+    for _ in range(6):
+        shape.measure(LeaderView(2.0, 0.0, ((2.0, 0.11), (2.0, -0.11)), empty, True, True, 0.0, 0.0, True),
+                      (0.0, 0.0), (2.0, 0.0), (0.4, 0.0))
+        shape.measure(LeaderView(2.0, 0.11, ((2.0, 0.11),), empty, True, True, 0.12, 1.94, True),
+                      (0.0, 0.0), (2.0, 0.0), (0.4, 0.0))
+    assert shape.is_person
+    # seen from the side (sensor at (2, -1.5)): the near leg at (2, -0.11), the other behind it
+    x, y, noise = shape.measure(LeaderView(2.0, -0.11, ((2.0, -0.11),), empty, True, True, 0.12, 1.33, True),
+                                (2.0, -1.5), (2.0, 0.0), (0.0, 0.4))
+    assert (x, y) == pytest.approx((2.0, 0.0), abs=1e-6)
+    assert noise[0] == pytest.approx(cfg.measurement_std ** 2)
+    # the prediction beside the leg: the other leg is not in its shadow, just unseen
+    x, y, noise = shape.measure(LeaderView(2.0, 0.11, ((2.0, 0.11),), empty, True, True, 0.12, 1.94, True),
+                                (0.0, 0.0), (2.0, 0.0), (0.4, 0.0))
+    assert (x, y) == (2.0, 0.11)
+    assert noise[0] == pytest.approx((cfg.cut_std_factor * cfg.measurement_std) ** 2)

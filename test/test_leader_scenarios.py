@@ -3,10 +3,11 @@ the simulator's ray-caster draws walls, boxes, pillars, the leader (Pioneer, 0.4
 walking person) and other movers; each scenario is scored against the ground truth and the
 numbers are asserted here (bench/bench_detection.py prints the same table).
 
-Targets of issue 11 asserted as they are: 0 scans locked on static structure, mean locked error
-<= 50 mm and p95 <= 100 mm, lock held >= 95 % of the time the leader is in the gate and visible.
-Where the tracker does not meet a target today the test asserts the measured level instead and
-says so (see MEASURED_BELOW_TARGET), so that a regression still fails.
+Targets of issue 11 asserted as they are, for every scenario with a leader and whatever its
+size (Pioneer, 0.4 x 0.2 m robot, walking person): 0 scans locked on static structure, mean locked
+error <= 50 mm and p95 <= 100 mm, lock held >= 95 % of the time the leader is in the gate and
+visible, 0 wrong-target scans when a person crosses between the robots (also for other noise
+seeds and a laser mounting off by 3 cm / 1 deg).
 """
 import math
 
@@ -19,20 +20,6 @@ from robust_tracker.sim.laser import laser_config_from, load_laser_config, simul
 
 NO_LEADER = {'corridor_no_leader', 'corridor_turn_no_leader', 'walls_box_no_leader'}
 FORCED_CAPTURE = 'leader_vanishes_at_box'
-# Not meeting the issue's targets today (measured with the defaults, seed 0), bounded at the
-# measured value plus a margin of a few millimetres:
-#  - a 0.4 x 0.2 m robot seen from behind looks like a 0.2 m square: its centre is placed 0.1 m
-#    short (measured mean 27 mm, p95 108 mm);
-#  - a walking person seen from the side shows one leg (the other hidden behind it): the centre of
-#    one leg is 0.11 m from the person's (measured mean 21 mm, p95 132 mm);
-#  - a person crossing between the robots hides most of the Pioneer for a few scans, whose visible
-#    piece is then up to 0.31 m from its centre (measured: 2 wrong-target scans, mean 51.2 mm,
-#    p95 73 mm).
-MEASURED_BELOW_TARGET = {
-    'figure_eight_small_robot': {'p95_error': 0.115},
-    'figure_eight_person': {'p95_error': 0.14},
-    'crossing_person': {'wrong_target': 2, 'mean_error': 0.054},
-}
 
 
 def neato_laser():
@@ -90,11 +77,9 @@ def test_accuracy_and_lock_with_the_defaults(results):
     for name, (result, _) in out.items():
         if name in NO_LEADER or name == FORCED_CAPTURE:
             continue
-        bounds = {'mean_error': 0.05, 'p95_error': 0.10, 'wrong_target': 0}
-        bounds.update(MEASURED_BELOW_TARGET.get(name, {}))
-        assert result.mean_error <= bounds['mean_error'], (name, result)
-        assert result.p95_error <= bounds['p95_error'], (name, result)
-        assert result.wrong_target <= bounds['wrong_target'], (name, result)
+        assert result.mean_error <= 0.05, (name, result)
+        assert result.p95_error <= 0.10, (name, result)
+        assert result.wrong_target == 0, (name, result)
         assert result.lock_rate >= 0.95, (name, result)
         assert result.time_to_acquire is not None and result.time_to_acquire <= 1.0, (name, result)
 
@@ -129,7 +114,7 @@ def test_a_mounting_error_of_3_cm_and_1_degree_keeps_the_lock(offset):
     """The issue measured a lock rate swinging between 0.00 and 0.73 for +-3 cm / +-1 deg of
     laser mounting; here the tracker is told a mounting that is off by that much (the scans are
     cast from the true one): still no static lock, no acquisition without a leader, the lock held,
-    and at most one more wrong-target scan when a person crosses."""
+    and no wrong-target scan when a person crosses."""
     from robust_tracker.perception.leader_tracker import LeaderTracker
     config = load_leader_follower_config()
     lasers = {'sick': load_laser_config(), 'neato': neato_laser()}
@@ -145,9 +130,8 @@ def test_a_mounting_error_of_3_cm_and_1_degree_keeps_the_lock(offset):
         if scenario.name != FORCED_CAPTURE:
             assert result.static_locks == 0, (scenario.name, result)
             assert result.lock_rate >= 0.95, (scenario.name, result)
-        allowed = MEASURED_BELOW_TARGET.get(scenario.name, {}).get('wrong_target', 0)
         if scenario.name != FORCED_CAPTURE:
-            assert result.wrong_target <= allowed + 1, (scenario.name, result)
+            assert result.wrong_target == 0, (scenario.name, result)
 
 
 def test_the_crossing_is_handled_whatever_the_noise(results):
@@ -156,5 +140,30 @@ def test_the_crossing_is_handled_whatever_the_noise(results):
     scenario = next(s for s in S.default_suite() if s.name == 'crossing_person')
     for seed in range(1, 5):
         result, _ = S.run_scenario(scenario, config, laser, simulate_scan, seed=seed)
-        assert result.wrong_target <= MEASURED_BELOW_TARGET['crossing_person']['wrong_target'], (seed, result)
+        assert result.wrong_target == 0, (seed, result)
         assert result.lock_rate >= 0.95, (seed, result)
+
+
+@pytest.mark.parametrize('name, size', [('figure_eight_pioneer', S.PIONEER),
+                                        ('figure_eight_small_robot', S.SMALL_ROBOT)])
+def test_the_leader_size_is_learnt_from_its_outline(results, name, size):
+    """A rigid leader seen from behind and, in the turns, from the side: its rectangle (width
+    across, length along its heading) is learnt within 3 cm whatever its size, which is what puts
+    the centre of a 0.4 x 0.2 m robot seen from behind 0.2 m (not 0.1 m) behind its back face."""
+    out, _ = results
+    _, history = out[name]
+    last = [e for _, _, e, _ in history if e.valid][-1]
+    length, width = size
+    assert last.width == pytest.approx(width, abs=0.03)
+    assert last.length == pytest.approx(length, abs=0.03)
+
+
+def test_a_person_crossing_never_feeds_the_leader(results):
+    """While the person crosses between the robots (hiding the leader for a few scans), the leader
+    track never moves towards the person: no detected scan is more than half the wrong-target
+    distance (0.15 m) from the leader (measured: 0.12 m, a partial view of the Pioneer)."""
+    out, _ = results
+    _, history = out['crossing_person']
+    errors = [math.hypot(e.position[0] - pose[0], e.position[1] - pose[1])
+              for t, pose, e, _ in history if e.detected and (6.0 <= t <= 8.0 or 12.0 <= t <= 14.0)]
+    assert errors and max(errors) <= 0.5 * S.WRONG_TARGET

@@ -14,7 +14,8 @@ writes one CSV row per scan::
     stamp,state,track_id,x,y,vx,vy,width,length
 
 in the pose topic's frame (s, m, m/s; x..length empty while SEARCHING or LOST, width/length empty
-until the leader has moved). The laser mounting comes from the bag's ``/tf_static`` (pose child
+until an uncut view of the leader; width/length: the size of its outline across/along its heading
+learnt over the track, the length equal to the width until a side has been seen). The laser mounting comes from the bag's ``/tf_static`` (pose child
 frame -> scan frame) unless ``--laser-offset`` gives it (x [m], y [m], yaw [rad] in the robot's
 base frame). Bad input (no such bag, missing topic, wrong type, unreadable config) exits with
 status 2 and a one-line error. At the end one summary line goes to stderr.

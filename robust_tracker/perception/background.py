@@ -16,60 +16,140 @@ class BackgroundMap:
 
     Storage: per cell the key ``k = ln(E(t0)) + t0 / tau`` of evidence ``E(t0)`` last credited at
     ``t0``. Decay leaves the key unchanged (``E(t) = exp(k - t / tau)``) and a credit only raises
-    it, so "static at time t" is ``max over the 3 x 3 neighbourhood of k >= ln(min_time) + t / tau``
-    and that neighbourhood maximum is kept up to date at each credit: one look-up per point.
+    it, so "static at time t" is ``max over the 3 x 3 neighbourhood of k >= ln(min_time) + t / tau``.
+    The own cell is looked up first; only the points whose own cell does not decide it (a
+    scan's foreground and the ragged edge of the walls) look at their 8 neighbours.
+
+    Points are given as cells (:meth:`cells`: row and column of each point, float arrays), so a
+    scan's points are binned once for the look-up, the credit and the next scan's clearing.
     """
 
     def __init__(self, cfg):
         self.cfg = cfg
         n = cfg.grid_cells
-        self.key = np.full(n * n, -np.inf)
-        self.neighbourhood_key = np.full(n * n, -np.inf)
-        offsets = np.array([(di, dj) for di in (-1, 0, 1) for dj in (-1, 0, 1)])
-        self._di, self._dj = offsets[:, 0], offsets[:, 1]
+        # keys of the n x n torus stored with a one-cell border that repeats the opposite edge, so
+        # that the 8 neighbours of every cell are fixed offsets in the flat array
+        self._stride = n + 2
+        self.key = np.full(self._stride * self._stride, -np.inf)
+        self._around = np.array([di * self._stride + dj for di in (-1, 0, 1) for dj in (-1, 0, 1) if di or dj],
+                                np.intp)
         self._log_min_time = math.log(cfg.min_time)
+        self._inverse_cell = 1.0 / cfg.cell_size
+        self._half = float(n // 2)
+        self._offset_i = self._offset_j = self._half   # the torus's seams half a grid from the origin
 
-    def _flat(self, xy):
+    def cells(self, x, y, centre=None, radius=None):
+        """Grid cells ``(i, j, flat)`` of the odom points ``x, y`` (arrays): row and column on the
+        torus (floats in ``[0, grid_cells)``; the odometry origin, or the point given to
+        :meth:`centre_on`, in the middle) and the flat index into :attr:`key`. With ``centre`` and
+        ``radius`` [m] (every point lies within ``radius`` of ``centre``: a scan's sensor and
+        ``range_max``) and that disc clear of the torus's seams, no point needs wrapping: ``i`` and
+        ``j`` are then None (and :meth:`_mirror` has nothing to do)."""
         n = self.cfg.grid_cells
-        ij = np.floor(xy * (1.0 / self.cfg.cell_size)).astype(np.int64) % n
-        return ij[:, 0] * n + ij[:, 1]
+        inv = self._inverse_cell
+        stride = self._stride
+        if centre is not None:
+            ci, cj, reach = centre[0] * inv + self._offset_i, centre[1] * inv + self._offset_j, radius * inv
+            if 1.0 <= ci - reach and ci + reach < n - 1 and 1.0 <= cj - reach and cj + reach < n - 1:
+                fi = x * inv
+                fi += self._offset_i
+                np.floor(fi, out=fi)
+                fj = y * inv
+                fj += self._offset_j
+                np.floor(fj, out=fj)
+                fi *= stride
+                fi += fj
+                fi += stride + 1
+                return None, None, fi.astype(np.intp)
+        i = np.floor(x * inv + self._offset_i)
+        i %= n
+        j = np.floor(y * inv + self._offset_j)
+        j %= n
+        flat = i + 1.0
+        flat *= stride
+        flat += j
+        return i, j, flat.astype(np.intp) + 1
+
+    @staticmethod
+    def take(cells, index):
+        """The cells (:meth:`cells`) of the points ``index`` (an index array or mask)."""
+        i, j, flat = cells
+        return (None if i is None else i[index]), (None if j is None else j[index]), flat[index]
+
+    def _threshold(self, stamp):
+        return self._log_min_time + stamp / self.cfg.time_constant
+
+    def static_cells(self, cells, stamp):
+        """Per point given by its cells (:meth:`cells`): does its cell or a neighbouring one hold
+        at least ``min_time`` seconds of (decayed) evidence at ``stamp``?"""
+        flat = cells[2]
+        threshold = self._threshold(stamp)
+        static = self.key[flat] >= threshold
+        undecided = (~static).nonzero()[0]
+        if undecided.shape[0]:
+            static[undecided] = np.maximum.reduce(self.key[flat[undecided, None] + self._around], axis=1) >= threshold
+        return static
+
+    def _mirror(self, cells):
+        """Copy the keys of the cells on the torus's edge rows/columns to the border."""
+        i, j, flat = cells
+        if i is None:
+            return
+        n = self.cfg.grid_cells
+        low_i, high_i, low_j, high_j = i == 0.0, i == n - 1, j == 0.0, j == n - 1
+        edge = (low_i | high_i | low_j | high_j).nonzero()[0]
+        if edge.shape[0] == 0:
+            return
+        values = self.key[flat[edge]]
+        row, col = i[edge] + 1.0, j[edge] + 1.0
+        row_alt = np.where(low_i[edge], n + 1.0, np.where(high_i[edge], 0.0, -1.0))
+        col_alt = np.where(low_j[edge], n + 1.0, np.where(high_j[edge], 0.0, -1.0))
+        for rows, cols in ((row_alt, col), (row, col_alt), (row_alt, col_alt)):
+            ok = (rows >= 0.0) & (cols >= 0.0)
+            self.key[(rows[ok] * self._stride + cols[ok]).astype(np.intp)] = values[ok]
+
+    def centre_on(self, x, y):
+        """Put the middle of the torus (farthest from its seams) at the odom point ``x, y``; only
+        while the map is empty (the tracker's first scan)."""
+        if np.isfinite(self.key).any():
+            raise ValueError('centre_on needs an empty map')
+        self._offset_i = self._half - math.floor(x * self._inverse_cell)    # whole cells: the same cell
+        self._offset_j = self._half - math.floor(y * self._inverse_cell)    # boundaries in the odom frame
 
     def is_static(self, xy, stamp):
         """Per point (rows of ``xy``, odom frame): does its cell or a neighbouring one hold at
         least ``min_time`` seconds of (decayed) evidence at ``stamp``?"""
         if xy.shape[0] == 0:
             return np.zeros(0, bool)
-        return self.neighbourhood_key[self._flat(xy)] >= self._log_min_time + stamp / self.cfg.time_constant
+        return self.static_cells(self.cells(xy[:, 0], xy[:, 1]), stamp)
 
     def evidence(self, xy, stamp):
         """Decayed evidence [s] of the cells of the points ``xy`` at ``stamp`` (own cell only)."""
         if xy.shape[0] == 0:
             return np.zeros(0)
-        return np.exp(self.key[self._flat(xy)] - stamp / self.cfg.time_constant)
+        return np.exp(self.key[self.cells(xy[:, 0], xy[:, 1])[2]] - stamp / self.cfg.time_constant)
+
+    def clear_cells(self, cells):
+        """Forget the evidence of the cells ``cells`` (:meth:`cells`; they have been seen free)."""
+        self.key[cells[2]] = -np.inf
+        self._mirror(cells)
 
     def clear(self, xy):
         """Forget the evidence of the cells of the points ``xy`` (they have been seen free)."""
-        if xy.shape[0] == 0:
+        if xy.shape[0]:
+            self.clear_cells(self.cells(xy[:, 0], xy[:, 1]))
+
+    def add_cells(self, cells, stamp, seconds):
+        """Credit ``seconds`` of presence to the cells ``cells`` (:meth:`cells`; once per cell: a
+        cell hit twice gets the same new key twice)."""
+        flat = cells[2]
+        if flat.shape[0] == 0 or seconds <= 0.0:
             return
-        n = self.cfg.grid_cells
-        flat = self._flat(xy)
-        self.key[flat] = -np.inf
-        i, j = flat // n, flat % n
-        around = (((i[:, None] + self._di) % n) * n + (j[:, None] + self._dj) % n).ravel()
-        ai, aj = around // n, around % n
-        self.neighbourhood_key[around] = self.key[
-            ((ai[:, None] + self._di) % n) * n + (aj[:, None] + self._dj) % n].max(axis=1)
+        # ln(exp(k - t / tau) + seconds) + t / tau
+        self.key[flat] = np.logaddexp(self.key[flat], stamp / self.cfg.time_constant + math.log(seconds))
+        self._mirror(cells)
 
     def add(self, xy, stamp, seconds):
         """Credit ``seconds`` of presence to the cells of the points ``xy`` (once per cell)."""
-        if xy.shape[0] == 0 or seconds <= 0.0:
-            return
-        n = self.cfg.grid_cells
-        tau = self.cfg.time_constant
-        flat = self._flat(xy)      # a cell hit twice gets the same new key twice: credited once
-        now = stamp / tau
-        key = np.log(np.exp(self.key[flat] - now) + seconds) + now
-        self.key[flat] = key
-        i, j = flat // n, flat % n
-        neighbours = (((i[:, None] + self._di) % n) * n + (j[:, None] + self._dj) % n).ravel()
-        np.maximum.at(self.neighbourhood_key, neighbours, np.repeat(key, self._di.shape[0]))
+        if xy.shape[0]:
+            self.add_cells(self.cells(xy[:, 0], xy[:, 1]), stamp, seconds)

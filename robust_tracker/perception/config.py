@@ -58,6 +58,27 @@ class TrackerConfig:
     distinct_distance: float         # m
     group_max_width: float           # m
     cut_std_factor: float            # -
+    velocity_gate: float             # m/s
+
+
+@dataclass(frozen=True)
+class ShapeConfig:
+    """The leader's outline model, :class:`.leader_shape.LeaderShape` (section ``shape:``)."""
+
+    history: int                     # detections
+    size_history: int                # views
+    min_samples: int                 # views
+    person_share: float              # -
+    merged_legs: float               # leg diameters
+    min_speed: float                 # m/s
+    rigid_samples: int               # views
+    rigid_multi: float               # -
+    rigid_spread: float              # m
+    heading_gain: float              # -
+    max_turn: float                  # rad
+    min_visible: float               # -
+    max_visible: float               # -
+    face_band: float                 # m
 
 
 @dataclass(frozen=True)
@@ -90,6 +111,7 @@ class LeaderFollowerConfig:
     segmentation: SegmentationConfig
     gate: GateConfig
     tracker: TrackerConfig
+    shape: ShapeConfig
     background: BackgroundConfig
     reference: ReferenceConfig
     leader_length: float             # m, leader footprint along its heading (Pioneer 2DX)
@@ -121,7 +143,7 @@ def load_leader_follower_config(path=None, profile=None):
                                   % (path, profile, section, ', '.join(sorted(unknown))))
             merged[section].update(overrides)
         data = merged
-    for name in ('segmentation', 'gate', 'tracker', 'background', 'reference', 'leader'):
+    for name in ('segmentation', 'gate', 'tracker', 'shape', 'background', 'reference', 'leader'):
         require_section(data, name, path)
 
     def num(key, **kw):
@@ -167,7 +189,25 @@ def load_leader_follower_config(path=None, profile=None):
         reacquire_window=num('tracker.reacquire_window', minimum=0.0),
         distinct_distance=num('tracker.distinct_distance', positive=True),
         group_max_width=num('tracker.group_max_width', positive=True),
-        cut_std_factor=num('tracker.cut_std_factor', minimum=1.0))
+        cut_std_factor=num('tracker.cut_std_factor', minimum=1.0),
+        velocity_gate=num('tracker.velocity_gate', positive=True))
+    shape = ShapeConfig(
+        history=integer('shape.history', 5),
+        size_history=integer('shape.size_history', 5),
+        min_samples=integer('shape.min_samples', 1),
+        person_share=num('shape.person_share', positive=True, maximum=1.0),
+        merged_legs=num('shape.merged_legs', minimum=1.0),
+        min_speed=num('shape.min_speed', positive=True),
+        rigid_samples=integer('shape.rigid_samples', 1),
+        rigid_multi=num('shape.rigid_multi', minimum=0.0, maximum=1.0),
+        rigid_spread=num('shape.rigid_spread', positive=True),
+        heading_gain=num('shape.heading_gain', positive=True, maximum=1.0),
+        max_turn=math.radians(num('shape.max_turn_deg', positive=True, maximum=90.0)),
+        min_visible=num('shape.min_visible', positive=True, maximum=1.0),
+        max_visible=num('shape.max_visible', minimum=1.0),
+        face_band=num('shape.face_band', positive=True))
+    if shape.rigid_multi >= shape.person_share:
+        raise ConfigError('%s: shape.rigid_multi must be < shape.person_share' % path)
     if tracker.occlusion_timeout > tracker.lost_timeout:
         raise ConfigError('%s: tracker.occlusion_timeout must be <= tracker.lost_timeout' % path)
     if tracker.track_max_range < gate.max_range:
@@ -191,7 +231,8 @@ def load_leader_follower_config(path=None, profile=None):
     if reference.crumb_spacing >= reference.follow_distance:
         raise ConfigError('%s: reference.crumb_spacing must be < reference.follow_distance' % path)
     return LeaderFollowerConfig(
-        segmentation=segmentation, gate=gate, tracker=tracker, background=background, reference=reference,
+        segmentation=segmentation, gate=gate, tracker=tracker, shape=shape, background=background,
+        reference=reference,
         leader_length=num('leader.footprint_length', positive=True),
         leader_width=num('leader.footprint_width', positive=True))
 

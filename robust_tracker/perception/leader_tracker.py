@@ -5,6 +5,7 @@ gate ahead of the robot, is followed with a constant-velocity Kalman filter in t
 through brief occlusions, with the state machine SEARCHING -> TRACKING -> OCCLUDED -> LOST. All numbers live in
 ``config/leader_follower.yaml`` (:func:`.config.load_leader_follower_config`). No rclpy.
 """
+import dataclasses
 import enum
 import math
 from dataclasses import dataclass
@@ -15,6 +16,7 @@ import numpy as np
 from .background import BackgroundMap
 from .config import (DetectionInputError, LeaderFollowerConfig, check_pose, finite_number,
                      load_leader_follower_config)
+from .leader_shape import LeaderShape, LeaderView, view_points
 from .segmentation import Cluster, beam_layout, check_scan, segment_points
 
 _TWO_PI = 2.0 * math.pi
@@ -56,9 +58,10 @@ class LeaderEstimate:
     estimate seen from the robot's base frame at this scan [m, rad]; ``detected``: a cluster was
     associated in this scan (``cluster`` is it, sensor frame); ``coasting``: OCCLUDED for longer
     than ``occlusion_timeout`` (the position is held, no longer predicted); ``event``: the state
-    change that happened at this scan, if any; ``width``/``length``: extent of the leader's visible
-    outline across/along its heading [m] (about the 90th percentile over the last 50 detections while
-    it moved; ``None`` before it has moved).
+    change that happened at this scan, if any; ``width``/``length``: size of the leader's outline
+    across/along its heading [m] learnt over the track (:meth:`.leader_shape.LeaderShape.size`:
+    the median extent of the uncut views that show it; the length equals the width until a side
+    has been seen; ``None`` before an uncut view).
     """
 
     stamp: float
@@ -80,13 +83,6 @@ class LeaderEstimate:
     def valid(self):
         """A leader position is available (TRACKING or OCCLUDED)."""
         return self.position is not None
-
-
-def _inverse_2x2(A, diagonal):
-    """Inverse of ``A + diagonal * I`` for a symmetric 2 x 2 ``A`` (the innovation covariance)."""
-    a, b, d = A[0, 0] + diagonal, A[0, 1], A[1, 1] + diagonal
-    det = a * d - b * b
-    return np.array([[d / det, -b / det], [-b / det, a / det]])
 
 
 class _Object:
@@ -131,15 +127,20 @@ class LeaderTracker:
        outline: the point ``near + e / 2`` along the ray through the middle of its visible chord
        (``near``: the smallest 3-return running mean of its ranges; ``e``: the chord plus one beam
        spacing, as the object's edges lie between beams), i.e. the centre of a circle (a leg) or of
-       a square (a robot seen from behind or across a corner) whose visible extent is ``e``. For a
-       rigid leader (its typical extent wider than ``group_max_width``) the filter uses the median
-       extent of its last uncut views instead (:meth:`_learnt_centre`), so one default serves a
-       person, a Pioneer and a small robot. A cluster end is the object's own edge when the
+       a square (a robot seen from behind or across a corner) whose visible extent is ``e``. A
+       cluster end is the object's own edge when the
        neighbouring beam sees nothing, or something at least ``segmentation.edge_margin`` farther
        that does not continue the cluster's surface (within ``segmentation.continuation_tolerance``
        of its last step's extension: a wall broken up at grazing incidence); a nearer neighbour (an
-       occluder), the end of the field of view or a return near ``range_max`` cut it: the leader's
-       filter then places the centre from the own edge and trusts it ``cut_std_factor`` times less.
+       occluder), the end of the field of view or a return near ``range_max`` cut it. The leader's
+       filter does not take these centres as they are: :class:`.leader_shape.LeaderShape` learns the
+       leader's outline over its track (a rectangle aligned with its heading, width and length from
+       the views that show them; or a person's two legs) and places the centre from the faces a
+       view shows (a robot seen from behind: its back face plus half its learnt length; a person
+       with one leg hidden behind the other: half the leg separation behind the visible one), so
+       one default serves a person, a Pioneer and a small robot; the measurement noise is
+       ``measurement_std`` along the directions the view determines and ``cut_std_factor`` times
+       that along those it does not (an outline cut by an occluder or the field of view).
     3. **All movers tracked.** Every measurement is associated (greedy nearest neighbour, at most
        ``max_speed * time unseen + 3 measurement_std`` from the object's constant-velocity
        prediction) with an object, new ones are created (not for a leg-sized measurement within
@@ -156,9 +157,15 @@ class LeaderTracker:
        constant-velocity Kalman filter (state x, y, vx, vy; white-acceleration density
        ``accel_psd``) takes the measurement of smallest Mahalanobis distance inside its gate
        (``gate_chi2`` and ``association_distance + max_speed * time unseen``) with the leg-sized
-       ones within ``group_radius`` of it; a measurement that another established mover explains
-       better (a person crossing between the robots, :meth:`_associate_leader`) is never the
-       leader's, so the leader is re-found after the crossing or a short occlusion. Unseen:
+       ones within ``group_radius`` of it. A measurement that belongs to another established mover
+       (one moving more than ``velocity_gate`` off the leader filter's velocity, or one that was
+       ``distinct_distance`` from the leader and explains it better: a person crossing between the
+       robots, :meth:`_associate_leader`) is never the leader's; a rigid leader (its learnt widths
+       agree, it is not a group of legs) takes single clusters only, a group's members one by one,
+       and only outlines compatible with its rectangle (:meth:`.leader_shape.LeaderShape.compatible`:
+       not a passer-by's leg in front of it, nor a leg merged into its cluster), so the track holds
+       by prediction while the leader is hidden and is re-found after the crossing or a short
+       occlusion. Unseen:
        OCCLUDED, predicted for up to ``occlusion_timeout`` s, then held; LOST after
        ``lost_timeout`` s unseen.
     5. **Demotion.** A leader track whose measurement belongs (by the association of step 3) to
@@ -198,9 +205,9 @@ class LeaderTracker:
         self._n_beams = None
         self._objects = []
         self._lost_at = None      # (stamp, x, y) of the last LOST
-        self._size = []           # recent (width, length) of the leader's outline
-        self._extents = []
+        self._shape = None        # the leader's outline (LeaderShape)
         self._background = BackgroundMap(self.config.background)
+        self._centred = False
         self._prev_points = None
         self._leader_obj = None   # the leader's _Object
         self.last_event = None
@@ -224,36 +231,60 @@ class LeaderTracker:
     def _predict(self, stamp, dt):
         """Constant-velocity prediction over ``dt``; the position is extrapolated only until
         ``occlusion_timeout`` s after the last detection, then held (velocity zeroed) while the
-        covariance keeps growing."""
+        covariance keeps growing (white-acceleration process noise of density ``accel_psd``).
+        State and covariance are plain floats (4 and 4 x 4): a 4-state filter costs less so."""
         cfg = self.config.tracker
         coasted = max(0.0, stamp - dt - self._last_seen)          # already predicted before this scan
         move = min(dt, max(0.0, cfg.occlusion_timeout - coasted))
         x = self._x
         x[0] += move * x[2]
         x[1] += move * x[3]
-        F = np.array([[1.0, 0.0, move, 0.0], [0.0, 1.0, 0.0, move],
-                      [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
+        P = self._P
+        P0, P1, P2, P3 = P
+        for j in range(4):                    # F P: rows 0, 1 += move * rows 2, 3
+            P0[j] += move * P2[j]
+            P1[j] += move * P3[j]
+        for row in P:                         # (F P) F^T: columns 0, 1 += move * columns 2, 3
+            row[0] += move * row[2]
+            row[1] += move * row[3]
         q = cfg.accel_psd
         q11, q12, q22 = q * dt ** 3 / 3.0, q * dt ** 2 / 2.0, q * dt
-        Q = np.array([[q11, 0.0, q12, 0.0], [0.0, q11, 0.0, q12],
-                      [q12, 0.0, q22, 0.0], [0.0, q12, 0.0, q22]])
-        self._P = F @ self._P @ F.T + Q
+        P0[0] += q11
+        P1[1] += q11
+        P2[2] += q22
+        P3[3] += q22
+        P0[2] += q12
+        P2[0] += q12
+        P1[3] += q12
+        P3[1] += q12
         if move < dt:
             x[2] = x[3] = 0.0
 
-    def _update(self, z, std=None):
+    def _update(self, z, std=None, noise=None):
+        """Kalman update with the position measurement ``z`` (odom) of isotropic ``std`` (default
+        ``measurement_std``) or of covariance ``noise`` = (r_xx, r_xy, r_yy) [m^2]."""
         cfg = self.config.tracker
+        if noise is None:
+            v = (cfg.measurement_std if std is None else std) ** 2
+            noise = (v, 0.0, v)
         P = self._P
-        std = cfg.measurement_std if std is None else std
-        K = P[:, :2] @ _inverse_2x2(P[:2, :2], std ** 2)
-        nu = np.asarray(z) - self._x[:2]
-        self._x = self._x + K @ nu
-        I_KH = np.eye(4)
-        I_KH[:, :2] -= K
-        self._P = I_KH @ P @ I_KH.T + std ** 2 * (K @ K.T)  # Joseph form
-        speed = math.hypot(self._x[2], self._x[3])
+        x = self._x
+        s00, s01, s11 = P[0][0] + noise[0], P[0][1] + noise[1], P[1][1] + noise[2]
+        det = s00 * s11 - s01 * s01
+        i00, i01, i11 = s11 / det, -s01 / det, s00 / det
+        nu0, nu1 = z[0] - x[0], z[1] - x[1]
+        H0, H1 = P[0][:], P[1][:]             # H P: the first two rows
+        for i in range(4):
+            row = P[i]
+            k0 = row[0] * i00 + row[1] * i01
+            k1 = row[0] * i01 + row[1] * i11
+            x[i] += k0 * nu0 + k1 * nu1
+            for j in range(4):
+                row[j] -= k0 * H0[j] + k1 * H1[j]
+        speed = math.hypot(x[2], x[3])
         if speed > cfg.max_speed:
-            self._x[2:] *= cfg.max_speed / speed
+            x[2] *= cfg.max_speed / speed
+            x[3] *= cfg.max_speed / speed
 
     def _start_track(self, stamp, obj):
         cfg = self.config.tracker
@@ -263,15 +294,15 @@ class LeaderTracker:
         speed = math.hypot(vx, vy)
         if speed > cfg.max_speed:
             vx, vy = vx * cfg.max_speed / speed, vy * cfg.max_speed / speed
-        self._x = np.array([obj.x, obj.y, vx, vy])
+        self._x = [obj.x, obj.y, vx, vy]
         sv = cfg.initial_velocity_std ** 2
         sp = cfg.measurement_std ** 2
-        self._P = np.diag([sp, sp, sv, sv])
+        self._P = [[sp, 0.0, 0.0, 0.0], [0.0, sp, 0.0, 0.0], [0.0, 0.0, sv, 0.0], [0.0, 0.0, 0.0, sv]]
         self._last_seen = stamp
         obj.leader_part = stamp
         self._leader_obj = obj
-        self._size = []
-        self._extents = []        # visible extents of its uncut single-cluster views
+        self._shape = LeaderShape(cfg, self.config.shape, self.config.gate.max_width,
+                                  heading=math.atan2(vy, vx) if math.hypot(vx, vy) > 0.0 else None)
 
     # -- main entry ---------------------------------------------------------------------------
     def update(self, stamp, ego_pose, ranges, angle_min, angle_increment, range_min, range_max,
@@ -307,148 +338,202 @@ class LeaderTracker:
         return math.cos(yaw), math.sin(yaw), ex + c * mx - s * my, ey + s * mx + c * my
 
     def _beams(self, n, angle_min, angle_increment):
-        """Cached (cos, sin) of the beam angles."""
+        """Cached (cos, sin, cos + i sin) of the beam angles."""
         key = (n, angle_min, angle_increment)
         if self._trig is None or self._trig[0] != key:
             ang = angle_min + np.arange(n) * angle_increment
-            self._trig = (key, np.cos(ang), np.sin(ang))
-        return self._trig[1], self._trig[2]
+            cos, sin = np.cos(ang), np.sin(ang)
+            self._trig = (key, cos, sin, cos + 1j * sin)
+        return self._trig[1:]
 
     def _measurements(self, r, angle_min, angle_increment, range_min, range_max, ego, stamp):
         """Foreground measurements of one scan.
 
         Returns ``(meas, points, valid_idx)``: ``meas`` a list of tuples (x, y odom centre, base
-        range, base bearing, both edges own, group, first cluster index, (segments, cluster
-        indices), leg-sized); ``points`` the odom points of every valid return and ``valid_idx``
-        their beam indices.
+        range, base bearing, both edges own, odom centres of its clusters, first cluster index,
+        (segments, cluster indices), leg-sized, (own first end, own last end, visible extent,
+        nearest range) of a single cluster or None, a group's members as single-cluster tuples or
+        None); ``points`` the odom points of every valid return (complex x + i y) and their map
+        cells, ``valid_idx`` their beam indices.
         """
         seg_cfg = self.config.segmentation
         gate = self.config.gate
         n, full = beam_layout(r.shape[0], angle_increment)
         r = r[:n]
-        cos_b, sin_b = self._beams(n, angle_min, angle_increment)
-        with np.errstate(invalid='ignore'):
-            valid = np.isfinite(r) & (r >= range_min) & (r <= range_max)
-        idx = np.flatnonzero(valid)
+        cos_b, sin_b, unit = self._beams(n, angle_min, angle_increment)
+        idx = ((r >= range_min) & (r <= range_max)).nonzero()[0]     # NaN compares False
         rv = r[idx]
-        px, py = rv * cos_b[idx], rv * sin_b[idx]
+        # points as complex numbers x + i y: sensor frame, and odom frame (one rotation and shift)
+        zs = unit[idx]
+        zs *= rv
         c, s, tx, ty = self._to_odom(ego)
         self._tf = (c, s, tx, ty)
-        self._yaw_sensor = ego[2] + self.laser_mount[2]
-        points = np.stack([tx + c * px - s * py, ty + s * px + c * py], axis=1)
-        self._clear_seen_through(r, n, full, angle_min, angle_increment, c, s, tx, ty)
-        fg = ~self._background.is_static(points, stamp)
-        seg = segment_points(idx[fg], rv[fg], px[fg], py[fg], n, full, seg_cfg.jump_distance,
+        zo = zs * complex(c, s)
+        zo += complex(tx, ty)
+        background = self._background
+        if not self._centred:                                 # first scan: the map's seams far from it
+            background.centre_on(ego[0], ego[1])
+            self._centred = True
+        cells = background.cells(zo.real, zo.imag, (tx, ty), range_max)
+        points = (zo, cells)
+        self._clear_seen_through(r, n, full, angle_min, angle_increment, c, s, tx, ty, stamp)
+        fg = (~background.static_cells(cells, stamp)).nonzero()[0]
+        # clustered in the odom frame (distances do not depend on the frame): the clusters' points
+        # are then the odom points every later stage needs
+        seg = segment_points(idx[fg], rv[fg], zo[fg], n, full, seg_cfg.jump_distance,
                              seg_cfg.max_gap_beams, seg_cfg.min_points)
         meas = []
         if not len(seg):
             return meas, points, idx
-        k = np.flatnonzero((seg.width >= gate.min_width) & (seg.width <= gate.max_width))
-        if k.shape[0] == 0:
+        k = ((seg.width >= gate.min_width) & (seg.width <= gate.max_width)).nonzero()[0]
+        nk = k.shape[0]
+        if nk == 0:
             return meas, points, idx
-        first, last = seg.first[k], seg.last[k]
+        tcfg = self.config.tracker
         margin = seg_cfg.edge_margin
-        with np.errstate(invalid='ignore'):
-            tol = seg_cfg.continuation_tolerance
-            nk = k.shape[0]
-            end = np.concatenate((first, last))
-            nb = np.concatenate((first - 1, last + 1))
-            e = np.concatenate((seg.starts[k], seg.ends[k] - 1))
-            inner = np.concatenate((seg.starts[k] + 1, seg.ends[k] - 2))
-            if full:
-                nb %= n
-                outside = False
-            else:
-                outside = (nb < 0) | (nb >= n)
-                nb = np.clip(nb, 0, n - 1)
-            re = r[end]
-            rn = r[nb]
-            near = rn < re + margin                  # NaN / +inf (nothing seen) compare False
-            # a farther neighbour on the extension of the cluster's last step is the same surface
-            # broken up by grazing incidence (a wall), not the object's edge
-            ex_, ey_ = seg.px[e], seg.py[e]
-            ux, uy = ex_ - seg.px[inner], ey_ - seg.py[inner]
-            nx, ny = rn * cos_b[nb] - ex_, rn * sin_b[nb] - ey_
-            norm = np.maximum(np.hypot(ux, uy), 1e-9)
-            continues = (np.isfinite(rn) & (nx * ux + ny * uy > 0.0)
-                         & (np.abs(nx * uy - ny * ux) <= tol * norm))
-            edge = ~(outside | near | continues) & (re < range_max - margin)
-            own = (edge[:nk], edge[nk:])
-        # centre of the outline: min range + extent / 2 along the ray through the chord's middle; the
-        # chord between the end returns falls short of the object's extent by 0..2 beam spacings
-        # (the edges lie between beams), one spacing on average
-        s0, s1 = seg.starts[k], seg.ends[k] - 1
-        mx_, my_ = 0.5 * (seg.px[s0] + seg.px[s1]), 0.5 * (seg.py[s0] + seg.py[s1])
-        mid = np.maximum(np.hypot(mx_, my_), 1e-9)
-        extent = seg.width[k] + mid * angle_increment
-        near_k = self._near_range(seg, k)
-        scale = (near_k + 0.5 * extent) / mid
-        sx, sy = mx_ * scale, my_ * scale
-        ox, oy = tx + c * sx - s * sy, ty + s * sx + c * sy
+        tol = seg_cfg.continuation_tolerance
+        far_limit = range_max - margin
+        spx, spy = seg.px, seg.py
+        starts = seg.starts[k].tolist()
+        ends = seg.ends[k].tolist()
+        firsts = seg.first[k].tolist()
+        lasts = seg.last[k].tolist()
+        widths = seg.width[k].tolist()
+        nears = self._near_range(seg, k, starts, ends)
         ex, ey, eth = ego
         ce, se = math.cos(eth), math.sin(eth)
-        own_l, own_r = own
-        radius2 = self.config.tracker.group_radius ** 2
+        radius2 = tcfg.group_radius ** 2
+        small_width = tcfg.group_max_width
+        rget, cget, sget, xget, yget = r.item, cos_b.item, sin_b.item, spx.item, spy.item
+
+        def own_edge(e, inner, beam, nb):
+            """Is the cluster end at return ``e`` (beam ``beam``; ``inner``: the next return inside the
+            cluster, ``nb``: the neighbouring beam outside) the object's own edge? Not when the
+            neighbour beam lies outside the field of view, sees something nearer than ``edge_margin``
+            farther (an occluder), the end is near ``range_max``, or the neighbour's return continues
+            the cluster's last step within ``continuation_tolerance`` (the same surface broken up by
+            grazing incidence: a wall)."""
+            if full:
+                nb %= n
+            elif nb < 0 or nb >= n:
+                return False
+            re, rn = rget(beam), rget(nb)
+            if not re < far_limit or rn < re + margin:   # NaN / +inf (nothing seen) compare False
+                return False
+            if not rn < math.inf:                         # nothing seen (inf or NaN)
+                return True
+            x, y = xget(e), yget(e)                       # odom
+            ux, uy = x - xget(inner), y - yget(inner)
+            bx, by = cget(nb), sget(nb)                   # the neighbour's return, sensor -> odom
+            nx, ny = tx + rn * (c * bx - s * by) - x, ty + rn * (s * bx + c * by) - y
+            norm = max(math.hypot(ux, uy), 1e-9)
+            return not (nx * ux + ny * uy > 0.0 and abs(nx * uy - ny * ux) <= tol * norm)
+
+        # per candidate: odom centre of its outline (min range + extent / 2 along the ray through the
+        # chord's middle; the chord between the end returns falls short of the object's extent by
+        # 0..2 beam spacings, as the edges lie between beams, one spacing on average), own ends
+        cand = []
+        for q in range(nk):
+            a0, a1 = starts[q], ends[q] - 1
+            own_l = own_edge(a0, a0 + 1, firsts[q], firsts[q] - 1)
+            own_r = own_edge(a1, a1 - 1, lasts[q], lasts[q] + 1)
+            mx_, my_ = 0.5 * (xget(a0) + xget(a1)) - tx, 0.5 * (yget(a0) + yget(a1)) - ty   # from the sensor
+            mid = max(math.hypot(mx_, my_), 1e-9)
+            extent = widths[q] + mid * angle_increment
+            scale = (nears[q] + 0.5 * extent) / mid
+            cand.append((tx + mx_ * scale, ty + my_ * scale, own_l, own_r, extent, widths[q] <= small_width))
         group = [0]
-        small = seg.width[k] <= self.config.tracker.group_max_width
-        for j in range(1, k.shape[0] + 1):
-            if (j < k.shape[0] and small[j] and small[group[0]]
-                    and (ox[j] - ox[group[0]]) ** 2 + (oy[j] - oy[group[0]]) ** 2 <= radius2):
-                group.append(j)
-                continue
-            g0, g1 = group[0], group[-1]
+        for j in range(1, nk + 1):
+            if j < nk:
+                cj_, cg = cand[j], cand[group[0]]
+                if cj_[5] and cg[5] and (cj_[0] - cg[0]) ** 2 + (cj_[1] - cg[1]) ** 2 <= radius2:
+                    group.append(j)
+                    continue
+            g0 = cand[group[0]]
             if len(group) == 1:
-                gx, gy = float(ox[g0]), float(oy[g0])
+                gx, gy = g0[0], g0[1]
+                shape = (g0[2], g0[3], g0[4], nears[group[0]])
+                legs = ((gx, gy),)
+                subs = None
             else:
-                gx, gy = float(ox[group].mean()), float(oy[group].mean())
+                legs = tuple((cand[q][0], cand[q][1]) for q in group)
+                gx = sum(leg[0] for leg in legs) / len(group)
+                gy = sum(leg[1] for leg in legs) / len(group)
+                shape = None
+                subs = []                 # each member alone: a rigid leader is never a group
+                for q in group:
+                    cq = cand[q]
+                    qdx, qdy = cq[0] - ex, cq[1] - ey
+                    subs.append((cq[0], cq[1], math.hypot(qdx, qdy),
+                                 math.atan2(-se * qdx + ce * qdy, ce * qdx + se * qdy), cq[2] and cq[3],
+                                 ((cq[0], cq[1]),), int(k[q]), (seg, k[q:q + 1]), cq[5],
+                                 (cq[2], cq[3], cq[4], nears[q]), None))
             gdx, gdy = gx - ex, gy - ey
             meas.append((gx, gy, math.hypot(gdx, gdy), math.atan2(-se * gdx + ce * gdy, ce * gdx + se * gdy),
-                         bool(own_l[g0] and own_r[g1]),
-                         group, int(k[g0]), (seg, k[group]), bool(small[g0]),
-                         None if len(group) > 1 else (bool(own_l[g0]), bool(own_r[g0]), float(extent[g0]),
-                                                      float(near_k[g0]))))
+                         g0[2] and cand[group[-1]][3], legs, int(k[group[0]]), (seg, k[group]), g0[5], shape, subs))
             group = [j]
         return meas, points, idx
 
     @staticmethod
-    def _near_range(seg, k):
-        """Nearest range of clusters ``k``, of the 3-return running mean where a cluster has >= 3
-        returns: the minimum of raw noisy returns lies about 2 noise std short of the surface."""
-        near = seg.min_range[k].copy()
-        count = seg.ends[k] - seg.starts[k]
-        many = count >= 3
-        if many.any():
-            rr = np.hypot(seg.px, seg.py)
-            smooth = (rr[:-2] + rr[1:-1] + rr[2:]) * (1.0 / 3.0)
-            bounds = np.stack((seg.starts[k][many], seg.ends[k][many] - 2), axis=1).ravel()
-            near[many] = np.minimum.reduceat(np.append(smooth, np.inf), bounds)[::2]
+    def _near_range(seg, k, starts, ends):
+        """Nearest range of clusters ``k`` (``starts``/``ends``: their return slices, lists), of the
+        3-return running mean where a cluster has >= 3 returns: the minimum of raw noisy returns lies
+        about 2 noise std short of the surface."""
+        rr = seg.rv
+        # window sums of 3 returns (a window of 1 where a cluster has fewer), minimum per cluster
+        smooth = np.empty(rr.shape[0] + 1)
+        np.add(rr[:-2], rr[1:-1], out=smooth[:-3])
+        smooth[:-3] += rr[2:]
+        smooth[:-3] *= 1.0 / 3.0
+        smooth[-3:] = np.inf
+        bounds = []
+        short = False
+        for a, e in zip(starts, ends):
+            if e - a >= 3:
+                bounds += (a, e - 2)
+            else:
+                short = True
+                bounds += (a, a + 1)                 # placeholder, replaced below
+        near = np.minimum.reduceat(smooth, bounds)[::2].tolist()
+        if short:
+            for q, (a, e) in enumerate(zip(starts, ends)):
+                if e - a < 3:
+                    near[q] = float(np.minimum.reduce(rr[a:e]))
         return near
 
-    def _clear_seen_through(self, r, n, full, angle_min, angle_increment, c, s, tx, ty):
+    def _clear_seen_through(self, r, n, full, angle_min, angle_increment, c, s, tx, ty, stamp):
         """Forget the map evidence under the previous scan's returns that this scan sees through:
         the beam towards such a point and both its neighbours reach ``background.clear_margin``
         farther (or see nothing), so the object there has left."""
         prev = self._prev_points
-        if prev is None or prev.shape[0] == 0:
+        if prev is None or prev[0].shape[0] == 0:
             return
-        dx, dy = prev[:, 0] - tx, prev[:, 1] - ty
-        sx, sy = c * dx + s * dy, -s * dx + c * dy                 # odom -> sensor frame
-        rng = np.hypot(sx, sy)
-        b = np.rint((np.arctan2(sy, sx) - angle_min) / angle_increment).astype(np.int64)
+        w = prev[0] - complex(tx, ty)
+        w *= complex(c, -s)                                        # odom -> sensor frame
+        b = np.arctan2(w.imag, w.real)
+        b -= angle_min
+        b *= 1.0 / angle_increment
+        b = np.rint(b, out=b).astype(np.intp)
         if full:
             b %= n
-            inside = np.ones(b.shape[0], bool)
+            inside = None
         else:
-            b = np.where(b < 0, b + int(round(_TWO_PI / angle_increment)), b)
+            b[b < 0] += int(round(_TWO_PI / angle_increment))
             inside = (b >= 1) & (b <= n - 2)
-            b = np.clip(b, 1, n - 2)
-        rr = np.where(np.isnan(r), np.inf, r)
-        reach = np.minimum(np.minimum(rr[(b - 1) % n], rr[b]), rr[(b + 1) % n])
-        seen = inside & (reach > rng + self.config.background.clear_margin)
-        if seen.any():
-            cells = prev[seen]
-            cells = cells[self._background.is_static(cells, self._last_stamp)]   # only what would mask
-            self._background.clear(cells)
+            np.clip(b, 1, n - 2, out=b)
+        rr = np.where(r != r, np.inf, r)                           # NaN: nothing seen
+        ext = np.concatenate((rr[-1:], rr, rr[:1]))
+        reach = np.minimum(ext[:-2], ext[1:-1])
+        np.minimum(reach, ext[2:], out=reach)
+        free = reach[b] - self.config.background.clear_margin       # > the point's range: seen through
+        seen = free > np.abs(w)
+        if inside is not None:
+            seen &= inside
+        seen = seen.nonzero()[0]
+        if seen.shape[0]:
+            background = self._background
+            cells = background.take(prev[1], seen)
+            background.clear_cells(background.take(cells, background.static_cells(cells, stamp)))  # what masks
 
     def _event(self, stamp, new, reason):
         event = StateChange(stamp, self._state, new, self._track_id, reason)
@@ -496,28 +581,47 @@ class LeaderTracker:
         leader's, each predicted at constant velocity and at most ``max_speed * time unseen + 3
         measurement_std`` away. Returns {measurement index: object}."""
         objects = [o for o in self._objects if o is not self._leader_obj]
-        free = list(range(len(meas)))
-        if not objects or not free:
+        if not objects or not meas:
             return {}
-        mx = np.array([meas[b][0] for b in free])
-        my = np.array([meas[b][1] for b in free])
-        px, py, limit = self._predictions(objects, stamp)
-        d = np.hypot(mx[None, :] - px[:, None], my[None, :] - py[:, None])
-        pairs = np.argwhere(d <= limit[:, None])
+        cfg = self.config.tracker
+        nm = len(meas)
+        reach = 3.0 * cfg.measurement_std
+        if len(objects) * nm <= 16:               # a few pairs: plain floats cost less than arrays
+            pairs = []
+            for a, o in enumerate(objects):
+                age = stamp - o.stamp
+                px, py = o.x + o.vx * age, o.y + o.vy * age
+                limit = cfg.max_speed * age + reach
+                limit2 = limit * limit
+                for b, m in enumerate(meas):
+                    d2 = (m[0] - px) ** 2 + (m[1] - py) ** 2
+                    if d2 <= limit2:
+                        pairs.append((d2, a * nm + b))
+            pairs.sort()                          # by distance, then index: the array path's order
+            order = [p for _, p in pairs]
+        else:
+            state = np.array([(o.x, o.y, o.vx, o.vy, o.stamp) for o in objects])
+            age = stamp - state[:, 4]
+            px = state[:, 0] + state[:, 2] * age
+            py = state[:, 1] + state[:, 3] * age
+            limit = cfg.max_speed * age + reach
+            mxy = np.array([(m[0], m[1]) for m in meas])
+            dx = mxy[:, 0] - px[:, None]
+            dy = mxy[:, 1] - py[:, None]
+            d2 = dx * dx + dy * dy
+            pairs = (d2 <= (limit * limit)[:, None]).ravel().nonzero()[0]
+            order = pairs[np.argsort(d2.ravel()[pairs], kind='stable')].tolist()
         assigned, taken = {}, set()
-        for a, b in pairs[np.argsort(d[pairs[:, 0], pairs[:, 1]], kind='stable')]:
-            if a in taken or free[b] in assigned:
+        most = min(len(objects), nm)
+        for p in order:
+            a, b = divmod(p, nm)
+            if a in taken or b in assigned:
                 continue
             taken.add(a)
-            assigned[free[b]] = objects[a]
+            assigned[b] = objects[a]
+            if len(taken) == most:                # every object or every measurement has its pair
+                break
         return assigned
-
-    def _predictions(self, objects, stamp):
-        cfg = self.config.tracker
-        age = stamp - np.array([o.stamp for o in objects])
-        px = np.array([o.x for o in objects]) + np.array([o.vx for o in objects]) * age
-        py = np.array([o.y for o in objects]) + np.array([o.vy for o in objects]) * age
-        return px, py, cfg.max_speed * age + 3.0 * cfg.measurement_std
 
     def _associate_leader(self, stamp, meas, assigned):
         """The leader's measurements of this scan (indices), or [].
@@ -532,31 +636,65 @@ class LeaderTracker:
         """
         cfg = self.config.tracker
         if not meas:
-            return []
-        mx = np.array([m[0] for m in meas])
-        my = np.array([m[1] for m in meas])
-        ok, d2 = self._leader_gate(stamp, mx, my, np.array([m[2] for m in meas]))
-        if not ok.any():
-            return []
+            return [], None
+        gated = self._leader_gate(stamp, meas)
+        if not gated:
+            return [], None
         kf_x, kf_y = self._x[0], self._x[1]
 
+        vx, vy = self._x[2], self._x[3]
+        # the velocity test needs the filter's velocity: detected within occlusion_timeout, and
+        # the gate widened by twice the velocity's std
+        if stamp - self._last_seen <= cfg.occlusion_timeout:
+            vgate2 = cfg.velocity_gate ** 2 + 4.0 * (self._P[2][2] + self._P[3][3])
+        else:
+            vgate2 = math.inf
+
         def other(b):
-            """Measurement ``b`` belongs to another established mover that explains it better."""
+            """Measurement ``b`` belongs to another established mover: one that moves with a velocity
+            more than ``velocity_gate`` from the leader filter's, or explains it better than the leader's
+            filter after having been ``distinct_distance`` from it."""
             o = assigned.get(b)
             if o is None or not (o.hits >= cfg.acquire_scans and stamp - o.leader_part > cfg.acquire_window
-                                 and stamp - o.apart <= cfg.acquire_window and self._judge(o, stamp)):
+                                 and self._judge(o, stamp)):
+                return False
+            if (o.vx - vx) ** 2 + (o.vy - vy) ** 2 > vgate2:
+                return True
+            if stamp - o.apart > cfg.acquire_window:
                 return False
             age = stamp - o.stamp
             m = meas[b]
             return (math.hypot(m[0] - o.x - o.vx * age, m[1] - o.y - o.vy * age)
                     < math.hypot(m[0] - kf_x, m[1] - kf_y))
 
-        candidates = [int(b) for b in np.flatnonzero(ok) if not other(int(b))]
+        candidates = [(d2, b) for d2, b in gated if not other(b)]
         if not candidates:
-            return []
-        j = min(candidates, key=lambda b: d2[b])
+            return [], None
+        shape = self._shape
+        if shape.rigid:
+            # a rigid leader: single clusters only (a group's members one by one), of an outline
+            # compatible with its learnt rectangle (a passer-by's leg in front of it is not)
+            options = []
+            for d2, b in candidates:
+                subs = meas[b][10]
+                if subs is None:
+                    options.append((d2, b, meas[b]))
+                else:
+                    for sub in subs:
+                        d2s = self._mahalanobis(sub)
+                        if d2s <= cfg.gate_chi2:
+                            options.append((d2s, b, sub))
+            options.sort(key=lambda o: o[0])
+            sensor, predicted = (self._tf[2], self._tf[3]), (self._x[0], self._x[1])
+            for _, b, m in options:
+                view = self._view(m)
+                if shape.compatible(view, sensor, predicted):
+                    self._chosen_view = view
+                    return [b], m
+            return [], None
+        j = min(candidates)[1]
         if not meas[j][8]:
-            return [j]
+            return [j], meas[j]
         radius2 = cfg.group_radius ** 2
         min_range = self.config.gate.min_range
         group = [j]
@@ -564,18 +702,39 @@ class LeaderTracker:
             if (b != j and m[8] and m[2] >= min_range
                     and (m[0] - meas[j][0]) ** 2 + (m[1] - meas[j][1]) ** 2 <= radius2 and not other(b)):
                 group.append(b)
-        return group
+        return group, self._merge(meas, group)
 
-    def _leader_gate(self, stamp, mx, my, mr):
-        """(inside the leader filter's association gate, Mahalanobis distance^2) per measurement."""
+    def _mahalanobis(self, m):
+        """Mahalanobis distance^2 of measurement ``m`` from the leader filter's prediction."""
+        P = self._P
+        v = self.config.tracker.measurement_std ** 2
+        a, b, d = P[0][0] + v, P[0][1], P[1][1] + v
+        nx, ny = m[0] - self._x[0], m[1] - self._x[1]
+        return (d * nx * nx - 2.0 * b * nx * ny + a * ny * ny) / (a * d - b * b)
+
+    def _leader_gate(self, stamp, meas):
+        """``[(Mahalanobis distance^2, index)]`` of the measurements inside the leader filter's
+        association gate (``gate_chi2``, ``association_distance + max_speed * time unseen``,
+        base range ``gate.min_range``..``track_max_range``)."""
         cfg = self.config.tracker
-        gate = self.config.gate
-        nu_x, nu_y = mx - self._x[0], my - self._x[1]
-        Si = _inverse_2x2(self._P[:2, :2], cfg.measurement_std ** 2)
-        d2 = Si[0, 0] * nu_x * nu_x + 2.0 * Si[0, 1] * nu_x * nu_y + Si[1, 1] * nu_y * nu_y
-        unseen = stamp - self._last_seen
-        return ((mr >= gate.min_range) & (mr <= cfg.track_max_range) & (d2 <= cfg.gate_chi2)
-                & (np.hypot(nu_x, nu_y) <= cfg.association_distance + cfg.max_speed * unseen)), d2
+        min_range = self.config.gate.min_range
+        P = self._P
+        v = cfg.measurement_std ** 2
+        a, b, d = P[0][0] + v, P[0][1], P[1][1] + v
+        det = a * d - b * b
+        i00, i01, i11 = d / det, -b / det, a / det
+        kx, ky = self._x[0], self._x[1]
+        reach = cfg.association_distance + cfg.max_speed * (stamp - self._last_seen)
+        reach2 = reach * reach
+        out = []
+        for j, m in enumerate(meas):
+            if not min_range <= m[2] <= cfg.track_max_range:
+                continue
+            nx, ny = m[0] - kx, m[1] - ky
+            d2 = i00 * nx * nx + 2.0 * i01 * nx * ny + i11 * ny * ny
+            if d2 <= cfg.gate_chi2 and nx * nx + ny * ny <= reach2:
+                out.append((d2, j))
+        return out
 
     def _step(self, stamp, dt, ego, r, angle_min, angle_increment, range_min, range_max):
         cfg = self.config.tracker
@@ -585,23 +744,25 @@ class LeaderTracker:
         if tracking:
             self._predict(stamp, dt)
         assigned = self._associate(stamp, meas)
-        group = self._associate_leader(stamp, meas, assigned) if tracking else []
+        self._chosen_view = None
+        group, leader_m = self._associate_leader(stamp, meas, assigned) if tracking else ([], None)
         radius2 = cfg.group_radius ** 2
+        legs = None
         for b, m in enumerate(meas):
             obj = assigned.get(b)
             if obj is None:
-                if b not in group and m[8] and any(
-                        o.hits >= cfg.acquire_scans and meas[c][8]
-                        and (meas[c][0] - m[0]) ** 2 + (meas[c][1] - m[1]) ** 2 <= radius2
-                        for c, o in assigned.items()):
-                    continue          # a leg beside an established object's: not a new object
+                if b not in group and m[8]:
+                    if legs is None:          # established objects' leg-sized measurements
+                        legs = [(meas[c][0], meas[c][1]) for c, o in assigned.items()
+                                if o.hits >= cfg.acquire_scans and meas[c][8]]
+                    if any((x - m[0]) ** 2 + (y - m[1]) ** 2 <= radius2 for x, y in legs):
+                        continue      # a leg beside an established object's: not a new object
                 # also the leader's measurements: their objects say what the leader's filter sits on
                 obj = assigned[b] = _Object(stamp, m[0], m[1])
                 self._objects.append(obj)
             self._observe(obj, stamp, m)
-        leader_m = owner = None
+        owner = None
         if group:
-            leader_m = self._merge(meas, group)
             self._observe(self._leader_obj, stamp, leader_m)
             owner = assigned.get(group[0])
             for b in group:
@@ -623,13 +784,13 @@ class LeaderTracker:
                 chosen = leader_m
                 # a measurement cut by an occluder or the field of view: its centre is less certain,
                 # and it is placed from its own edge with the extent learnt from uncut views
-                z = self._learnt_centre(chosen)
-                self._update(z, cfg.measurement_std * (1.0 if chosen[4] else cfg.cut_std_factor))
-                self._learn_size(chosen)
+                zx, zy, noise = self._shape_measure(chosen, self._chosen_view)
+                self._update((zx, zy), noise=noise)
                 if self._state == LeaderState.OCCLUDED:
                     event = self._event(stamp, LeaderState.TRACKING, 're-acquired after %.2f s unseen' % unseen)
                 self._last_seen = stamp
-                self._judge(owner, stamp)          # keeps ``moved`` up to date while it is the leader's
+                if not owner.moved:
+                    self._judge(owner, stamp)      # keeps ``moved`` up to date while it is the leader's
                 if (stamp - owner.first_seen >= cfg.static_demote_time and not owner.moved
                         and owner.span <= cfg.association_distance):
                     event = self._lose(stamp, 'the track sits on an object never seen moving for %.1f s '
@@ -643,7 +804,7 @@ class LeaderTracker:
             chosen = self._acquire(stamp, meas, assigned)
             if chosen is not None:
                 chosen = m = meas[chosen]
-                self._learn_size(m)
+                self._shape_measure(m)
                 event = self._event(stamp, LeaderState.TRACKING, 'acquired a moving object at %.2f m, %.0f deg'
                                     % (m[2], math.degrees(m[3])))
 
@@ -653,15 +814,16 @@ class LeaderTracker:
             ex, ey, eth = ego
             dx, dy = x[0] - ex, x[1] - ey
             c, s = math.cos(eth), math.sin(eth)
-            width, length = self._size_estimate()
+            width, length = self._shape.size()
             return LeaderEstimate(
                 stamp=stamp, state=self._state, track_id=self._track_id,
                 position=(float(x[0]), float(x[1])), velocity=(float(x[2]), float(x[3])),
-                covariance=self._P[:2, :2].copy(), range=math.hypot(dx, dy),
+                covariance=np.array([self._P[0][:2], self._P[1][:2]]), range=math.hypot(dx, dy),
                 bearing=math.atan2(-s * dx + c * dy, c * dx + s * dy),
                 detected=chosen is not None,
                 coasting=stamp - self._last_seen >= cfg.occlusion_timeout,
-                cluster=None if chosen is None else chosen[7][0].cluster(chosen[6]), event=event,
+                cluster=None if chosen is None else self._sensor_cluster(chosen[7][0].cluster(chosen[6])),
+                event=event,
                 width=width, length=length)
         return LeaderEstimate(stamp=stamp, state=self._state, track_id=0, event=event)
 
@@ -703,8 +865,8 @@ class LeaderTracker:
         x = sum(m[0] for m in ms) / len(ms)
         y = sum(m[1] for m in ms) / len(ms)
         seg = ms[0][7][0]
-        return (x, y, ms[0][2], ms[0][3], all(m[4] for m in ms), None, ms[0][6],
-                (seg, np.concatenate([m[7][1] for m in ms])), True, None)
+        return (x, y, ms[0][2], ms[0][3], all(m[4] for m in ms), sum((m[5] for m in ms), ()), ms[0][6],
+                (seg, np.concatenate([m[7][1] for m in ms])), True, None, None)
 
     def _lose(self, stamp, reason):
         event = self._event(stamp, LeaderState.LOST, reason)
@@ -741,88 +903,42 @@ class LeaderTracker:
         self._start_track(stamp, assigned[best])
         return best
 
-    def _learnt_centre(self, m):
-        """Odom centre of the leader's single-cluster measurement with the extent learnt over the
-        track (median of its last uncut views, once there are ``acquire_scans`` of them) instead of
-        this scan's, which jumps by a beam spacing whenever an edge crosses a beam: uncut, along the
-        ray through the chord's middle; cut on one side, from its own edge (when the learnt extent
-        exceeds what is visible). Otherwise (a leader whose typical extent is leg-sized,
-        ``group_max_width``: a person; a group of legs; cut on both sides) its own centre."""
+    def _view(self, m):
+        """Measurement ``m`` as a :class:`.leader_shape.LeaderView` (its points in the odom frame)."""
+        seg, ks = m[7]
         shape = m[9]
-        if shape is None or len(self._extents) < self.config.tracker.acquire_scans:
-            return m[:2]
-        own_first, own_last, extent, near = shape
-        typical = sorted(self._extents)[len(self._extents) // 2]
-        if typical <= self.config.tracker.group_max_width:
-            return m[:2]                                  # a leg-sized leader (a person): no rigid outline
-        if own_first != own_last and typical <= extent:
-            return m[:2]
-        if not (own_first or own_last):
-            return m[:2]
-        seg, ks = m[7]
-        a, b = int(seg.starts[ks[0]]), int(seg.ends[ks[0]]) - 1
-        fx, fy, lx, ly = seg.px[a], seg.py[a], seg.px[b], seg.py[b]
-        length = math.hypot(lx - fx, ly - fy)
-        if length <= 1e-9:
-            return m[:2]
-        dx, dy = (lx - fx) / length, (ly - fy) / length          # first -> last return
-        if own_first and own_last:
-            mx, my = 0.5 * (fx + lx), 0.5 * (fy + ly)
-        elif own_first:
-            mx, my = fx + 0.5 * typical * dx, fy + 0.5 * typical * dy
+        if shape is None:
+            own_first = own_last = m[4]
+            extent = near = 0.0
         else:
-            mx, my = lx - 0.5 * typical * dx, ly - 0.5 * typical * dy
-        scale = (near + 0.5 * typical) / max(math.hypot(mx, my), 1e-9)
-        sx, sy = mx * scale, my * scale
+            own_first, own_last, extent, near = shape
+        return LeaderView(m[0], m[1], m[5], view_points(seg, ks), own_first, own_last, extent, near, m[8])
+
+    def _sensor_cluster(self, cluster):
+        """``cluster`` (odom centroid, :meth:`_measurements` clusters in the odom frame) with its
+        centroid in the sensor frame, as :class:`LeaderEstimate` reports it."""
         c, s, tx, ty = self._tf
-        return (tx + c * sx - s * sy, ty + s * sx + c * sy)
+        dx, dy = cluster.x - tx, cluster.y - ty
+        return dataclasses.replace(cluster, x=c * dx + s * dy, y=c * dy - s * dx)
 
-    def _learn_size(self, m):
-        """Record the extent of the leader's outline (width across and length along its heading)."""
-        if m[4] and m[9] is not None:
-            self._extents.append(m[9][2])
-            if len(self._extents) > 50:
-                self._extents.pop(0)
-        seg, ks = m[7]
-        if self._x is None:
-            return
-        vx, vy = self._x[2], self._x[3]
-        speed = math.hypot(vx, vy)
-        if speed < 0.05:
-            return
-        hx, hy = vx / speed, vy / speed
-        if len(ks) == 1:
-            pts_x = seg.px[seg.starts[ks[0]]:seg.ends[ks[0]]]
-            pts_y = seg.py[seg.starts[ks[0]]:seg.ends[ks[0]]]
-        else:
-            pts_x = np.concatenate([seg.px[seg.starts[k]:seg.ends[k]] for k in ks])
-            pts_y = np.concatenate([seg.py[seg.starts[k]:seg.ends[k]] for k in ks])
-        # sensor -> odom rotation only (extents are translation-free)
-        yaw = self._yaw_sensor
-        cy, sy = math.cos(yaw), math.sin(yaw)
-        ox, oy = cy * pts_x - sy * pts_y, sy * pts_x + cy * pts_y
-        along = ox * hx + oy * hy
-        across = -ox * hy + oy * hx
-        self._size.append((float(across.max() - across.min()), float(along.max() - along.min())))
-        if len(self._size) > 50:
-            self._size.pop(0)
-
-    def _size_estimate(self):
-        if not self._size:
-            return None, None
-        q = int(0.9 * (len(self._size) - 1) + 0.5)
-        return (sorted(w for w, _ in self._size)[q], sorted(l for _, l in self._size)[q])
+    def _shape_measure(self, m, view=None):
+        """The leader's outline model (:class:`.leader_shape.LeaderShape`) learns from measurement
+        ``m`` (or its ``view``, when already made) and returns the filter's measurement ``(x, y, noise)``."""
+        x = self._x
+        return self._shape.measure(view or self._view(m), (self._tf[2], self._tf[3]), (x[0], x[1]), (x[2], x[3]))
 
     def _update_background(self, points, valid_idx, leader_m, stamp, dt):
         """Learn this scan's returns into the static map, except the leader's own."""
-        if leader_m is not None and points.shape[0]:
-            keep = np.ones(points.shape[0], bool)
+        if leader_m is not None and valid_idx.shape[0]:
             seg, ks = leader_m[7]
+            keep = np.ones(valid_idx.shape[0], bool)
             for first, last in zip(seg.first[ks].tolist(), seg.last[ks].tolist()):
+                lo, hi = np.searchsorted(valid_idx, (first, last + 1))
                 if first <= last:
-                    keep &= (valid_idx < first) | (valid_idx > last)
+                    keep[lo:hi] = False
                 else:                                 # wraps around the end of a 360 deg scan
-                    keep &= (valid_idx < first) & (valid_idx > last)
-            points = points[keep]
-        self._background.add(points, stamp, min(dt, self.config.background.max_scan_interval))
+                    keep[lo:] = False
+                    keep[:hi] = False
+            points = (points[0][keep], self._background.take(points[1], keep))
+        self._background.add_cells(points[1], stamp, min(dt, self.config.background.max_scan_interval))
         self._prev_points = points

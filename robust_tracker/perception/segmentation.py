@@ -43,27 +43,70 @@ class Cluster:
 class Segments:
     """Cluster arrays (internal, vectorised form of a list of :class:`Cluster`).
 
-    ``px, py``: every valid return (sensor frame) in cluster order; cluster ``k`` owns the returns
-    ``starts[k]:ends[k]`` (returns of clusters dropped by ``min_points`` belong to none).
+    ``px, py``: every valid return (sensor frame) in cluster order, ``rv`` their ranges; cluster
+    ``k`` owns the returns ``starts[k]:ends[k]`` (returns of clusters dropped by ``min_points``
+    belong to none). Centroids (``x, y``) and nearest ranges (``min_range``) are computed when
+    first asked for.
     """
 
-    __slots__ = ('x', 'y', 'width', 'count', 'first', 'last', 'min_range', 'px', 'py', 'starts', 'ends')
+    __slots__ = ('width', 'count', 'first', 'last', 'px', 'py', 'rv', 'starts', 'ends', '_x', '_y', '_min_range')
 
-    def __init__(self, x, y, width, count, first, last, min_range, px=None, py=None, starts=None, ends=None):
-        self.x, self.y, self.width, self.count = x, y, width, count
-        self.first, self.last, self.min_range = first, last, min_range
-        empty_i = np.zeros(0, int)
-        self.px = np.zeros(0) if px is None else px
-        self.py = np.zeros(0) if py is None else py
-        self.starts = empty_i if starts is None else starts
-        self.ends = empty_i if ends is None else ends
+    def __init__(self, width, count, first, last, px, py, rv, starts, ends):
+        self.width, self.count, self.first, self.last = width, count, first, last
+        self.px, self.py, self.rv, self.starts, self.ends = px, py, rv, starts, ends
+        self._x = self._y = self._min_range = None
+
+    @staticmethod
+    def empty(px=None, py=None, rv=None):
+        e, ei = np.zeros(0), np.zeros(0, int)
+        return Segments(e, ei, ei, ei, e if px is None else px, e if py is None else py, e if rv is None else rv,
+                        ei, ei)
 
     def __len__(self):
-        return self.x.shape[0]
+        return self.width.shape[0]
+
+    def _centroids(self):
+        csx = np.concatenate(([0.0], np.cumsum(self.px)))
+        csy = np.concatenate(([0.0], np.cumsum(self.py)))
+        self._x = (csx[self.ends] - csx[self.starts]) / self.count
+        self._y = (csy[self.ends] - csy[self.starts]) / self.count
+
+    @property
+    def x(self):
+        """Centroid x of each cluster [m]."""
+        if self._x is None:
+            self._centroids()
+        return self._x
+
+    @property
+    def y(self):
+        """Centroid y of each cluster [m]."""
+        if self._y is None:
+            self._centroids()
+        return self._y
+
+    @property
+    def min_range(self):
+        """Nearest return of each cluster [m]."""
+        if self._min_range is None:
+            if len(self):
+                # minimum over [start, end) of each cluster: reduceat over interleaved bounds, every other slice
+                bounds = np.stack((self.starts, self.ends), axis=1).ravel()
+                self._min_range = np.minimum.reduceat(np.append(self.rv, np.inf), bounds)[::2]
+            else:
+                self._min_range = np.zeros(0)
+        return self._min_range
 
     def cluster(self, k):
-        return Cluster(float(self.x[k]), float(self.y[k]), float(self.width[k]), int(self.count[k]),
-                       int(self.first[k]), int(self.last[k]), float(self.min_range[k]))
+        """Cluster ``k`` as a :class:`Cluster`."""
+        if self._x is None:                     # one cluster: its own sums
+            a, b = int(self.starts[k]), int(self.ends[k])
+            x, y = np.add.reduce(self.px[a:b]) / (b - a), np.add.reduce(self.py[a:b]) / (b - a)
+            near = np.minimum.reduce(self.rv[a:b])
+        else:
+            x, y, near = self._x[k], self._y[k], self.min_range[k]
+        return Cluster(float(x), float(y), float(self.width[k]), int(self.count[k]),
+                       int(self.first[k]), int(self.last[k]), float(near))
 
 
 def check_scan(ranges, angle_min, angle_increment, range_min, range_max, angle_max=None):
@@ -109,57 +152,46 @@ def segment_arrays(r, angle_min, angle_increment, range_min, range_max, jump_dis
     """Vectorised clustering of a validated scan; returns :class:`Segments`."""
     n, full_circle = beam_layout(r.shape[0], angle_increment)
     r = r[:n]
-    with np.errstate(invalid='ignore'):
-        valid = np.isfinite(r) & (r >= range_min) & (r <= range_max)
-    idx = np.flatnonzero(valid)
+    valid = (r >= range_min) & (r <= range_max)            # NaN compares False
+    idx = valid.nonzero()[0]
     rv = r[idx]
     ang = angle_min + idx * angle_increment
-    return segment_points(idx, rv, rv * np.cos(ang), rv * np.sin(ang), n, full_circle, jump_distance,
-                          max_gap_beams, min_points)
+    return segment_points(idx, rv, rv * np.exp(1j * ang), n, full_circle, jump_distance, max_gap_beams, min_points)
 
 
-def segment_points(idx, rv, px, py, n, full_circle, jump_distance, max_gap_beams, min_points):
+def segment_points(idx, rv, z, n, full_circle, jump_distance, max_gap_beams, min_points):
     """Clustering of given returns: beam indices ``idx`` (increasing), ranges ``rv`` and sensor-frame
-    points ``px, py`` of ``n`` beams (``full_circle``: beam ``n - 1`` neighbours beam 0). Consecutive
-    returns join when at most ``max_gap_beams`` beams lie between them and they are at most
-    ``jump_distance`` apart; clusters of fewer than ``min_points`` returns are dropped. Returns
-    :class:`Segments`."""
-    empty = np.zeros(0)
-    if idx.shape[0] == 0:
-        return Segments(empty, empty, empty, np.zeros(0, int), np.zeros(0, int), np.zeros(0, int), empty)
-    step = np.hypot(np.diff(px), np.diff(py))
-    joined = (np.diff(idx) - 1 <= max_gap_beams) & (step <= jump_distance)
-    breaks = np.flatnonzero(~joined) + 1
+    points ``z`` (complex, x + i y) of ``n`` beams (``full_circle``: beam ``n - 1`` neighbours beam 0).
+    Consecutive returns join when at most ``max_gap_beams`` beams lie between them and they are at
+    most ``jump_distance`` apart; clusters of fewer than ``min_points`` returns are dropped. Returns
+    :class:`Segments` (``px, py``: the real and imaginary parts of the points, in cluster order)."""
+    m = idx.shape[0]
+    if m == 0:
+        return Segments.empty()
+    joined = (idx[1:] - idx[:-1] <= max_gap_beams + 1) & (np.abs(z[1:] - z[:-1]) <= jump_distance)
+    breaks = (~joined).nonzero()[0]
+    breaks += 1
     starts = np.concatenate(([0], breaks))
-    ends = np.concatenate((breaks, [idx.shape[0]]))            # exclusive
+    ends = np.concatenate((breaks, [m]))            # exclusive
     if full_circle and starts.shape[0] > 1:
         gap = idx[0] + n - idx[-1] - 1
-        wrap_step = math.hypot(px[0] - px[-1], py[0] - py[-1])
-        if gap <= max_gap_beams and wrap_step <= jump_distance:
+        if gap <= max_gap_beams and abs(complex(z[0] - z[-1])) <= jump_distance:
             # the last cluster continues into the first: rotate the points so it comes first
-            shift = starts[-1]
-            order = np.concatenate((np.arange(shift, idx.shape[0]), np.arange(shift)))
-            px, py, rv, idx = px[order], py[order], rv[order], idx[order]
-            count_last = ends[-1] - starts[-1]
+            shift = int(starts[-1])
+            count_last = m - shift
+            z = np.concatenate((z[shift:], z[:shift]))
+            rv, idx = np.concatenate((rv[shift:], rv[:shift])), np.concatenate((idx[shift:], idx[:shift]))
             starts = np.concatenate(([0], starts[1:-1] + count_last))
             ends = np.concatenate((ends[:1] + count_last, ends[1:-1] + count_last))
     count = ends - starts
-    keep = count >= min_points
-    starts, ends, count = starts[keep], ends[keep], count[keep]
-    if starts.shape[0] == 0:
-        return Segments(empty, empty, empty, np.zeros(0, int), np.zeros(0, int), np.zeros(0, int), empty,
-                        px, py)
-    csx = np.concatenate(([0.0], np.cumsum(px)))
-    csy = np.concatenate(([0.0], np.cumsum(py)))
-    sx = csx[ends] - csx[starts]
-    sy = csy[ends] - csy[starts]
+    if min_points > 1:
+        keep = count >= min_points
+        if not keep.all():
+            starts, ends, count = starts[keep], ends[keep], count[keep]
+            if starts.shape[0] == 0:
+                return Segments.empty(z.real, z.imag, rv)
     last = ends - 1
-    width = np.hypot(px[last] - px[starts], py[last] - py[starts])
-    # minimum over [start, end) of each cluster: reduceat over interleaved bounds, every other slice
-    bounds = np.stack((starts, ends), axis=1).ravel()
-    min_range = np.minimum.reduceat(np.append(rv, np.inf), bounds)[::2]
-    return Segments(sx / count, sy / count, width, count, idx[starts], idx[last], min_range,
-                    px, py, starts, ends)
+    return Segments(np.abs(z[last] - z[starts]), count, idx[starts], idx[last], z.real, z.imag, rv, starts, ends)
 
 
 def segment_scan(ranges, angle_min, angle_increment, range_min, range_max, jump_distance=None,

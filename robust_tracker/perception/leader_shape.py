@@ -1,0 +1,382 @@
+"""The leader's outline, learnt over its track, and its centre from the part of it a scan shows
+(issue 11, item 2: "estimate the leader's centre from its visible outline ... with the size
+learned over the track's life, so that one default serves a person, a Pioneer and a small
+robot"). Used by :class:`.leader_tracker.LeaderTracker` for the Kalman filter's measurement
+(the paper's section 6.1: the leader's position "obtained through an external laser sensor").
+
+Two kinds of leader, told apart by how they look (numbers: section ``shape:`` of
+``config/leader_follower.yaml``):
+
+* **A person** (at leg height): ``person_share`` of the recent detections are groups of two or
+  more leg-sized clusters.
+  Each leg is a circle (its centre one leg radius behind the visible arc); the person is the mean of
+  the legs. A scan that shows one leg only, when the other is hidden in its shadow (the position the
+  filter predicts for the other leg lies behind the visible one), places the person half the
+  learnt leg separation behind the visible leg along the ray; both legs merged in one cluster place
+  it one leg radius behind the chord.
+* **A rigid body** (a robot): hardly ever a group (``rigid_multi``), and the widths of its views
+  from behind agree (``rigid_spread``). A rectangle ``width x length`` aligned with its heading
+  (the direction of its best-seen face, turned to the nearest multiple of 90 deg from the
+  direction of motion; kept while it stands). Which faces a scan sees follows from where the sensor
+  is relative to the predicted rectangle: a face that is seen gives the centre's coordinate across
+  it as that face plus half the rectangle's extent (the depth a view from behind never shows); an
+  axis along which only a side is seen takes the middle of its visible span, or, when one end of the
+  outline is cut by an occluder or the field of view, its own edge plus half the extent. The
+  rectangle's width is the median extent across of the uncut views of its back or front, its
+  length the median extent along of the uncut views of a side (a square until one has been seen).
+
+A leader that is neither (yet) is measured at the tracker's outline centre of its cluster(s).
+Only a rigid leader's measurements are checked against its outline (:meth:`LeaderShape.compatible`).
+
+The measurement noise is anisotropic: ``measurement_std`` along the axes the view determines,
+``cut_std_factor`` times that along an axis it does not (a cut outline, a person's hidden leg
+that is not in the shadow).
+"""
+import bisect
+import math
+from collections import deque
+
+import numpy as np
+
+class _Window:
+    """The last ``size`` values, kept sorted as well (median and quartiles without sorting)."""
+
+    __slots__ = ('recent', 'ordered')
+
+    def __init__(self, size):
+        self.recent = deque(maxlen=size)
+        self.ordered = []
+
+    def append(self, value):
+        if len(self.recent) == self.recent.maxlen:
+            del self.ordered[bisect.bisect_left(self.ordered, self.recent[0])]
+        self.recent.append(value)
+        bisect.insort(self.ordered, value)
+
+    def __len__(self):
+        return len(self.ordered)
+
+    def quantile(self, q):
+        """The ``q``-quantile (lower order statistic)."""
+        return self.ordered[int(q * (len(self.ordered) - 1) + 0.5)]
+
+    def median(self):
+        return self.ordered[len(self.ordered) // 2]
+
+
+class LeaderShape:
+    """The current leader's outline (one per track: :meth:`LeaderTracker._start_track` makes a new
+    one). ``tracker``: the :class:`.config.TrackerConfig` (``measurement_std``,
+    ``cut_std_factor``); ``shape``: the :class:`.config.ShapeConfig` (section ``shape:`` of
+    ``config/leader_follower.yaml``, whose names the docstrings here use); ``max_extent``: the
+    largest plausible leader extent [m] (``gate.max_width``); ``heading`` [rad]: the direction of
+    motion at acquisition, if known."""
+
+    def __init__(self, tracker, shape, max_extent, heading=None):
+        self.cfg = tracker
+        self.shape = shape
+        self.max_extent = max_extent
+        self.face_band = shape.face_band
+        self.heading = heading
+        self._multi = deque(maxlen=shape.history)   # detections were groups of clusters
+        self._multi_count = 0                        # ... how many of them
+        self._legs = _Window(shape.history)        # extents of uncut single leg-sized clusters
+        self._separation = _Window(shape.history)  # centre distance of the legs of two-leg views
+        self._extents = _Window(shape.history)     # visible extents of uncut single-cluster views
+        self._widths = _Window(shape.size_history)
+        self._lengths = _Window(shape.size_history)
+        self._size = None                          # cached size()
+        self._rigid_cache = None                   # cached rigid
+
+    # -- what has been learnt ---------------------------------------------------------------
+    @property
+    def is_person(self):
+        """Most recent detections were groups of leg-sized clusters (a person's legs)."""
+        n = len(self._multi)
+        return n >= self.shape.min_samples and self._multi_count >= self.shape.person_share * n
+
+    @property
+    def rigid(self):
+        """A rigid leader: hardly ever a group of clusters (at most ``rigid_multi`` of the recent
+        detections), and the widths of its views from behind (or ahead) agree
+        within ``rigid_spread`` (interquartile range of at least ``rigid_samples``; a person's vary
+        between one leg and both). :meth:`compatible` applies to it."""
+        if self._rigid_cache is None:
+            widths = self._widths
+            cfg = self.shape
+            self._rigid_cache = (len(widths) >= cfg.rigid_samples
+                                 and self._multi_count <= cfg.rigid_multi * len(self._multi)
+                                 and widths.quantile(0.75) - widths.quantile(0.25) <= cfg.rigid_spread)
+        return self._rigid_cache
+
+    def compatible(self, view, sensor, predicted):
+        """Can the detection ``view`` (:class:`LeaderView`) be this rigid leader, predicted at
+        ``predicted`` and seen from ``sensor``? Not a group of clusters, nor an uncut outline
+        narrower than ``min_visible`` of the rectangle's smaller side (whatever the view, a
+        rectangle shows at least that), wider than ``max_visible`` of its diagonal once its length
+        is known, or, seen from within its width behind or ahead, whose face toward the sensor spans
+        less than ``min_visible`` of its width (something else in front of it, merged into the
+        cluster). A cut outline (occluded, at the edge of the view) may be any size."""
+        if len(view.legs) != 1:
+            return False
+        if not (view.own_first and view.own_last):
+            return True
+        width, length = self.size()
+        if view.extent < self.shape.min_visible * min(width, length):
+            return False
+        if (len(self._lengths) >= self.shape.min_samples
+                and view.extent > self.shape.max_visible * math.hypot(width, length)):
+            return False
+        if self.heading is None:
+            return True
+        ch, sh = math.cos(self.heading), math.sin(self.heading)
+        tx, ty = sensor
+        sv, pv = ty * ch - tx * sh, predicted[1] * ch - predicted[0] * sh
+        if abs(sv - pv) > 0.5 * width:
+            return True
+        u, v, umin, umax = view.project(self.heading)[:4]
+        su, pu = tx * ch + ty * sh, predicted[0] * ch + predicted[1] * sh
+        v = v[u <= umin + self.face_band if su < pu else u >= umax - self.face_band]
+        span = float(np.maximum.reduce(v) - np.minimum.reduce(v))
+        return span >= self.shape.min_visible * width - 2.0 * self.face_band
+
+    def size(self):
+        """``(width, length)`` [m] of the leader's rectangle (across, along its heading), or
+        ``(None, None)`` before any uncut view."""
+        if self._size is None:
+            self._size = self._learnt_size()
+        return self._size
+
+    def _learnt_size(self):
+        if len(self._widths) >= self.shape.min_samples:
+            width = self._widths.median()
+        elif self._extents:
+            width = self._extents.median()
+        else:
+            return None, None
+        length = self._lengths.median() if len(self._lengths) >= self.shape.min_samples else width
+        return min(width, self.max_extent), min(length, self.max_extent)
+
+    def _steer(self, view, velocity):
+        """Update the heading: the direction of the best-seen face of an uncut outline, turned by a
+        multiple of 90 deg to lie nearest the direction of motion (the filter's velocity, noisy but
+        enough to tell the four apart), when within ``max_turn`` of the previous heading (a
+        rigid body turns gradually; a face of something merged into the view does not count), by
+        ``heading_gain`` of the difference; the
+        direction of motion until there is a heading; unchanged while the leader is slower than
+        ``min_speed``."""
+        vx, vy = velocity
+        if math.hypot(vx, vy) >= self.shape.min_speed:
+            motion = math.atan2(vy, vx)
+        elif self.heading is None:
+            return
+        else:
+            motion = self.heading
+        uncut = len(view.legs) == 1 and view.own_first and view.own_last
+        face = self._face_direction(view) if uncut else None
+        if face is None:
+            if self.heading is None:
+                self.heading = motion
+            return
+        turns = round((motion - face) / (0.5 * math.pi))
+        heading = face + turns * 0.5 * math.pi
+        if self.heading is None:
+            self.heading = heading
+            return
+        change = math.remainder(heading - self.heading, 2.0 * math.pi)
+        if abs(change) <= self.shape.max_turn:
+            self.heading += self.shape.heading_gain * change
+
+    def _face_direction(self, view):
+        """Direction [rad, mod pi] of the face of the outline with the most returns: the returns are
+        split at the one farthest from the chord between the end returns when it lies more than
+        ``face_band`` off it (the corner of an L-shaped view); a line fitted to each part. None for
+        fewer than 5 returns on it or an RMS distance from its line above ``face_band / 2``.
+        Computed in the frame of the current heading (the view's cached projection)."""
+        base = 0.0 if self.heading is None else self.heading
+        u, v = view.project(base)[:2]
+        n = u.shape[0]
+        if n < 5:
+            return None
+        u0, v0 = float(u[0]), float(v[0])
+        du, dv = float(u[-1]) - u0, float(v[-1]) - v0
+        chord = math.hypot(du, dv)
+        if chord < 1e-6:
+            return None
+        off = np.abs((u - u0) * dv - (v - v0) * du)
+        k = int(off.argmax())
+        if off[k] > self.face_band * chord:
+            u, v = (u[:k + 1], v[:k + 1]) if k + 1 >= n - k else (u[k:], v[k:])
+            if u.shape[0] < 5:
+                return None
+        eu, ev = u - np.add.reduce(u) / u.shape[0], v - np.add.reduce(v) / v.shape[0]
+        suu, svv, suv = float(eu @ eu), float(ev @ ev), float(eu @ ev)
+        # smaller eigenvalue of the scatter: the squared residuals about the fitted line
+        residual = 0.5 * (suu + svv - math.hypot(suu - svv, 2.0 * suv))
+        if residual > (0.5 * self.face_band) ** 2 * u.shape[0]:
+            return None                                  # not a straight face (something merged into it)
+        return base + 0.5 * math.atan2(2.0 * suv, suu - svv)
+
+    # -- one detection ----------------------------------------------------------------------
+    def measure(self, view, sensor, predicted, velocity):
+        """Learn from this detection and return the filter's measurement ``(x, y, noise)``
+        (odom centre [m]; ``noise`` = (r_xx, r_xy, r_yy) [m^2]).
+
+        ``view``: the detection as :class:`LeaderView`; ``sensor``: the laser's odom position;
+        ``predicted``: the filter's predicted centre; ``velocity``: the filter's velocity.
+        """
+        std = self.cfg.measurement_std
+        cut = self.cfg.cut_std_factor * std
+        legs = view.legs
+        multi = self._multi
+        if len(multi) == multi.maxlen:
+            self._multi_count -= multi[0]
+        multi.append(len(legs) >= 2)
+        self._multi_count += multi[-1]
+        self._rigid_cache = None
+        uncut_single = len(legs) == 1 and view.own_first and view.own_last
+        if uncut_single:
+            self._size = None
+            self._extents.append(view.extent)
+            if view.leg_sized:
+                self._legs.append(view.extent)
+        if len(legs) == 2:
+            (ax, ay), (bx, by) = legs
+            self._separation.append(math.hypot(ax - bx, ay - by))
+        if self.is_person:
+            return self._person(view, sensor, predicted, std, cut)
+        # the centre with the heading so far (its projection is the view's cached one), then the
+        # heading from this view
+        rigid = self._rigid(view, sensor, predicted, std, cut)
+        self._steer(view, velocity)
+        if rigid is None or not self.rigid:        # not (yet) known to be rigid: the outline centre
+            var = std * std if view.own_first and view.own_last else cut * cut
+            return view.x, view.y, (var, 0.0, var)
+        return rigid
+
+    def _person(self, view, sensor, predicted, std, cut):
+        """A person's centre: the mean of the visible legs, or from one leg (see the module)."""
+        iso = (std * std, 0.0, std * std)
+        if len(view.legs) >= 2 or not self._legs:
+            return view.x, view.y, iso if view.own_first and view.own_last else (cut * cut, 0.0, cut * cut)
+        leg = self._legs.median()
+        tx, ty = sensor
+        dx, dy = view.x - tx, view.y - ty
+        dist = max(math.hypot(dx, dy), 1e-9)
+        ux, uy = dx / dist, dy / dist
+        if view.extent >= self.shape.merged_legs * leg:   # both legs in one cluster: a leg radius behind the chord
+            back = view.near + 0.5 * leg - dist
+            return view.x + back * ux, view.y + back * uy, iso
+        if not self._separation:
+            return view.x, view.y, (cut * cut, 0.0, cut * cut)
+        half = 0.5 * self._separation.median()
+        # the other leg where the prediction puts it (mirrored about the predicted centre)
+        ox, oy = 2.0 * predicted[0] - view.x - tx, 2.0 * predicted[1] - view.y - ty
+        other = math.hypot(ox, oy)
+        hidden = (other > dist and abs(ox * uy - oy * ux) <= 0.5 * (view.extent + leg) * other / dist)
+        if hidden:                                   # in the visible leg's shadow: right behind it
+            return view.x + half * ux, view.y + half * uy, iso
+        return view.x, view.y, (cut * cut, 0.0, cut * cut)
+
+    def _rigid(self, view, sensor, predicted, std, cut):
+        """The rectangle model's measurement (see the module), learning its size from this view;
+        None before the heading or a size is known."""
+        if self.heading is None:
+            return None
+        ch, sh = math.cos(self.heading), math.sin(self.heading)
+        u, v, umin, umax, vmin, vmax = view.project(self.heading)
+        tx, ty = sensor
+        su, sv = tx * ch + ty * sh, ty * ch - tx * sh
+        pu, pv = predicted[0] * ch + predicted[1] * sh, predicted[1] * ch - predicted[0] * sh
+        width, length = self.size()
+        if width is None:
+            return None
+        back = su < pu - 0.5 * length or su > pu + 0.5 * length      # a face across the heading is seen
+        side = sv < pv - 0.5 * width or sv > pv + 0.5 * width        # a face along the heading is seen
+        count = u.shape[0]
+        uncut = view.own_first and view.own_last and len(view.legs) == 1 and count >= 2
+        if uncut:
+            # a size is learnt from a view that shows the face spanning it and, beyond the band of
+            # the face across the other axis, at least min_samples returns (no grazing glimpse)
+            grow = count / (count - 1.0)               # the edges lie between beams
+            band = self.face_band
+            # (a length also only when it is at least half the width: the back face of a heading a
+            # few degrees off spreads a little along the heading, and is no side)
+            long_enough = umax - umin >= 0.5 * width
+            if back and side:
+                near_u = (u <= umin + band) if su < pu else (u >= umax - band)
+                near_v = (v <= vmin + band) if sv < pv else (v >= vmax - band)
+                if count - int(np.count_nonzero(near_v)) >= self.shape.min_samples:
+                    self._widths.append((vmax - vmin) * grow)
+                if long_enough and count - int(np.count_nonzero(near_u)) >= self.shape.min_samples:
+                    self._lengths.append((umax - umin) * grow)
+            elif back:
+                self._widths.append((vmax - vmin) * grow)
+            elif side and long_enough:
+                self._lengths.append((umax - umin) * grow)
+            self._size = self._rigid_cache = None
+            width, length = self.size()
+        cu, std_u = self._axis(u, umin, umax, su, pu, length, back, view, std, cut)
+        cv, std_v = self._axis(v, vmin, vmax, sv, pv, width, side, view, std, cut)
+        # back to odom; noise diag(std_u^2, std_v^2) rotated by the heading
+        x, y = cu * ch - cv * sh, cu * sh + cv * ch
+        a, b = std_u * std_u, std_v * std_v
+        return x, y, (a * ch * ch + b * sh * sh, (a - b) * ch * sh, a * sh * sh + b * ch * ch)
+
+    def _axis(self, w, wmin, wmax, sw, pw, extent, face_seen, view, std, cut):
+        """Centre coordinate (and its std) along one axis of the rectangle (see the module)."""
+        if face_seen:                                   # the face across this axis, toward the sensor
+            if sw < pw:
+                face = w[w <= wmin + self.face_band]
+                return float(np.add.reduce(face)) / face.shape[0] + 0.5 * extent, std
+            face = w[w >= wmax - self.face_band]
+            return float(np.add.reduce(face)) / face.shape[0] - 0.5 * extent, std
+        first, last = float(w[0]), float(w[-1])
+        if view.own_first and view.own_last or wmax - wmin >= extent:
+            return 0.5 * (wmin + wmax), std
+        if view.own_first:
+            return first + math.copysign(0.5 * extent, last - first), cut
+        if view.own_last:
+            return last + math.copysign(0.5 * extent, first - last), cut
+        return pw, 10.0 * cut                           # both ends cut: the prediction
+
+
+class LeaderView:
+    """One detection of the leader as :class:`LeaderShape` reads it: ``x, y`` the outline centre of
+    :class:`.leader_tracker.LeaderTracker` (odom), ``legs`` the odom centres of its clusters,
+    ``points`` (x array, y array) of its returns in beam order (odom), ``own_first``/``own_last``
+    whether its ends are its own edges, ``extent`` the visible extent and ``near`` the nearest range
+    of a single cluster [m], ``leg_sized`` whether it is (a group of) leg-sized clusters."""
+
+    __slots__ = ('x', 'y', 'legs', 'points', 'own_first', 'own_last', 'extent', 'near', 'leg_sized', '_projection')
+
+    def __init__(self, x, y, legs, points, own_first, own_last, extent, near, leg_sized):
+        self.x, self.y, self.legs, self.points = x, y, legs, points
+        self.own_first, self.own_last, self.extent, self.near = own_first, own_last, extent, near
+        self.leg_sized = leg_sized
+        self._projection = None
+
+    def project(self, heading):
+        """``(u, v, u_min, u_max, v_min, v_max)``: the points along and across ``heading`` [rad]
+        (kept for the last heading asked for)."""
+        cached = self._projection
+        if cached is None or cached[0] != heading:
+            ch, sh = math.cos(heading), math.sin(heading)
+            px, py = self.points
+            u = px * ch
+            u += py * sh
+            v = py * ch
+            v -= px * sh
+            cached = self._projection = (heading, u, v, float(np.minimum.reduce(u)), float(np.maximum.reduce(u)),
+                                         float(np.minimum.reduce(v)), float(np.maximum.reduce(v)))
+        return cached[1:]
+
+
+def view_points(seg, ks):
+    """Points (x, y arrays, beam order) of clusters ``ks`` of :class:`.segmentation.Segments` ``seg``
+    (the tracker clusters odom-frame points)."""
+    if len(ks) == 1:
+        a, b = int(seg.starts[ks[0]]), int(seg.ends[ks[0]])
+        return seg.px[a:b], seg.py[a:b]
+    return (np.concatenate([seg.px[seg.starts[k]:seg.ends[k]] for k in ks]),
+            np.concatenate([seg.py[seg.starts[k]:seg.ends[k]] for k in ks]))
