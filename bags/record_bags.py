@@ -24,6 +24,10 @@ Bags (mcap, rosbag2 metadata version 9, Jazzy message types):
   ahead + ``leader_follower_node`` + ``tracker_node`` following ``leader_reference``; ``odom``,
   ``scan``, ``leader_reference``, ``leader_distance``, ``leader_pose``, ``cmd_vel``,
   ``leader/odom``. Needs ``robust_tracker.nodes.leader_follower_node``.
+* ``convoy_3_robots``: the convoy of ``config/convoy.yaml`` (issue 14): one ``pioneer_sim_node``
+  with robot_0..robot_2, robot_0 tracking ``figure_eight_step``, robot_1 and robot_2 each
+  following the robot ahead with its own laser; every robot's ``ground_truth``, the followers'
+  ``leader_pose`` and robot_0's ``path``.
 
 Progress goes to stdout, one line per step; each node's output is kept in the temporary folder
 and its last lines are printed when something fails. Exit status 0, or 1 with the reason.
@@ -270,6 +274,70 @@ def record_leader(session, bag):
     finish_recording(rec)
 
 
+CONVOY_ROBOTS = 3            # robot_0 tracks the path, robot_1 and robot_2 follow with their lasers
+CONVOY_END_MARGIN_S = 1.0    # s recorded after robot_0's reference ends
+CONVOY_LEAD_IN_S = 2.0       # s before the reference's first point at which the recorder starts
+# ground truth of every robot (the convoy figures), each follower's leader estimate, robot_0's
+# path: about 2 MB for the 40 s run (odom, cmd_vel and scans are left out to keep it small;
+# without odometry noise odom equals ground_truth)
+CONVOY_LEAVES = ('ground_truth',)
+CONVOY_FOLLOWER_LEAVES = ('leader_pose',)
+
+
+def convoy_topics(names):
+    return (['%s/%s' % (n, leaf) for n in names for leaf in CONVOY_LEAVES]
+            + ['%s/%s' % (n, leaf) for n in names[1:] for leaf in CONVOY_FOLLOWER_LEAVES]
+            + ['%s/path' % names[0]])
+
+
+def record_convoy(session, bag):
+    """config/convoy.yaml's convoy: one pioneer_sim_node with robot_0..robot_2 in a column,
+    robot_0's tracker_node + reference_publisher (figure_eight_step), leader_follower_node +
+    tracker_node (leader_reference) in robot_1 and robot_2; recorded from the reference's
+    publication to just after its end."""
+    if not leader_follower_available():
+        raise RecordingError('robust_tracker.nodes.leader_follower_node does not exist yet')
+    from robust_tracker.evaluate.convoy import load_convoy_config
+    from robust_tracker.reference.trajectories import builtin_trajectory
+    config = load_convoy_config()
+    names = config.names(CONVOY_ROBOTS)
+    trackers, followers = [], []
+    for k, name in enumerate(names):
+        ns = ['-r', '__ns:=/%s' % name]
+        if k:
+            followers.append(session.start('%s_leader_follower_node' % name,
+                                           'robust_tracker.nodes.leader_follower_node',
+                                           *(node_args('leader_follower_node.yaml') + ns)))
+        remap = ['-r', 'path:=leader_reference'] if k else []
+        trackers.append(session.start('%s_tracker_node' % name, 'robust_tracker.nodes.tracker_node',
+                                      *(node_args('tracker_node.yaml') + ns + remap)))
+    sim = session.start('pioneer_sim_node', 'robust_tracker.nodes.pioneer_sim_node',
+                        *node_args('pioneer_sim_node.yaml', robots='[%s]' % ', '.join(names),
+                                   start_at_trajectory=config.trajectory,
+                                   robot_spacing=config.spacing, seed=1))
+    sim.wait_for('simulating', timeout=30.0)
+    for child in trackers:
+        child.wait_for('waiting for a path', timeout=30.0)
+    for child in followers:
+        child.wait_for('following the leader seen in', timeout=30.0)
+    session.start('%s_reference_publisher' % names[0], 'robust_tracker.nodes.reference_publisher',
+                  *(node_args('reference_publisher.yaml', trajectory=config.trajectory,
+                              start_delay=config.reference_delay)
+                    + ['-r', '__ns:=/%s' % names[0]]))
+    published = time.monotonic()
+    trackers[0].wait_for('tracking timed path', timeout=30.0)
+    # the robots stand still until the reference's first point: the recording starts shortly before
+    time.sleep(max(0.0, config.reference_delay - CONVOY_LEAD_IN_S - (time.monotonic() - published)))
+    topics = convoy_topics(names)
+    rec = recorder(session, bag, topics)
+    wait_subscribed(rec, topics)
+    end = published + config.reference_delay + builtin_trajectory(config.trajectory).duration
+    log('  recording the convoy of %d robots on %s (%.0f s)' % (
+        len(names), config.trajectory, end + CONVOY_END_MARGIN_S - time.monotonic()))
+    time.sleep(max(0.0, end + CONVOY_END_MARGIN_S - time.monotonic()))
+    finish_recording(rec)
+
+
 BAGS = {
     'reference_abrupt': (record_reference('abrupt'), {'/path': 1}),
     'reference_sinusoid': (record_reference('sinusoid'), {'/path': 1}),
@@ -278,6 +346,10 @@ BAGS = {
     'leader_following': (record_leader, {'/odom': 300, '/scan': 150, '/leader_reference': 50,
                                          '/leader_distance': 50, '/cmd_vel': 150,
                                          '/leader/odom': 300}),
+    'convoy_3_robots': (record_convoy, dict(
+        [('/robot_%d/ground_truth' % k, 700) for k in range(CONVOY_ROBOTS)]
+        + [('/robot_%d/leader_pose' % k, 250) for k in range(1, CONVOY_ROBOTS)]
+        + [('/robot_0/path', 1)])),
 }
 
 
@@ -300,8 +372,8 @@ def main(argv=None):
                         help='private ROS_DOMAIN_ID of the recording (default 64)')
     parser.add_argument('--output-dir', default=HERE, help='where the bags go (default: bags/)')
     options = parser.parse_args(argv)
-    if not 0 <= options.domain <= 101:
-        parser.error('--domain must be 0..101')
+    if not 0 <= options.domain <= 232:
+        parser.error('--domain must be 0..232')
     unknown = [n for n in options.names if n not in BAGS]
     if unknown:
         parser.error('unknown bag(s) %s (choose from %s)' % (', '.join(unknown), ', '.join(BAGS)))

@@ -5,7 +5,11 @@
 
 Real-time factor = simulated seconds per wall-clock second = steps/s x dt, for one robot in plain
 Python, (a) holding a command, (b) with a new command every step (closed-loop use), (c) as (b)
-with odometry noise. Projection: per call onto the figure-eight (1001 points) without and with a
+with odometry noise. Multi-robot world (robust_tracker.sim.multi_robot, issue 14): N = 1, 3, 5, 10
+robots in a column on the pioneer_sim_node grid (100 Hz steps, a new command per robot at 10 Hz,
+every robot's 181-beam laser at 10 Hz seeing the others and four walls, range noise on), printed
+as ms of wall time per simulated second, per robot, and the real-time factor (target >= 100x at
+N = 10). Projection: per call onto the figure-eight (1001 points) without and with a
 hint, and per point in batch mode; Trajectory.sample per scalar call.
 """
 import argparse
@@ -18,6 +22,8 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 import numpy as np  # noqa: E402
 
+from robust_tracker.sim.laser import load_laser_config  # noqa: E402
+from robust_tracker.sim.multi_robot import MultiRobotWorld, RobotSpec, lineup_poses  # noqa: E402
 from robust_tracker.sim.robot import load_odometry_noise, load_robot_limits  # noqa: E402
 from robust_tracker.sim.simulator import PioneerSimulator  # noqa: E402
 from robust_tracker.reference.trajectories import builtin_trajectory  # noqa: E402
@@ -46,6 +52,38 @@ def real_time_factor(dt, sim_seconds, varying, noise, repeats=5):
     return steps / best * dt, best / steps
 
 
+ROOM = [(-20.0, -20.0, 20.0, -20.0), (20.0, -20.0, 20.0, 20.0), (20.0, 20.0, -20.0, 20.0),
+        (-20.0, 20.0, -20.0, -20.0)]   # m, four walls around the column
+
+
+def world_cost(count, sim_seconds, repeats=3, sim_rate=100.0, scan_rate=10.0, command_rate=10.0):
+    """Best-of-``repeats`` wall time [s] per simulated second of a ``count``-robot world stepped
+    as pioneer_sim_node does: ``sim_rate`` steps, ``scan_rate`` scans of every laser (one
+    vectorised call), a new command for every robot at ``command_rate``."""
+    limits, laser = load_robot_limits(), load_laser_config()
+    dt = 1.0 / sim_rate
+    steps = int(round(sim_seconds * sim_rate))
+    scan_every = int(round(sim_rate / scan_rate))
+    command_every = int(round(sim_rate / command_rate))
+    best = cpu = math.inf
+    for _ in range(repeats):
+        poses = lineup_poses((0.0, 0.0, 0.3), count, 1.0)
+        world = MultiRobotWorld([RobotSpec('robot_%d' % i, pose, seed=i) for i, pose in enumerate(poses)],
+                                limits, laser, ROOM)
+        rng = np.random.default_rng(1)
+        start, start_cpu = time.perf_counter(), time.process_time()
+        for k in range(steps):
+            if k % command_every == 0:
+                for i in range(count):
+                    world.command(i, 0.3 + 0.1 * math.sin(0.01 * k + i), 0.2 * math.cos(0.013 * k + i))
+            world.step(dt)
+            if k % scan_every == 0:
+                world.scan(rng)
+        best = min(best, time.perf_counter() - start)
+        cpu = min(cpu, time.process_time() - start_cpu)
+    return best / sim_seconds, cpu / sim_seconds
+
+
 def per_call(function, count, repeats=5):
     best = math.inf
     for _ in range(repeats):
@@ -69,6 +107,15 @@ def main():
             rtf, cost = real_time_factor(dt, args.seconds, varying, noise)
             print('  dt=%.2f s  %-30s real-time factor %8.0f x   (%.2f us/step)'
                   % (dt, label, rtf, cost * 1e6))
+    print('multi-robot world (100 Hz steps, commands at 10 Hz, all lasers at 10 Hz, 181 beams, '
+          'range noise):')
+    print('  (wall clock, best of 3; CPU time of this process in brackets: the machine may be shared)')
+    for count in (1, 3, 5, 10):
+        cost, cpu = world_cost(count, min(args.seconds, 60.0))
+        print('  N = %2d  %6.2f ms per simulated second (%5.2f)  %5.3f ms per simulated second per '
+              'robot (%5.3f)  real-time factor %5.0f x (%5.0f x)'
+              % (count, cost * 1e3, cpu * 1e3, cost * 1e3 / count, cpu * 1e3 / count, 1.0 / cost,
+                 1.0 / cpu))
     eight = builtin_trajectory('figure_eight')
     rng = np.random.default_rng(0)
     px, py = rng.uniform(-1.5, 1.5, 2000), rng.uniform(-0.75, 0.75, 2000)

@@ -6,9 +6,16 @@
 # leader footprint from leader_file ('' = the packaged config/*.yaml).
 /**:
   ros__parameters:
-    # follower
+    # robots: one robot on odom, ground_truth, scan, cmd_vel (the default), or several, each
+    # under its namespace (robot_0/odom, robot_0/ground_truth, robot_0/scan, robot_0/cmd_vel, ...)
+    # and each laser seeing the other robots' footprints (leader_file's) and the walls:
+    # robots: [robot_0, robot_1, robot_2]          (default: []; an empty list cannot be written here)
+    # robot_poses: [x0, y0, theta0, x1, ...]       [m, m, rad] world start poses, one per robot
+    #                                              (default: []: a column behind the start pose)
+    robot_spacing: 1.0            # m, distance between robots lined up behind the start pose
+    # follower (the first robot)
     robot_file: ''                # '' = config/pioneer2dx.yaml (limits, velocity lag, odometry noise)
-    initial_x: 0.0                # m, start pose in the world (odom) frame
+    initial_x: 0.0                # m, start pose (of the first robot) in the world (odom) frame
     initial_y: 0.0                # m
     initial_theta: 0.0            # rad
     start_at_trajectory: ''       # built-in trajectory name: start at its initial pose instead

@@ -41,6 +41,15 @@ figure_eight:                    # lemniscate of Gerono: x = a sin(w t), y = (a 
   half_width: 1.5                # m, a
   period: 50.0                   # s, time of one full figure (path speed up to 0.27 m/s)
 
+figure_eight_step:               # the figure_eight's lemniscate at a constant path speed with one step up
+                                 #    (the convoy leader's speed step: string stability, evaluate.convoy)
+  center: [0.0, 0.0]             # m, [x, y], self-crossing point and start (heading 45 deg)
+  half_width: 1.5                # m, a (9.15 m per figure)
+  speed: 0.2                     # m/s, path speed before the step
+  speed_step: 0.1                # m/s, added to the path speed at step_time
+  step_time: 20.0                # s, time of the step (4 m into the figure)
+  laps: 1.0                      # figures driven
+
 projection:                      # robust_tracker.trajectories.project_onto_polyline
   window_m: 1.0                  # m, with a hint: search only this much path ahead of the hint
 

@@ -40,13 +40,17 @@ def loopback_environment(domain_id=None):
 
 class NodeProcess:
     """One of the package's executables (a key of :data:`EXECUTABLE_MODULES`) as a
-    ``python -m`` child with its output in a log file."""
+    ``python -m`` child with its output in a log file; ``namespace`` (e.g. ``robot_1``) puts the
+    node and its relative topics under ``/robot_1`` (``--ros-args -r __ns:=/robot_1``)."""
 
     def __init__(self, executable, arguments=(), parameters=None, remaps=None, env=None,
-                 log_dir='.', name=None):
-        self.name = name or executable
+                 log_dir='.', name=None, namespace=None):
+        self.name = name or (executable if not namespace else
+                             '%s_%s' % (namespace.strip('/').replace('/', '_'), executable))
         command = [sys.executable, '-m', EXECUTABLE_MODULES[executable]] + list(arguments)
         ros_args = []
+        if namespace:   # the node and all its relative topics under /namespace
+            ros_args += ['-r', '__ns:=/%s' % namespace.strip('/')]
         for key, value in (parameters or {}).items():
             if isinstance(value, bool):
                 value = 'true' if value else 'false'

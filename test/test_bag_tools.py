@@ -402,3 +402,64 @@ def test_error_exits_unknown_types(ros_env, neato_bag):
                            'neato2_interfaces/msg/Accel')
     _assert_one_error_line(_run(_cli('bag_report', neato, '--odom-topic', '/accel'), ros_env),
                            'neato2_interfaces/msg/Accel')
+
+
+def _write_convoy_bag(bag, switch=False):
+    """Three robots 1 m apart driving +x at 0.2 m/s, then 0.3 m/s from 10 s (robot_0's path
+    has the step; the followers' spacing swells by up to 0.1 m and 0.05 m after it);
+    robot_k (k >= 1) estimates robot_{k-1} 3 cm off its centre, robot_2 for 1 s on robot_0
+    with ``switch``. Returns the follow distance's peak errors of the two followers."""
+    t0 = 1_700_000_000 * 10**9
+    rate = 20
+    times = np.arange(0, 20 * rate + 1) / rate
+    speed = np.where(times < 10.0, 0.2, 0.3)
+    lead = 2.0 + np.concatenate([[0.0], np.cumsum(speed[1:] / rate)])
+    swell = [0.1 * np.exp(-((times - 12.0) / 1.5) ** 2), 0.05 * np.exp(-((times - 13.0) / 1.5) ** 2)]
+    xs = [lead, lead - 1.0 - swell[0]]
+    xs.append(xs[1] - 1.0 - swell[1])
+    with BagWriter(bag) as writer:
+        writer.add_topic('/robot_0/path', 'nav_msgs/msg/Path', [bag_io.make_qos(1, 1, 1, 1)])
+        for k in range(3):
+            writer.add_topic('/robot_%d/ground_truth' % k, 'nav_msgs/msg/Odometry')
+            if k:
+                writer.add_topic('/robot_%d/leader_pose' % k, 'geometry_msgs/msg/PointStamped')
+        poses = [T['geometry_msgs/msg/PoseStamped'](header=_header(t0 + int(t * 1e9)),
+                                                    pose=_pose(x, 0.0, 0.0))
+                 for t, x in zip(times, lead)]
+        writer.write('/robot_0/path', t0 - 10**8,
+                     cdr(T['nav_msgs/msg/Path'](header=_header(t0), poses=poses)))
+        for i, t in enumerate(times):
+            ns = t0 + int(round(t * 1e9))
+            for k in range(3):
+                writer.write('/robot_%d/ground_truth' % k, ns, cdr(odometry(ns, xs[k][i], 0.0, 0.0)))
+                if k and i % 2 == 0:
+                    seen = 0 if (switch and k == 2 and 100 <= i < 120) else k - 1
+                    point = T['geometry_msgs/msg/PointStamped'](
+                        header=_header(ns), point=T['geometry_msgs/msg/Point'](
+                            x=xs[seen][i] - 0.03, y=0.0, z=0.0))
+                    writer.write('/robot_%d/leader_pose' % k, ns, cdr(point))
+    return 0.1, 0.05
+
+
+@pytest.mark.parametrize('switch', [False, True])
+def test_report_of_a_convoy_bag_gives_the_convoy_figures(tmp_path, ros_env, switch):
+    bag, out = tmp_path / 'convoy', tmp_path / 'report'
+    peak1, peak2 = _write_convoy_bag(bag, switch)
+    result = _run(_cli('bag_report', bag, '--output', out, '--json'), ros_env)
+    _assert_clean_exit(result)
+    report = json.loads(result.stdout)
+    convoy = report['convoy']
+    assert convoy['speed_step_s'] == pytest.approx(10.0, abs=0.06)
+    first, second = convoy['followers']
+    assert (first['name'], first['predecessor'], second['name']) == ('robot_1', 'robot_0', 'robot_2')
+    assert first['spacing_max_m'] == pytest.approx(1.0 + peak1, abs=2e-3)
+    assert first['peak_error_after_step_m'] == pytest.approx(peak1, abs=2e-3)
+    assert second['string_stability_ratio'] == pytest.approx(peak2 / peak1, abs=0.02)
+    assert first['wrong_target_scans'] == 0
+    assert second['wrong_target_scans'] == (10 if switch else 0)
+    for name in ('convoy_xy_plane.png', 'convoy_spacing.png'):
+        assert str(out / name) in report['figures']
+        _png_ok(out / name)
+    text = _run(_cli('bag_report', bag, '--output', out), ros_env)
+    _assert_clean_exit(text)
+    assert 'robot_2    behind robot_1' in text.stdout and 'string stability' in text.stdout

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from robust_tracker.config import ConfigError
-from robust_tracker.sim.laser import LaserConfig, LaserInputError, box_corners, load_laser_config, simulate_scan
+from robust_tracker.sim.laser import (LaserConfig, LaserInputError, box_corners, laser_config_from,
+                                     load_laser_config, simulate_scan, simulate_scans)
 
 
 @pytest.fixture
@@ -166,3 +167,77 @@ def test_config_loader_rejects_bad_files(tmp_path):
     with pytest.raises(ConfigError):
         LaserConfig(fov=math.pi, angular_resolution=math.radians(1.0), range_min=0.1, range_max=8.0,
                     range_noise_std=-0.01)
+
+
+# ---------------------------------------------------------------------------------------------
+# simulate_scans: all the robots' lasers in one call (issue 14)
+# ---------------------------------------------------------------------------------------------
+def _scanner(fov_deg, resolution_deg):
+    return laser_config_from({'fov_deg': fov_deg, 'angular_resolution_deg': resolution_deg,
+                              'range_min': 0.1, 'range_max': 8.0, 'range_noise_std': 0.0,
+                              'scan_rate': 10.0, 'mount_x': 0.0, 'mount_y': 0.0, 'mount_yaw_deg': 0.0})
+
+
+def _same_ranges(a, b):
+    a, b = np.asarray(a), np.asarray(b)
+    both_inf = np.isinf(a) & np.isinf(b) & (np.sign(a) == np.sign(b))
+    with np.errstate(invalid='ignore'):
+        close = np.abs(a - b) <= 1e-9
+    return bool(np.all(both_inf | close))
+
+
+@pytest.mark.parametrize('fov_deg, resolution_deg', [(180.0, 1.0), (360.0, 0.5), (270.0, 0.5),
+                                                     (90.0, 0.5), (10.0, 0.25)])
+def test_batched_scans_equal_one_scan_per_sensor(fov_deg, resolution_deg):
+    """Random scenes: every row of simulate_scans is simulate_scan of that sensor with the other
+    boxes (its own skipped) and the walls, for wide, full-circle and narrow fans (a box near the
+    sensor spans more than the fan, a box behind it may show at both ends of a 270 deg fan)."""
+    config = _scanner(fov_deg, resolution_deg)
+    rng = np.random.default_rng(5)
+    for _ in range(150):
+        n, m = int(rng.integers(1, 6)), int(rng.integers(0, 8))
+        poses = np.c_[rng.uniform(-3, 3, (n, 2)), rng.uniform(-4, 4, n)]
+        boxes = np.c_[rng.uniform(-3, 3, (m, 2)), rng.uniform(-4, 4, m), rng.uniform(0.1, 1.0, (m, 2))]
+        walls = rng.uniform(-5, 5, (int(rng.integers(0, 4)), 4))
+        skip = rng.integers(-1, m, n) if m else None
+        batched = simulate_scans(poses, config, boxes, walls, skip=skip)
+        assert batched.shape == (n, config.n_beams)
+        for i in range(n):
+            others = [boxes[j] for j in range(m) if skip is None or j != skip[i]]
+            assert _same_ranges(batched[i], simulate_scan(poses[i], config, boxes=others,
+                                                          segments=walls))
+
+
+def test_batched_scan_sees_the_robot_ahead_and_not_itself(laser):
+    config = exact(laser)
+    boxes = [(0.0, 0.0, 0.0, 0.44, 0.38), (1.5, 0.0, 0.0, 0.44, 0.38)]  # robot 0 behind robot 1
+    sensors = [(0.16, 0.0, 0.0), (1.66, 0.0, 0.0)]                     # their front lasers
+    ranges = simulate_scans(sensors, config, boxes, skip=[0, 1])
+    middle = config.n_beams // 2
+    assert ranges[0, middle] == pytest.approx(1.5 - 0.22 - 0.16)        # the rear face ahead
+    assert np.all(np.isinf(ranges[1]))                                  # nothing ahead of robot 1
+    # without the skip a sensor inside its own body sees its own front face, 6 cm away:
+    # nearer than range_min (REP 117: -inf)
+    own = simulate_scans(sensors[:1], config, boxes[:1])
+    assert own[0, middle] == -np.inf
+
+
+def test_batched_noise_is_the_single_scan_noise(laser):
+    box, wall = [(1.5, 0.0, 0.0, 0.44, 0.38)], [(2.0, -5.0, 2.0, 5.0)]
+    one = simulate_scan((0.0, 0.0, 0.0), laser, boxes=box, segments=wall, rng=3)
+    batched = simulate_scans([(0.0, 0.0, 0.0)], laser, box, wall, rng=3)
+    assert _same_ranges(batched[0], one)
+    noisy = simulate_scans([(0.0, 0.0, 0.0)] * 2, laser, box, wall, rng=3)
+    assert not np.allclose(noisy[0], noisy[1])             # one draw per beam of every sensor
+
+
+def test_batched_scans_refuse_bad_input(laser):
+    with pytest.raises(LaserInputError, match='sensor_poses'):
+        simulate_scans([(0.0, float('nan'), 0.0)], laser)
+    with pytest.raises(LaserInputError, match='skip'):
+        simulate_scans([(0.0, 0.0, 0.0)], laser, [(1.0, 0.0, 0.0, 0.4, 0.4)], skip=[0, 1])
+    with pytest.raises(LaserInputError, match='length and width'):
+        simulate_scans([(0.0, 0.0, 0.0)], laser, [(1.0, 0.0, 0.0, 0.0, 0.4)])
+    with pytest.raises(LaserInputError):
+        simulate_scans([(0.0, 0.0, 0.0)], 'not a config')
+    assert simulate_scans(np.zeros((0, 3)), laser).shape == (0, laser.n_beams)

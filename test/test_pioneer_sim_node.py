@@ -33,8 +33,9 @@ def test_parameter_file_mirrors_the_code_defaults():
         data = yaml.safe_load(handle)
     params = data['/**']['ros__parameters']
     defaults = sim_node.default_parameters()
-    # walls defaults to [] which a ROS parameter file cannot express (documented in the file)
-    assert set(params) == set(defaults) - {'walls'}
+    # walls, robots and robot_poses default to [] which a ROS parameter file cannot express
+    # (documented in the file)
+    assert set(params) == set(defaults) - {'walls', 'robots', 'robot_poses'}
     for name, value in params.items():
         assert value == defaults[name], name
         assert sim_node.check_parameter(name, value) is None, name
@@ -68,7 +69,7 @@ def test_trajectory_leader_is_the_rigidly_moved_trajectory():
     end = leader.state(leader.duration + 5.0)
     assert end[3:] == (0.0, 0.0)
     assert end[:2] == pytest.approx(leader.state(leader.duration + 50.0)[:2])
-    with pytest.raises(sim_node.SimParameterError, match='leader_start_delay'):
+    with pytest.raises(ValueError, match='leader_start_delay'):
         sim_node.TrajectoryLeader(traj, start, start_delay=-1.0)
 
 
@@ -141,11 +142,31 @@ def test_walls_and_covariance_validation(tmp_path):
     ('robot_file', '/nonexistent/robot.yaml', 'no such file'),
     ('seed', -2, 'in [-1,'),
     ('leader_visible', 1, 'true or false'),
+    ('robots', ['robot_0', 'robot_0'], 'unique'),
+    ('robots', ['robot-1'], 'letters, digits'),
+    ('robots', ['leader'], 'leader robot'),
+    ('robots', 'robot_0', 'list of namespaces'),
+    ('robot_poses', [0.0, 1.0], 'multiple of 3'),
+    ('robot_poses', [0.0, math.inf, 0.0], 'finite'),
+    ('robot_spacing', 0.0, 'in [0.01, 100]'),
 ])
 def test_check_parameter_gives_a_reason(name, value, fragment):
     reason = sim_node.check_parameter(name, value)
     assert reason is not None and fragment in reason
     assert name in reason
+
+
+def test_robot_start_poses_are_given_or_a_column():
+    names = ['robot_0', 'robot_1']
+    assert sim_node.robot_start_poses(names, [1.0, 2.0, 0.5, 0.0, 0.0, 0.0], (9.0, 9.0, 0.0), 1.0) \
+        == [(1.0, 2.0, 0.5), (0.0, 0.0, 0.0)]
+    column = sim_node.robot_start_poses(names, [], (1.0, 1.0, 0.0), 0.8)
+    assert column == [pytest.approx((1.0, 1.0, 0.0)), pytest.approx((0.2, 1.0, 0.0))]
+    with pytest.raises(sim_node.SimParameterError, match='1 poses for 2 robots'):
+        sim_node.robot_start_poses(names, [0.0, 0.0, 0.0], (0.0, 0.0, 0.0), 1.0)
+    assert sim_node.check_parameter('robots', []) is None
+    assert sim_node.check_parameter('robots', ['robot_0', 'robot_1']) is None
+    assert sim_node.check_parameter('robot_poses', []) is None
 
 
 def test_catch_up_steps():
@@ -498,6 +519,7 @@ def test_leader_on_its_own_cmd_vel_and_noisy_odometry(ros, start_sim):
     ('leader_mode:=bogus', 'leader_mode must be one of'),
     ('walls:=[1.0, 2.0, 3.0]', 'multiple of 4'),
     ('sim_rate:=0.0', 'out of range'),
+    ('robots:=[robot_0, robot_0]', 'unique'),
 ])
 def test_bad_startup_parameter_exits_with_the_reason(start_sim, param, fragment):
     proc = start_sim(param)
@@ -537,3 +559,53 @@ def test_simulated_time_follows_clock(ros, start_sim):
     for publisher in (clock_pub, cmd_pub):
         node.destroy_publisher(publisher)
     node.destroy_subscription(odom.subscription)
+
+
+def test_robots_under_their_namespaces_see_each_other(ros, start_sim):
+    """robots: [robot_0, robot_1], robot_1 1 m behind robot_0: each has odom, ground_truth, scan
+    and cmd_vel under its namespace (no un-namespaced odom); robot_1's laser sees robot_0's rear
+    face 1 - 0.22 - 0.16 = 0.62 m ahead; robot_0's cmd_vel moves robot_0 alone, and robot_1's
+    scan follows it."""
+    from geometry_msgs.msg import Twist
+    from nav_msgs.msg import Odometry
+    from sensor_msgs.msg import LaserScan
+    node, executor = ros
+    truth = {name: Collector(node, Odometry, '/%s/ground_truth' % name) for name in ('robot_0', 'robot_1')}
+    odom = Collector(node, Odometry, '/robot_1/odom')
+    scans = Collector(node, LaserScan, '/robot_1/scan')
+    plain = Collector(node, Odometry, '/odom')
+    pub = node.create_publisher(Twist, '/robot_0/cmd_vel', 10)
+    proc = start_sim('robots:=[robot_0, robot_1]', 'robot_poses:=[1.0, 0.0, 0.0, 0.0, 0.0, 0.0]',
+                     'scan_noise:=false')
+    assert spin_until(executor, lambda: all(c.messages for c in truth.values()) and scans.messages
+                      and odom.messages and pub.get_subscription_count() > 0, START_TIMEOUT, proc), \
+        'no namespaced topics from pioneer_sim_node\n' + output_of(proc)
+    first = truth['robot_1'].messages[-1]
+    assert (first.header.frame_id, first.child_frame_id) == ('odom', 'robot_1/base_link')
+    assert pose_of(first) == pytest.approx((0.0, 0.0, 0.0), abs=1e-9)
+    assert pose_of(truth['robot_0'].messages[-1]) == pytest.approx((1.0, 0.0, 0.0), abs=1e-9)
+    scan = scans.messages[-1]
+    assert scan.header.frame_id == 'robot_1/laser'
+    middle = len(scan.ranges) // 2
+    assert scan.ranges[middle] == pytest.approx(1.0 - 0.22 - 0.16, abs=1e-5)
+    count = len(scans.messages)
+    start = time.monotonic()
+    while time.monotonic() - start < 2.0:          # robot_0 drives away at 0.3 m/s
+        msg = Twist()
+        msg.linear.x = 0.3
+        pub.publish(msg)
+        spin_for(executor, 0.05)
+    # the command times out: robot_0 comes to rest, then its place in robot_1's scan is exact
+    def at_rest():
+        return abs(truth['robot_0'].messages[-1].twist.twist.linear.x) < 1e-6
+    assert spin_until(executor, at_rest, 10.0, proc)
+    count = len(scans.messages)
+    assert spin_until(executor, lambda: len(scans.messages) > count + 2, 5.0, proc)
+    x0 = pose_of(truth['robot_0'].messages[-1])[0]
+    assert x0 > 1.4
+    assert pose_of(truth['robot_1'].messages[-1]) == pytest.approx((0.0, 0.0, 0.0), abs=1e-9)
+    assert scans.messages[-1].ranges[middle] == pytest.approx(x0 - 0.22 - 0.16, abs=1e-5)
+    assert not plain.messages
+    node.destroy_publisher(pub)
+    for collector in list(truth.values()) + [odom, scans, plain]:
+        node.destroy_subscription(collector.subscription)

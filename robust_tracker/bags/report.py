@@ -310,6 +310,104 @@ def leader_following_metrics(data, join_distance=None):
 
 
 # --------------------------------------------------------------------------------------------
+# Several robots (a convoy or a formation: <ns>/ground_truth for each)
+# --------------------------------------------------------------------------------------------
+
+class RobotsData:
+    """Series of every robot of a multi-robot bag, keyed by namespace, in namespace order:
+    ground truth and odometry rows (t, x, y, theta), leader estimates (t, x, y) of followers
+    (``<ns>/leader_pose``), and the first robot's reference rows (t, x, y) (``<ns>/path``)."""
+
+    def __init__(self, names):
+        self.names = names
+        self.truths, self.odoms, self.estimates = {}, {}, {}
+        self.reference = None
+
+
+def _natural_key(name):
+    head = name.rstrip('0123456789')
+    tail = name[len(head):]
+    return (head, int(tail) if tail else -1)
+
+
+def read_robots(reader):
+    """A :class:`RobotsData` when the bag holds the ground truth of two or more namespaced
+    robots (``/<ns>/ground_truth``, nav_msgs/Odometry), else ``None``."""
+    from ..nodes.conversions import path_to_trajectory
+    from ..reference.trajectories import TrajectoryError
+    topics = reader.topics
+    names = sorted((name[1:-len('/ground_truth')] for name, info in topics.items()
+                    if name.endswith('/ground_truth') and name.count('/') == 2
+                    and info.msgtype == ODOMETRY), key=_natural_key)
+    if len(names) < 2:
+        return None
+    robots = RobotsData(names)
+    wanted = {}
+    for name in names:
+        for leaf, key in (('ground_truth', 'truth'), ('odom', 'odom'), ('leader_pose', 'estimate'),
+                          ('path', 'path')):
+            topic = '/%s/%s' % (name, leaf)
+            if topic in topics:
+                wanted[topic] = (name, key, topics[topic].msgtype)
+    rows = {(name, key): [] for name, key, _ in wanted.values()}
+    last_path = None
+    for topic, _received, raw in reader.messages(list(wanted)):
+        name, key, msgtype = wanted[topic]
+        if key == 'path':
+            if name == names[0]:
+                last_path = reader.deserialize(msgtype, raw)
+            continue
+        message = reader.deserialize(msgtype, raw)
+        stamp = _stamp_s(message.header.stamp)
+        if key == 'estimate':
+            if msgtype == 'geometry_msgs/msg/PointStamped':
+                rows[name, key].append((stamp, message.point.x, message.point.y))
+            continue
+        pose = message.pose.pose
+        q = pose.orientation
+        yaw = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+        rows[name, key].append((stamp, pose.position.x, pose.position.y, yaw))
+    for (name, key), values in rows.items():
+        if not values:
+            continue
+        target = {'truth': robots.truths, 'odom': robots.odoms, 'estimate': robots.estimates}[key]
+        target[name] = np.array(values, dtype=float)
+    if len(robots.truths) < 2:
+        return None
+    robots.names = [name for name in names if name in robots.truths]
+    if last_path is not None and last_path.poses:
+        try:
+            trajectory = path_to_trajectory(last_path)
+        except TrajectoryError:
+            trajectory = None
+        if trajectory is not None and trajectory.timed:
+            robots.reference = np.column_stack([trajectory.t, trajectory.x, trajectory.y])
+    return robots
+
+
+def convoy_metrics_of(robots):
+    """The convoy figures of :func:`robust_tracker.evaluate.convoy.convoy_metrics` for the robots
+    of a bag (in namespace order, each following the one before; ``config/convoy.yaml``), or
+    ``None`` when no follower published a leader estimate (not a convoy: e.g. a formation)."""
+    from ..evaluate.convoy import convoy_metrics, load_convoy_config
+    if not robots.estimates:
+        return None
+    config = load_convoy_config().metrics
+    return convoy_metrics(robots.names, robots.truths, robots.estimates, config,
+                          reference=robots.reference, odoms=robots.odoms or None)
+
+
+def draw_robot_figures(robots, convoy, directory, title):
+    """All robots in the xy-plane and, for a convoy, each follower's spacing error over time."""
+    from ..evaluate.convoy import draw_convoy_figures, load_convoy_config, spacing_errors
+    config = load_convoy_config().metrics
+    errors = (spacing_errors(robots.names, robots.truths, config.follow_distance)
+              if convoy is not None else [])
+    return draw_convoy_figures(robots.names, robots.truths, errors, directory, title,
+                               config.follow_distance, band=config.band, reference=robots.reference)
+
+
+# --------------------------------------------------------------------------------------------
 # Figures
 # --------------------------------------------------------------------------------------------
 
@@ -345,6 +443,33 @@ def _json_ready(values):
             for key, value in values.items()}
 
 
+def _json_deep(value):
+    """``value`` with non-finite floats as None, through nested dicts and lists."""
+    if isinstance(value, dict):
+        return {key: _json_deep(item) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_deep(item) for item in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def _fmt(value, scale=1.0, unit=''):
+    return 'n/a' if value is None else '%.3f%s' % (value * scale, unit)
+
+
+def _print_convoy(convoy):
+    print('convoy (follow distance %.2f m, leader speed step at %s s):'
+          % (convoy['follow_distance_m'], _fmt(convoy['speed_step_s'])))
+    for f in convoy['followers']:
+        print('  %-10s behind %-10s spacing min %s  mean %s  max %s m  caught up at %s s  '
+              'wrong-target scans %d/%d  peak error after step %s m  string stability %s'
+              % (f['name'], f['predecessor'], _fmt(f['spacing_min_m']), _fmt(f['spacing_mean_m']),
+                 _fmt(f['spacing_max_m']), _fmt(f['caught_up_s']), f['wrong_target_scans'],
+                 f['judged_scans'], _fmt(f['peak_error_after_step_m']),
+                 _fmt(f['string_stability_ratio'])))
+
+
 def build_parser():
     parser = argparse.ArgumentParser(
         prog=PROG, description='Tracking metrics and paper-style figures from a recorded bag.')
@@ -370,28 +495,21 @@ def _fail(message):
     return 2
 
 
-def main(args=None):
-    """Entry point; ``args`` is the argument list without the program name."""
-    from ..config import ConfigError
-    from ..evaluate.metrics import MetricsError
-    options = build_parser().parse_args(sys.argv[1:] if args is None else args)
-    if options.goal_tolerance is not None and not options.goal_tolerance > 0:
-        return _fail('--goal-tolerance must be > 0 m')
+def summarize(options, draw=True):
+    """The report of the bag named in ``options`` (parsed :func:`build_parser` arguments): its
+    summary dict (metrics, topics, figure paths; ``convoy`` for a bag of several robots), the
+    figures written when ``draw``. Raises the errors :func:`report` turns into status 2."""
     bag_name = os.path.basename(os.path.normpath(options.bag)) or 'bag'
     directory = options.output or os.path.join('output', 'report_%s' % os.path.splitext(bag_name)[0])
-    try:
-        with storage.open_bag(options.bag) as reader:
-            if reader.recovered is not None:
-                print('%s: warning: %s' % (PROG, reader.recovered.describe()), file=sys.stderr,
-                      flush=True)
-            data = read_run(reader, options.odom_topic, options.path_topic, options.cmd_topic,
-                            options.distance_topic, options.error_topic)
-        metrics, trajectory, start, note = run_metrics(data, options.goal_tolerance)
-        figures = draw_figures(data, trajectory, start, directory, bag_name)
-    except (storage.BagError, ReportError, ConfigError, MetricsError) as error:
-        return _fail(error)
-    except OSError as error:
-        return _fail('cannot write the figures to %s (%s)' % (directory, error.strerror or error))
+    with storage.open_bag(options.bag) as reader:
+        if reader.recovered is not None:
+            print('%s: warning: %s' % (PROG, reader.recovered.describe()), file=sys.stderr,
+                  flush=True)
+        data = read_run(reader, options.odom_topic, options.path_topic, options.cmd_topic,
+                        options.distance_topic, options.error_topic)
+        robots = read_robots(reader)
+    metrics, trajectory, start, note = run_metrics(data, options.goal_tolerance)
+    figures = draw_figures(data, trajectory, start, directory, bag_name) if draw else []
     summary = {
         'bag': options.bag,
         'odom_topic': data.odom_topic,
@@ -410,20 +528,52 @@ def main(args=None):
         summary['note'] = note
     if following is not None:
         summary.update(following)
+    if robots is not None:
+        summary['convoy'] = convoy_metrics_of(robots)
+        if draw:
+            figures = figures + draw_robot_figures(robots, summary['convoy'], directory, bag_name)
     summary['figures'] = figures
+    summary['_frames'] = data.frames
+    return summary
+
+
+def report(args=None):
+    """``(exit status, summary or None)`` of ``bag_report`` with the argument list ``args``; the
+    summary is printed (``--json``: one JSON object)."""
+    from ..config import ConfigError
+    from ..evaluate.metrics import MetricsError
+    from ..evaluate.convoy import ConvoyError
+    options = build_parser().parse_args(sys.argv[1:] if args is None else args)
+    if options.goal_tolerance is not None and not options.goal_tolerance > 0:
+        return _fail('--goal-tolerance must be > 0 m'), None
+    try:
+        summary = summarize(options)
+    except (storage.BagError, ReportError, ConfigError, MetricsError, ConvoyError) as error:
+        return _fail(error), None
+    except OSError as error:
+        return _fail('cannot write the figures (%s)' % (error.strerror or error)), None
+    frames = summary.pop('_frames')
     if options.json:
-        print(json.dumps(_json_ready(summary), sort_keys=True))
+        print(json.dumps(_json_deep(summary), sort_keys=True))
     else:
         for key, value in summary.items():
             if key == 'figures':
                 for path in value:
                     print('%-28s %s' % ('figure', path))
+            elif key == 'convoy':
+                if value is not None:
+                    _print_convoy(value)
             else:
                 print('%-28s %s' % (key, '%.4f' % value if isinstance(value, float) else value))
-    if len(data.frames - {''}) > 1:
-        print('%s: warning: odometry in several frames: %s' % (PROG, ', '.join(sorted(data.frames))),
+    if len(frames - {''}) > 1:
+        print('%s: warning: odometry in several frames: %s' % (PROG, ', '.join(sorted(frames))),
               file=sys.stderr)
-    return 0
+    return 0, summary
+
+
+def main(args=None):
+    """Entry point; ``args`` is the argument list without the program name."""
+    return report(args)[0]
 
 
 if __name__ == '__main__':

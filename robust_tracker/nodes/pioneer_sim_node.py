@@ -1,7 +1,16 @@
-"""pioneer_sim_node: a simulated Pioneer 2DX (and optionally a leader robot) on the ROS 2 graph.
+"""pioneer_sim_node: simulated Pioneer 2DX robots (and optionally a leader robot) on the ROS 2 graph.
 
-The follower is :class:`robust_tracker.sim.simulator.PioneerSimulator` (eq. (1) behind the onboard
-velocity loop); this node only converts messages, holds parameters and calls the core.
+Each robot is a :class:`robust_tracker.sim.simulator.PioneerSimulator` (eq. (1) behind the onboard
+velocity loop) in a :class:`robust_tracker.sim.multi_robot.MultiRobotWorld`; this node only
+converts messages, holds parameters and calls the core.
+
+By default it simulates one robot on the topics below. With ``robots: [robot_0, robot_1, ...]``
+it simulates one robot per namespace, each with the topics below under its namespace
+(``robot_0/odom``, ``robot_0/ground_truth``, ``robot_0/scan``, ``robot_0/cmd_vel``), child
+frames ``robot_0/base_link`` and ``robot_0/laser``; the start poses are ``robot_poses`` or a
+column ``robot_spacing`` apart behind the start pose. Every robot's laser sees the other robots'
+footprints (``leader_file``'s Pioneer box) and the walls. The leader robot (``leader_mode``) is
+one more robot of the same world, without a laser, placed relative to the first robot.
 
 Topics (relative names, so a namespace applies to all of them):
 
@@ -49,9 +58,11 @@ from ..config import ConfigError, config_path, load_yaml, require  # noqa: E402
 from ..sim.laser import LaserConfig, load_laser_config, simulate_scan  # noqa: E402
 from ..sim.robot import load_odometry_noise, load_robot_limits  # noqa: E402
 from .conversions import quaternion_from_yaw, seconds_to_stamp  # noqa: E402
-from ..sim.simulator import PioneerSimulator  # noqa: E402
+from ..sim.multi_robot import (MultiRobotWorld, RobotSpec, TrajectoryDriver,  # noqa: E402
+                               check_namespace, lineup_poses)
 from ..reference.angles import wrap_angle  # noqa: E402
-from ..reference.trajectories import BUILTIN_TRAJECTORIES, builtin_trajectory  # noqa: E402
+from ..reference.trajectories import (BUILTIN_TRAJECTORIES, EXTRA_TRAJECTORIES,  # noqa: E402
+                                      builtin_trajectory)
 _IMPORTS.done()
 
 NODE_NAME = 'pioneer_sim_node'
@@ -84,43 +95,8 @@ def relative_pose(reference, pose):
     return c * dx + s * dy, -s * dx + c * dy, wrap_angle(pose[2] - rth)
 
 
-class TrajectoryLeader:
-    """A leader robot moving exactly along a timed :class:`~robust_tracker.reference.trajectories.Trajectory`.
-
-    The trajectory is moved rigidly so that its first point and heading land on ``start_pose``
-    (world frame); the leader waits there for ``start_delay`` seconds, then follows the
-    reference of eq. (1) (pose and feed-forward V, W) and stops at its last point.
-    """
-
-    def __init__(self, trajectory, start_pose, start_delay=0.0):
-        if not trajectory.timed:
-            raise SimParameterError('leader trajectory %r is untimed; a leader needs a timed one'
-                                    % trajectory.name)
-        start_delay = float(start_delay)
-        if not (math.isfinite(start_delay) and start_delay >= 0.0):
-            raise SimParameterError('leader_start_delay must be a finite number >= 0 s, got %r'
-                                    % (start_delay,))
-        self.trajectory = trajectory
-        self.start_delay = start_delay
-        self._origin = (float(trajectory.x[0]), float(trajectory.y[0]),
-                        float(trajectory.headings[0]))
-        self._start = tuple(float(v) for v in start_pose)
-        rotation = self._start[2] - self._origin[2]
-        self._rotation = rotation
-        self._cos, self._sin = math.cos(rotation), math.sin(rotation)
-
-    @property
-    def duration(self):
-        """Time [s] from the start of the simulation until the leader stops."""
-        return self.start_delay + self.trajectory.duration
-
-    def state(self, t):
-        """World (x [m], y [m], theta [rad], V [m/s], W [rad/s]) of the leader at simulated time ``t``."""
-        x, y, theta, v, w = self.trajectory.sample(float(t) - self.start_delay + float(self.trajectory.t[0]))
-        dx, dy = x - self._origin[0], y - self._origin[1]
-        return (self._start[0] + self._cos * dx - self._sin * dy,
-                self._start[1] + self._sin * dx + self._cos * dy,
-                wrap_angle(theta + self._rotation), v, w)
+# The leader robot moving along a timed trajectory: the multi-robot world's trajectory driver.
+TrajectoryLeader = TrajectoryDriver
 
 
 def leader_box(leader_pose, length, width):
@@ -245,12 +221,16 @@ class ParamSpec:
     choices: tuple = None
     read_only: bool = True
     numeric_list: int = 0      # > 0: a list of numbers whose length must be a multiple of this
+    string_list: bool = False  # a list of strings (may be empty)
 
     def descriptor(self):
         """The rcl_interfaces/ParameterDescriptor of this parameter."""
         desc = ParameterDescriptor(description=self.description, read_only=self.read_only)
         if self.choices:
             desc.additional_constraints = 'one of: ' + ', '.join(self.choices)
+        if self.string_list:
+            desc.dynamic_typing = True   # an empty list from YAML has no element type
+            desc.additional_constraints = 'list of robot namespaces (letters, digits, _), unique'
         if self.numeric_list:
             desc.dynamic_typing = True   # an empty list or integers from YAML must be accepted
             desc.additional_constraints = 'flat list of numbers, a multiple of %d long' % self.numeric_list
@@ -277,7 +257,15 @@ PARAMETERS = (
     ParamSpec('initial_theta', 0.0, 'follower start heading [rad]', -_TWO_PI, _TWO_PI),
     ParamSpec('start_at_trajectory', '', "if a built-in trajectory name: start at its initial pose "
               "instead of initial_x/y/theta; '' = use initial_x/y/theta",
-              choices=('',) + BUILTIN_TRAJECTORIES),
+              choices=('',) + BUILTIN_TRAJECTORIES + EXTRA_TRAJECTORIES),
+    ParamSpec('robots', [], 'namespaces of the simulated robots, e.g. [robot_0, robot_1]: each gets '
+              '<ns>/odom, <ns>/ground_truth, <ns>/scan and <ns>/cmd_vel; [] = one robot on odom, '
+              'ground_truth, scan, cmd_vel', string_list=True),
+    ParamSpec('robot_poses', [], 'start poses of the robots, flat [x, y, theta, ...] [m, m, rad] in '
+              'the world frame, one triple per robot; [] = a column robot_spacing apart behind the '
+              'start pose (initial_x/y/theta or start_at_trajectory)', numeric_list=3),
+    ParamSpec('robot_spacing', 1.0, 'distance between robots lined up behind the start pose [m] '
+              '(robots without robot_poses)', 0.01, 100.0),
     ParamSpec('odom_noise', False, 'apply the wheel-odometry error model of robot_file to odom'),
     ParamSpec('seed', -1, 'seed of the odometry and range noise; -1 = nondeterministic', -1, 2 ** 31 - 1),
     ParamSpec('use_stamped_cmd_vel', False, 'subscribe cmd_vel as TwistStamped instead of Twist'),
@@ -305,7 +293,7 @@ PARAMETERS = (
     ParamSpec('leader_mode', 'none', 'none | trajectory (along leader_trajectory) | cmd_vel '
               '(driven by leader/cmd_vel)', choices=LEADER_MODES),
     ParamSpec('leader_trajectory', 'abrupt', 'built-in trajectory the leader drives in trajectory mode',
-              choices=BUILTIN_TRAJECTORIES),
+              choices=BUILTIN_TRAJECTORIES + EXTRA_TRAJECTORIES),
     ParamSpec('leader_start_delay', 0.0, 'seconds the leader waits before driving its trajectory [s]',
               0.0, 3600.0),
     ParamSpec('leader_initial_x', 1.5, "leader start x [m] in the follower's initial frame (ahead)",
@@ -330,6 +318,10 @@ def check_parameter(name, value):
     if spec is None:
         return None     # e.g. use_sim_time: checked by rclpy
     default = spec.default
+    if spec.string_list:
+        return robots_problem(value)
+    if spec.numeric_list == 3:
+        return robot_poses_problem(value)
     if spec.numeric_list:
         if isinstance(value, (str, bytes)) or not hasattr(value, '__len__'):
             return '%s must be a list of numbers, got %r' % (name, value)
@@ -370,6 +362,57 @@ def check_parameter(name, value):
     return None
 
 
+MAX_ROBOTS = 100   # robots one simulator node may hold
+
+
+def robots_problem(value):
+    """Why ``value`` is not a usable ``robots`` list (namespaces), or ``None`` if it is."""
+    if isinstance(value, (str, bytes)) or not hasattr(value, '__len__'):
+        return 'robots must be a list of namespaces, got %r' % (value,)
+    names = list(value)
+    if len(names) > MAX_ROBOTS:
+        return 'robots: at most %d robots, got %d' % (MAX_ROBOTS, len(names))
+    for name in names:
+        reason = check_namespace(name)
+        if reason is not None:
+            return 'robots: %s' % reason
+        if name == 'leader':
+            return "robots: 'leader' is the namespace of the leader robot (leader_mode)"
+    if len(set(names)) != len(names):
+        return 'robots: namespaces must be unique, got %r' % (names,)
+    return None
+
+
+def robot_poses_problem(value):
+    """Why ``value`` is not a usable flat ``robot_poses`` list, or ``None`` if it is."""
+    if isinstance(value, (str, bytes)) or not hasattr(value, '__len__'):
+        return 'robot_poses must be a list of numbers, got %r' % (value,)
+    if any(isinstance(v, (bool, str, bytes)) for v in value):
+        return 'robot_poses must be a flat list of numbers x, y, theta, ..., got %r' % (list(value),)
+    try:
+        flat = [float(v) for v in value]
+    except (TypeError, ValueError):
+        return 'robot_poses must be a flat list of numbers x, y, theta, ..., got %r' % (value,)
+    if len(flat) % 3:
+        return 'robot_poses needs a multiple of 3 numbers (x, y, theta per robot), got %d' % len(flat)
+    if not all(math.isfinite(v) and abs(v) <= 1000.0 for v in flat):
+        return 'robot_poses must be finite numbers within +-1000, got %r' % (flat,)
+    return None
+
+
+def robot_start_poses(names, flat_poses, start, spacing):
+    """World start pose of each robot of ``names``: the triples of ``flat_poses`` (one per robot),
+    or, when it is empty, a column ``spacing`` metres apart behind ``start``
+    (:func:`~robust_tracker.sim.multi_robot.lineup_poses`)."""
+    flat = [float(v) for v in flat_poses]
+    if not flat:
+        return lineup_poses(start, len(names), spacing)
+    if len(flat) != 3 * len(names):
+        raise SimParameterError('robot_poses holds %d poses for %d robots (%s); give one x, y, theta '
+                                'per robot or none' % (len(flat) // 3, len(names), ', '.join(names)))
+    return [tuple(flat[3 * i:3 * i + 3]) for i in range(len(names))]
+
+
 def default_parameters():
     """{name: default} of every node parameter (what ``config/pioneer_sim_node.yaml`` mirrors)."""
     return {spec.name: spec.default for spec in PARAMETERS}
@@ -378,8 +421,26 @@ def default_parameters():
 # ---------------------------------------------------------------------------------------------
 # Node
 # ---------------------------------------------------------------------------------------------
+class _Robot:
+    """The ROS side of one simulated robot: its world index, frames and publishers."""
+
+    __slots__ = ('index', 'name', 'base_frame', 'laser_frame', 'odom_pub', 'truth_pub', 'scan_pub')
+
+    def __init__(self, index, name, base_frame, laser_frame):
+        self.index = index
+        self.name = name
+        self.base_frame = base_frame
+        self.laser_frame = laser_frame
+        self.odom_pub = self.truth_pub = self.scan_pub = None
+
+
+def _topic(namespace, name):
+    """Relative topic ``name`` under the robot ``namespace`` ('' = the node's own namespace)."""
+    return '%s/%s' % (namespace, name) if namespace else name
+
+
 class PioneerSimNode(Node):
-    """Simulated follower (and leader) robot: cmd_vel in; odom, ground_truth, scan, leader/odom out."""
+    """Simulated robots (and a leader): cmd_vel in; odom, ground_truth, scan, leader/odom out."""
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
@@ -397,40 +458,51 @@ class PioneerSimNode(Node):
             start = (p['initial_x'], p['initial_y'], p['initial_theta'])
         seed = p['seed']
         seeds = (None, None, None) if seed < 0 else (seed, seed + 1, seed + 2)
-        self._sim = PioneerSimulator(limits, start, seed=seeds[0], odom_noise=noise)
         self._laser = load_laser_config(p['laser_file'] or None)
         self._laser_rng = np.random.default_rng(seeds[1])
+        footprint = load_leader_footprint(p['leader_file'] or None)   # every robot is a Pioneer
 
+        names = list(p['robots']) or ['']
+        poses = robot_start_poses(names, p['robot_poses'], start, p['robot_spacing'])
+        specs = [RobotSpec(name, pose, footprint, laser=True,
+                           seed=(None if seed < 0 else (seed if i == 0 else seed + 2 + i)),
+                           odom_noise=noise)
+                 for i, (name, pose) in enumerate(zip(names, poses))]
         self._leader_mode = p['leader_mode']
-        self._leader_traj = None
-        self._leader_sim = None
+        self._leader = None      # world index of the leader robot
         if self._leader_mode != 'none':
-            leader_start = compose(start, (p['leader_initial_x'], p['leader_initial_y'],
-                                           p['leader_initial_theta']))
-            self._leader_size = load_leader_footprint(p['leader_file'] or None)
-            if self._leader_mode == 'trajectory':
-                self._leader_traj = TrajectoryLeader(builtin_trajectory(p['leader_trajectory']),
-                                                     leader_start, p['leader_start_delay'])
-            else:
-                self._leader_sim = PioneerSimulator(limits, leader_start, seed=seeds[2])
-
+            leader_start = compose(poses[0], (p['leader_initial_x'], p['leader_initial_y'],
+                                              p['leader_initial_theta']))
+            driver = (TrajectoryDriver(builtin_trajectory(p['leader_trajectory']), leader_start,
+                                       p['leader_start_delay'])
+                      if self._leader_mode == 'trajectory' else None)
+            self._leader = len(specs)
+            specs.append(RobotSpec('leader', leader_start, footprint, laser=False, driver=driver,
+                                   seed=seeds[2]))
         self._odom_frame = p['odom_frame_id']
-        self._base_frame = p['base_frame_id']
-        self._laser_frame = p['laser_frame_id']
-        self._leader_frame = p['leader_frame_id']
         self._stamped = p['use_stamped_cmd_vel']
         self._apply_dynamic(p)
+        self._world = MultiRobotWorld(specs, limits, self._laser, self._walls)
 
         qos = qos_profile_sensor_data
-        self._odom_pub = self.create_publisher(Odometry, 'odom', qos)
-        self._truth_pub = self.create_publisher(Odometry, 'ground_truth', qos)
-        self._scan_pub = self.create_publisher(LaserScan, 'scan', qos)
-        self._leader_pub = (self.create_publisher(Odometry, 'leader/odom', qos)
-                            if self._leader_mode != 'none' else None)
         cmd_type = TwistStamped if self._stamped else Twist
-        self.create_subscription(cmd_type, 'cmd_vel', self._on_cmd_vel, qos)
-        if self._leader_sim is not None:
-            self.create_subscription(cmd_type, 'leader/cmd_vel', self._on_leader_cmd_vel, qos)
+        self._robots = []
+        for i, name in enumerate(names):
+            prefix = name + '/' if name else ''
+            robot = _Robot(i, name, prefix + p['base_frame_id'], prefix + p['laser_frame_id'])
+            robot.odom_pub = self.create_publisher(Odometry, _topic(name, 'odom'), qos)
+            robot.truth_pub = self.create_publisher(Odometry, _topic(name, 'ground_truth'), qos)
+            robot.scan_pub = self.create_publisher(LaserScan, _topic(name, 'scan'), qos)
+            self.create_subscription(cmd_type, _topic(name, 'cmd_vel'), self._command_callback(
+                i, _topic(name, 'cmd_vel')), qos)
+            self._robots.append(robot)
+        self._leader_pub = None
+        if self._leader is not None:
+            self._leader_frame = p['leader_frame_id']
+            self._leader_pub = self.create_publisher(Odometry, 'leader/odom', qos)
+            if self._leader_mode == 'cmd_vel':
+                self.create_subscription(cmd_type, 'leader/cmd_vel',
+                                         self._command_callback(self._leader, 'leader/cmd_vel'), qos)
 
         self._t0 = None   # node clock [s] at simulated time 0, set by the first valid clock reading
         self._advance()
@@ -438,11 +510,13 @@ class PioneerSimNode(Node):
         self._odom_timer = self.create_timer(1.0 / self._odom_rate, self._publish_odometry)
         self._scan_timer = self.create_timer(1.0 / self._scan_rate, self._publish_scan)
         self.add_post_set_parameters_callback(self._on_parameters_set)
+        where = ', '.join('%s(%.3f, %.3f, %.3f)' % ((name + ' ') if name else '', *pose)
+                          for name, pose in zip(names, poses))
         self.get_logger().info(
-            'simulating %s from (%.3f, %.3f, %.3f) at %g Hz, odom %g Hz, scan %g Hz, leader: %s%s'
-            % (limits.name, start[0], start[1], start[2], 1.0 / self._dt, self._odom_rate,
-               self._scan_rate, self._leader_mode,
-               ' (%s)' % p['leader_trajectory'] if self._leader_traj is not None else ''))
+            'simulating %s %sfrom %s at %g Hz, odom %g Hz, scan %g Hz, leader: %s%s'
+            % (limits.name, '' if len(names) == 1 else 'x %d ' % len(names), where,
+               1.0 / self._dt, self._odom_rate, self._scan_rate, self._leader_mode,
+               ' (%s)' % p['leader_trajectory'] if self._leader_mode == 'trajectory' else ''))
 
     # -- parameters ----------------------------------------------------------------------------
     def _validate_parameters(self, parameters):
@@ -465,6 +539,8 @@ class PioneerSimNode(Node):
         if p['walls_file']:
             walls.append(load_walls_file(p['walls_file']))
         self._walls = np.concatenate(walls, axis=0)
+        if getattr(self, '_world', None) is not None:
+            self._world.walls = self._walls
         self._leader_visible = p['leader_visible']
 
     def _on_parameters_set(self, parameters):
@@ -480,62 +556,47 @@ class PioneerSimNode(Node):
     def _clock_seconds(self):
         return self.get_clock().now().nanoseconds * 1e-9
 
-    def _step(self, h):
-        self._sim.step(h)
-        if self._leader_sim is not None:
-            self._leader_sim.step(h)
-
     def _advance(self):
-        """Step the simulation(s) on the fixed grid up to the node clock; False before the clock
+        """Step the simulation on the fixed grid up to the node clock; False before the clock
         has started (``use_sim_time`` without ``/clock`` yet reads 0)."""
         now = self._clock_seconds()
+        world = self._world
         if self._t0 is None:
             if now <= 0.0:
                 return False
             self._t0 = now
-        elif now - self._t0 < self._sim.time - 1.0:
+        elif now - self._t0 < world.time - 1.0:
             # the clock jumped back (a replayed /clock restarted): keep simulating from here
             self.get_logger().warning('clock jumped back by %.2f s; simulation time continues'
-                                      % (self._t0 + self._sim.time - now),
+                                      % (self._t0 + world.time - now),
                                       throttle_duration_sec=_WARN_PERIOD_S)
-            self._t0 = now - self._sim.time
-        bridge, steps = catch_up_steps(self._sim.time, now - self._t0, self._dt, self._max_steps)
+            self._t0 = now - world.time
+        bridge, steps = catch_up_steps(world.time, now - self._t0, self._dt, self._max_steps)
         if bridge > 0.0:
             self.get_logger().warning('simulation fell %.2f s behind the clock; bridged in one step'
                                       % bridge, throttle_duration_sec=_WARN_PERIOD_S)
-            self._step(bridge)
+            world.step(bridge)
         for _ in range(steps):
-            self._step(self._dt)
+            world.step(self._dt)
         return True
 
     def _twist_of(self, msg):
         twist = msg.twist if self._stamped else msg
         return twist.linear.x, twist.angular.z
 
-    def _on_cmd_vel(self, msg):
-        self._command(self._sim, msg, 'cmd_vel')
-
-    def _on_leader_cmd_vel(self, msg):
-        self._command(self._leader_sim, msg, 'leader/cmd_vel')
-
-    def _command(self, sim, msg, topic):
-        v, w = self._twist_of(msg)
-        if not finite_command(v, w):
-            self.get_logger().warning('ignoring non-finite %s (linear.x=%r, angular.z=%r); the last '
-                                      'valid command still times out' % (topic, v, w),
-                                      throttle_duration_sec=_WARN_PERIOD_S)
-            return
-        if self._advance():
-            sim.command(v, w, sim.time)   # receipt time: the onboard watchdog counts arrivals
+    def _command_callback(self, index, topic):
+        def on_cmd_vel(msg):
+            v, w = self._twist_of(msg)
+            if not finite_command(v, w):
+                self.get_logger().warning('ignoring non-finite %s (linear.x=%r, angular.z=%r); the '
+                                          'last valid command still times out' % (topic, v, w),
+                                          throttle_duration_sec=_WARN_PERIOD_S)
+                return
+            if self._advance():
+                self._world.command(index, v, w)   # receipt time: the onboard watchdog counts arrivals
+        return on_cmd_vel
 
     # -- output --------------------------------------------------------------------------------
-    def _leader_state(self):
-        if self._leader_traj is not None:
-            return self._leader_traj.state(self._sim.time)
-        if self._leader_sim is not None:
-            return self._leader_sim.pose + self._leader_sim.velocity
-        return None
-
     def _odometry(self, stamp, child, pose, velocity, covariance=True):
         msg = Odometry()
         msg.header.stamp = stamp
@@ -554,29 +615,33 @@ class PioneerSimNode(Node):
     def _publish_odometry(self):
         if not self._advance():
             return
-        stamp = seconds_to_stamp(self._t0 + self._sim.time)
-        velocity = self._sim.velocity
-        self._odom_pub.publish(self._odometry(stamp, self._base_frame, self._sim.odom_pose, velocity))
-        self._truth_pub.publish(self._odometry(stamp, self._base_frame, self._sim.pose, velocity,
-                                               covariance=False))
-        leader = self._leader_state()
-        if leader is not None:
+        world = self._world
+        stamp = seconds_to_stamp(self._t0 + world.time)
+        for robot in self._robots:
+            state = world.state(robot.index)
+            velocity = state[3:]
+            robot.odom_pub.publish(self._odometry(stamp, robot.base_frame,
+                                                  world.odom_pose(robot.index), velocity))
+            robot.truth_pub.publish(self._odometry(stamp, robot.base_frame, state[:3], velocity,
+                                                   covariance=False))
+        if self._leader is not None:
+            leader = world.state(self._leader)
             self._leader_pub.publish(self._odometry(stamp, self._leader_frame, leader[:3], leader[3:],
                                                     covariance=False))
 
     def _publish_scan(self):
         if not self._publish_scan_enabled or not self._advance():
             return
-        leader = self._leader_state()
-        box = (leader_box(leader[:3], *self._leader_size)
-               if leader is not None and self._leader_visible else None)
-        ranges = follower_scan(self._sim.pose, self._laser, box, self._walls,
-                               self._laser_rng if self._scan_noise else None)
-        msg = LaserScan(**scan_fields(self._laser, self._scan_rate))
-        msg.header.stamp = seconds_to_stamp(self._t0 + self._sim.time)
-        msg.header.frame_id = self._laser_frame
-        msg.ranges = ranges.astype(np.float32).tolist()
-        self._scan_pub.publish(msg)
+        hidden = (self._leader,) if self._leader is not None and not self._leader_visible else ()
+        scans = self._world.scan(self._laser_rng if self._scan_noise else None, hidden=hidden)
+        stamp = seconds_to_stamp(self._t0 + self._world.time)
+        fields = scan_fields(self._laser, self._scan_rate)
+        for robot, ranges in zip(self._robots, scans):
+            msg = LaserScan(**fields)
+            msg.header.stamp = stamp
+            msg.header.frame_id = robot.laser_frame
+            msg.ranges = ranges.astype(np.float32).tolist()
+            robot.scan_pub.publish(msg)
 
 
 def main(args=None):

@@ -269,3 +269,122 @@ def simulate_scan(sensor_pose, config, circles=(), boxes=(), segments=(), rng=No
     ranges = np.where(too_far, np.inf, ranges)
     ranges[too_near] = -np.inf
     return ranges
+
+
+def _check_poses(poses, what):
+    """``poses`` as a finite float array of shape (n, 3) rows (x, y, theta)."""
+    array = _as_rows(poses, 3, what)
+    return array
+
+
+def simulate_scans(sensor_poses, config, boxes=(), segments=(), skip=None, rng=None):
+    """Ranges [m] of one scan from each of ``n`` sensors at once, shape ``(n, config.n_beams)``.
+
+    The batched form of :func:`simulate_scan` for a world of several robots: every sensor (row
+    ``(x, y, theta)`` of ``sensor_poses``, world frame) sees the wall ``segments`` and the oriented
+    ``boxes`` (rows ``(cx, cy, heading, length, width)``: the robots' footprints), except the box
+    ``skip[i]`` for sensor ``i`` (its own body; ``-1`` or ``skip=None``: none). Row ``i`` is what
+    :func:`simulate_scan` returns for sensor ``i`` with the same obstacles (the box test is the
+    slab method, exact like the box's four edges as segments: a ray from inside a box reports the
+    edge where it leaves). A box farther from a sensor than ``range_max`` plus its half diagonal
+    is never tested against that sensor's beams, so with bounded density the cost grows linearly
+    with the number of robots. ``rng`` as in :func:`simulate_scan`: one draw per beam of every
+    sensor, row by row (for one sensor the same draws as :func:`simulate_scan`).
+    """
+    if not isinstance(config, LaserConfig):
+        raise LaserInputError('config must be a LaserConfig, got %r' % (type(config).__name__,))
+    poses = _check_poses(sensor_poses, 'sensor_poses')
+    n = poses.shape[0]
+    generator = _generator(rng)
+    beams = config.n_beams
+    best = np.full((n, beams), np.inf)
+    if n == 0:
+        return best
+    world = poses[:, 2:3] + config.angles()[None, :]            # (n, B)
+    dx, dy = np.cos(world), np.sin(world)
+
+    walls = _as_rows(segments, 4, 'segments')
+    if walls.shape[0]:
+        ax = walls[None, :, 0] - poses[:, 0:1]                  # (n, m) segment start rel. sensor
+        ay = walls[None, :, 1] - poses[:, 1:2]
+        ex = (walls[:, 2] - walls[:, 0])[None, None, :]
+        ey = (walls[:, 3] - walls[:, 1])[None, None, :]
+        ddx, ddy = dx[:, :, None], dy[:, :, None]
+        denom = ddx * ey - ddy * ex                              # (n, B, m)
+        ax, ay = ax[:, None, :], ay[:, None, :]
+        with np.errstate(divide='ignore', invalid='ignore'):
+            t = (ax * ey - ay * ex) / denom
+            u = (ax * ddy - ay * ddx) / denom
+        # a parallel beam divides by 0: t and u are then inf or NaN and the beam misses
+        t[~((t >= 0.0) & (u >= 0.0) & (u <= 1.0))] = np.inf
+        best = np.minimum(best, t.min(axis=2))
+
+    boxes = _as_rows(boxes, 5, 'boxes')
+    if boxes.shape[0]:
+        if not np.all(boxes[:, 3:5] > 0.0):
+            raise LaserInputError('box length and width must be > 0, got %r' % (boxes[:, 3:5].tolist(),))
+        m = boxes.shape[0]
+        if skip is None:
+            skip = np.full(n, -1)
+        skip = np.asarray(skip, dtype=int).reshape(-1)
+        if skip.shape[0] != n:
+            raise LaserInputError('skip needs one box index per sensor (%d), got %d' % (n, skip.shape[0]))
+        hx, hy = 0.5 * boxes[:, 3], 0.5 * boxes[:, 4]
+        reach = config.range_max + np.hypot(hx, hy)
+        gap = np.hypot(boxes[None, :, 0] - poses[:, 0:1], boxes[None, :, 1] - poses[:, 1:2])
+        near = (gap <= reach[None, :]) & (np.arange(m)[None, :] != skip[:, None])
+        si, bj = np.nonzero(near)
+        if si.size:
+            # only the beams within the box's angular extent seen from the sensor are tested
+            radius = np.hypot(hx, hy)[bj]
+            d = gap[si, bj]
+            inside = d <= radius
+            half = np.where(inside, math.pi, np.arcsin(np.minimum(1.0, radius / np.maximum(d, 1e-12))))
+            bearing = np.arctan2(boxes[bj, 1] - poses[si, 1], boxes[bj, 0] - poses[si, 0]) - poses[si, 2]
+            centre = config.angle_min + 0.5 * config.fov              # the fan's middle beam
+            rel = (bearing - centre + math.pi) % _TWO_PI - math.pi    # box bearing from it
+            res = config.angular_resolution
+            lo = np.floor((rel - half + 0.5 * config.fov) / res)      # first beam of the window
+            # a box wider than the fan's blind gap may show at both ends of it: test every beam
+            count = np.ceil(2.0 * half / res) + 2.0
+            every = inside | (2.0 * half >= _TWO_PI - config.fov - 2.0 * res) | (count >= beams)
+            lo = np.where(every, 0.0, lo)
+            count = np.where(every, beams, count)
+            width = int(min(beams, count.max()))
+            if config.fov < _TWO_PI - 1e-9:
+                # windows may wrap past the fan's ends: clip them to it (beams outside see nothing)
+                lo = np.clip(lo, -width, beams)
+            index = lo.astype(int)[:, None] + np.arange(width)[None, :]     # (P, W) beam indices
+            if config.fov >= _TWO_PI - 1e-9:
+                index %= beams
+                valid = np.ones(index.shape, dtype=bool)
+            else:
+                valid = (index >= 0) & (index < beams)
+                seen = valid.any(axis=1)          # boxes wholly outside the fan cost nothing more
+                si, bj, index, valid = si[seen], bj[seen], index[seen], valid[seen]
+                index = np.clip(index, 0, beams - 1)
+            bdx, bdy = dx[si[:, None], index], dy[si[:, None], index]
+            c, s = np.cos(boxes[bj, 2])[:, None], np.sin(boxes[bj, 2])[:, None]
+            rx, ry = (poses[si, 0] - boxes[bj, 0])[:, None], (poses[si, 1] - boxes[bj, 1])[:, None]
+            lox, loy = c * rx + s * ry, -s * rx + c * ry          # sensor in the box frame (P, 1)
+            ldx, ldy = c * bdx + s * bdy, -s * bdx + c * bdy      # beams in the box frame (P, W)
+            bx, by = hx[bj][:, None], hy[bj][:, None]
+            with np.errstate(divide='ignore', invalid='ignore'):
+                tx1, tx2 = (-bx - lox) / ldx, (bx - lox) / ldx
+                ty1, ty2 = (-by - loy) / ldy, (by - loy) / ldy
+            near_t = np.fmax(np.fmin(tx1, tx2), np.fmin(ty1, ty2))
+            far_t = np.fmin(np.fmax(tx1, tx2), np.fmax(ty1, ty2))
+            hit = valid & (near_t <= far_t) & (far_t >= 0.0)
+            t = np.where(hit, np.where(near_t >= 0.0, near_t, far_t), np.inf)
+            flat = best.reshape(-1)
+            np.minimum.at(flat, (si[:, None] * beams + index).reshape(-1), t.reshape(-1))
+            best = flat.reshape(n, beams)
+
+    if generator is not None and config.range_noise_std > 0.0:
+        noise = generator.normal(0.0, config.range_noise_std, size=best.shape)
+        best = np.where(np.isfinite(best), best + noise, best)
+    too_far = ~(best <= config.range_max)
+    too_near = best < config.range_min
+    best = np.where(too_far, np.inf, best)
+    best[too_near] = -np.inf
+    return best

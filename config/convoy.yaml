@@ -1,0 +1,28 @@
+# Convoy of robots, each following the one ahead with its own laser (issue 14; the seed paper's
+# future work, Sect. 7, built from its leader following of Sect. 6.1). Read by
+# robust_tracker.evaluate.convoy.load_convoy_config(). Distances in m, times in s, speeds in m/s.
+# The distance kept is leader_follower.yaml's reference.follow_distance (1.0 m).
+
+convoy:
+  robots: 3                     # -, robot_0 (tracks the path) + followers robot_1 ... robot_{n-1}
+  trajectory: figure_eight_step # built-in of robot_0's reference (trajectories.yaml: the figure-eight
+                                #    at 0.2 m/s stepping to 0.3 m/s at 20 s)
+  spacing: 0.8                  # m, start column: robot k starts k * spacing behind robot 0
+  reference_delay: 4.0          # s, from the reference's publication to its first point
+                                #    (followers' nodes up and scanning before robot 0 moves)
+  hold_after_end: 5.0           # s, the run continues this long after the reference's last point
+
+metrics:
+  band: 0.15                    # m, the target: |spacing - follow_distance| <= band once caught up
+  catch_up_tolerance: 0.05      # m, a follower has caught up the first time, after it started
+                                #    moving, that its spacing is within this of follow_distance
+  start_motion: 0.05            # m, a follower has started moving once this far from its start
+  wrong_target_distance: 0.5    # m, a leader estimate farther than this from the predecessor's true
+                                #    centre (or nearer another robot) is a wrong-target scan
+                                #    (half the spacing: a wrong robot is ~1 m away)
+  speed_step_min: 0.05          # m/s, smallest jump in the reference's path speed taken as the step
+  step_window: 8.0              # s after the leader's speed step over which peak spacing errors are taken:
+                                #    the step's transient (a follower's reference takes the new speed
+                                #    within ~3 s: estimate, 2 s horizon, 0.46 s lag), ending before the
+                                #    last follower reaches the figure-eight's crossing, whose laser
+                                #    occlusions disturb the spacing on their own
