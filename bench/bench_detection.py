@@ -14,12 +14,23 @@ Prints
        * synthetic-361: the same scene seen by the Neato-like 360-degree laser (361 beams);
        * real-361: the 181 scans of the Neato person_follower bag.
      The machine may be shared: compare the ratios within one run.
+  4. with --baseline DIR (a copy of an earlier robust_tracker/perception/ package): that version
+     and this one timed in the same process, passes interleaved (CPU, fastest pass), on
+     synthetic-361 and real-361, and whether their estimates are identical scan by scan;
+  5. with --profile: where LeaderTracker.update spends its time on real-361 (synthetic-361 without
+     the data): cProfile's functions by own time (numpy calls count in the function calling them).
 
-Usage: .venv/bin/python bench/bench_detection.py [--repeat N] [--no-table]
+Usage: .venv/bin/python bench/bench_detection.py [--repeat N] [--no-table] [--baseline DIR] [--profile]
 """
 import argparse
+import cProfile
+import dataclasses
+import importlib
+import importlib.util
+import io
 import math
 import os
+import pstats
 import statistics
 import sys
 import time
@@ -94,11 +105,91 @@ def time_workload(name, config, mount, scans, repeat):
           % (name, len(scans), beams, seg_us, track_us, track_us / seg_us, 1e6 * min(track_cpu)))
 
 
+def load_baseline(directory):
+    """An earlier copy of the perception package (``directory``), imported as a sibling of this one
+    (``robust_tracker.perception_baseline``): its (leader_tracker, config) modules."""
+    init = os.path.join(directory, '__init__.py')
+    if not os.path.isfile(init):
+        sys.exit('--baseline: %s is not a copy of robust_tracker/perception (no __init__.py)' % directory)
+    name = 'robust_tracker.perception_baseline'
+    spec = importlib.util.spec_from_file_location(name, init, submodule_search_locations=[directory])
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return importlib.import_module(name + '.leader_tracker'), importlib.import_module(name + '.config')
+
+
+def _estimate_key(e):
+    """Everything an estimate says, comparable across two versions of the package."""
+    return (str(e.state), e.track_id, e.position, e.velocity,
+            None if e.covariance is None else e.covariance.tolist(), e.range, e.bearing, e.detected, e.coasting,
+            None if e.cluster is None else dataclasses.astuple(e.cluster), None if e.event is None else str(e.event),
+            e.width, e.length)
+
+
+def _cpu_pass(module, config, mount, scans):
+    tracker = module.LeaderTracker(config, laser_mount=mount)
+    c0 = time.process_time()
+    estimates = [tracker.update(*scan) for scan in scans]
+    return (time.process_time() - c0) / len(scans), estimates
+
+
+def compare_baseline(directory, repeat):
+    """Per scan, CPU fastest pass of the baseline and of this version, passes interleaved."""
+    old_tracker, old_config = load_baseline(directory)
+    workloads = [('synthetic-361', old_config.load_leader_follower_config()) + synthetic_scans(neato_laser())]
+    real = real_scans()
+    if real is not None:
+        workloads.append(('real-361', old_config.load_leader_follower_config(profile='person')) + real)
+    current = sys.modules[LeaderTracker.__module__]
+    for name, config_old, config, mount, scans in workloads:
+        old_times, new_times = [], []
+        for _ in range(repeat):
+            t, old_estimates = _cpu_pass(old_tracker, config_old, mount, scans)
+            old_times.append(t)
+            t, new_estimates = _cpu_pass(current, config, mount, scans)
+            new_times.append(t)
+        same = all(_estimate_key(a) == _estimate_key(b) for a, b in zip(old_estimates, new_estimates))
+        print('%-14s baseline %6.1f us/scan, this version %6.1f us/scan (x%.2f faster); estimates identical: %s'
+              % (name, 1e6 * min(old_times), 1e6 * min(new_times), min(old_times) / min(new_times),
+                 'yes' if same else 'NO'))
+    if real is None:
+        print('real-361       skipped: %s not present' % NEATO)
+
+
+def profile_update(repeat):
+    """cProfile of LeaderTracker.update over ``repeat`` passes: the top functions by own time."""
+    real = real_scans()
+    name, (config, mount, scans) = ('real-361', real) if real is not None else ('synthetic-361',
+                                                                                 synthetic_scans(neato_laser()))
+    profiler = cProfile.Profile()
+    for _ in range(repeat):
+        tracker = LeaderTracker(config, laser_mount=mount)
+        profiler.enable()
+        for scan in scans:
+            tracker.update(*scan)
+        profiler.disable()
+    out = io.StringIO()
+    stats = pstats.Stats(profiler, stream=out)
+    stats.sort_stats('tottime').print_stats(20)
+    print('Profile of LeaderTracker.update on %s (%d passes; cProfile slows it ~1.5x):' % (name, repeat))
+    print('\n'.join(line for line in out.getvalue().splitlines() if line.strip()))
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--repeat', type=int, default=20, help='passes over each sequence (median reported)')
     parser.add_argument('--no-table', action='store_true', help='only the timings')
+    parser.add_argument('--baseline', metavar='DIR',
+                        help='a copy of an earlier robust_tracker/perception/ to time against this one')
+    parser.add_argument('--profile', action='store_true', help='print where LeaderTracker.update spends its time')
     args = parser.parse_args()
+    if args.baseline or args.profile:
+        if args.baseline:
+            compare_baseline(os.path.abspath(args.baseline), args.repeat)
+        if args.profile:
+            profile_update(min(args.repeat, 5))
+        return
     if not args.no_table:
         config = load_leader_follower_config()
         lasers = {'sick': load_laser_config(), 'neato': neato_laser()}

@@ -593,6 +593,93 @@ def test_background_is_the_same_on_both_sides_of_the_torus_seam(config):
     np.testing.assert_array_equal(fast[2], bg.cells(x, y)[2])
 
 
+def test_background_static_test_is_its_cell_or_a_neighbour(config):
+    """static_cells (own cell first, then the 8 neighbours of the undecided points in one gather)
+    says the same as checking the 3 x 3 block of every point one by one."""
+    from robust_tracker.perception.background import BackgroundMap
+    cfg = config.background
+    bg = BackgroundMap(cfg)
+    bg.centre_on(0.0, 0.0)
+    rng = np.random.default_rng(3)
+    walls, brief = rng.uniform(-4.0, 4.0, (150, 2)), rng.uniform(-4.0, 4.0, (150, 2))
+    scans = int(3 * cfg.min_time / 0.1)
+    for k in range(scans):                              # walls long enough, the others briefly
+        bg.add(walls if k < scans - 3 else np.concatenate((walls, brief)), 0.1 * k, 0.1)
+    t = 0.1 * (scans - 1)
+    points = np.concatenate((walls + rng.normal(0.0, cfg.cell_size, walls.shape), brief,
+                             rng.uniform(-4.0, 4.0, (100, 2))))
+    cells = bg.cells(points[:, 0], points[:, 1], (0.0, 0.0), 5.0)
+    static = bg.static_cells(cells, t)
+    threshold = math.log(cfg.min_time) + t / cfg.time_constant
+    stride = cfg.grid_cells + 2
+    expected = [any(bg.key[f + di * stride + dj] >= threshold for di in (-1, 0, 1) for dj in (-1, 0, 1))
+                for f in cells[2].tolist()]
+    assert static.tolist() == expected
+    assert 0 < sum(expected) < len(expected)
+
+
+def test_nearest_range_is_the_smallest_3_return_mean():
+    """LeaderTracker._near_range: per cluster the minimum of the 3-return running mean (computed as
+    (r[i] + r[i+1]) + r[i+2], times 1/3), the plain minimum for fewer than 3 returns; the same
+    floats as the direct definition, for one cluster or many, short ones included."""
+    from robust_tracker.perception.segmentation import Segments
+    rng = np.random.default_rng(5)
+    for trial in range(30):
+        sizes = rng.integers(1, 40, rng.integers(1, 9)).tolist()
+        rv = rng.uniform(0.2, 6.0, sum(sizes))
+        ends = np.cumsum(sizes).tolist()
+        starts = [0] + ends[:-1]
+        seg = Segments.empty(rv=rv)
+        expected = []
+        for a, e in zip(starts, ends):
+            r = rv[a:e]
+            expected.append(float(np.min(r)) if e - a < 3 else float(np.min((r[:-2] + r[1:-1] + r[2:]) * (1.0 / 3.0))))
+        assert LeaderTracker._near_range(seg, None, starts, ends) == expected
+
+
+def test_cluster_in_the_sensor_frame():
+    """Segments.cluster with a transform: the centroid p given as R^T (p - t), the rest unchanged."""
+    from robust_tracker.perception.segmentation import segment_points
+    ang = 0.1 * np.arange(6)
+    z = (2.0 + 0.01 * np.arange(6)) * np.exp(1j * ang)
+    seg = segment_points(np.arange(6), np.abs(z), z, 360, True, 0.5, 1, 1)
+    plain = seg.cluster(0)
+    c, s, tx, ty = math.cos(0.7), math.sin(0.7), 1.5, -0.5
+    moved = seg.cluster(0, (c, s, tx, ty))
+    assert moved.x == pytest.approx(c * (plain.x - tx) + s * (plain.y - ty), abs=1e-12)
+    assert moved.y == pytest.approx(-s * (plain.x - tx) + c * (plain.y - ty), abs=1e-12)
+    assert (moved.width, moved.n_points, moved.first_index, moved.last_index, moved.min_range) == (
+        plain.width, plain.n_points, plain.first_index, plain.last_index, plain.min_range)
+
+
+def test_a_repeated_scan_geometry_is_still_checked(config, laser):
+    """update() checks the scan geometry once while it repeats; a scan that differs in any way is
+    checked in full, and a rejected scan leaves nothing remembered."""
+    tracker = LeaderTracker(config, laser_mount=laser.mount)
+    ranges = simulate_scan(laser.sensor_pose((0, 0, 0)), laser, boxes=[(2.0, 0.0, 0.0, 0.44, 0.38)])
+    scan = (laser.angle_min, laser.angle_increment, laser.range_min, laser.range_max, laser.angle_max)
+    assert tracker.update(0.0, (0.0, 0.0, 0.0), ranges, *scan).state == LeaderState.SEARCHING
+    with pytest.raises(DetectionInputError, match='numbers'):
+        tracker.update(0.1, (0.0, 0.0, 0.0), ['x'] * len(ranges), *scan)
+    with pytest.raises(DetectionInputError, match='1-D'):
+        tracker.update(0.1, (0.0, 0.0, 0.0), np.stack((ranges, ranges), axis=1), *scan)
+    with pytest.raises(DetectionInputError):
+        tracker.update(0.1, (0.0, 0.0, 0.0), ranges, laser.angle_min, float('nan'), laser.range_min, laser.range_max)
+    with pytest.raises(DetectionInputError):
+        tracker.update(0.1, (0.0, 0.0, 0.0), ranges, laser.angle_min, laser.angle_increment, laser.range_max,
+                       laser.range_min)
+    # an angle_max that fits 5 beams fewer: that scan is refused (beam count), and the same angle_max
+    # with the old beam count stays refused (it does not fit)
+    short_max = laser.angle_max - 5 * laser.angle_increment
+    with pytest.raises(DetectionInputError, match='previous scans'):
+        tracker.update(0.1, (0.0, 0.0, 0.0), ranges[:-5], *scan[:4], short_max)
+    with pytest.raises(DetectionInputError, match='imply'):
+        tracker.update(0.1, (0.0, 0.0, 0.0), ranges, *scan[:4], short_max)
+    with pytest.raises(DetectionInputError, match='beams'):
+        tracker.update(0.1, (0.0, 0.0, 0.0), ranges[:-1], *scan)
+    assert tracker.update(0.1, (0.0, 0.0, 0.0), list(ranges), *scan).state == LeaderState.SEARCHING
+
+
 # -- the leader's outline ------------------------------------------------------------------------
 def _rectangle_view(centre, heading, length, width, sensor, spacing=0.02, noise=0.0, rng=None):
     """A LeaderView of the faces of a rectangle that a sensor at ``sensor`` sees (uncut)."""

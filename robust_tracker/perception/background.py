@@ -32,7 +32,7 @@ class BackgroundMap:
         self._stride = n + 2
         self.key = np.full(self._stride * self._stride, -np.inf)
         self._around = np.array([di * self._stride + dj for di in (-1, 0, 1) for dj in (-1, 0, 1) if di or dj],
-                                np.intp)
+                                np.intp)[:, None]      # a column: (8, points) gathers, reduced along axis 0
         self._log_min_time = math.log(cfg.min_time)
         self._inverse_cell = 1.0 / cfg.cell_size
         self._half = float(n // 2)
@@ -87,7 +87,7 @@ class BackgroundMap:
         static = self.key[flat] >= threshold
         undecided = (~static).nonzero()[0]
         if undecided.shape[0]:
-            static[undecided] = np.maximum.reduce(self.key[flat[undecided, None] + self._around], axis=1) >= threshold
+            static[undecided] = np.maximum.reduce(self.key[self._around + flat[undecided]], axis=0) >= threshold
         return static
 
     def _mirror(self, cells):

@@ -266,7 +266,7 @@ def check_pose(pose, what='pose', allow_xy=False):
     else:
         raise DetectionInputError('%s must be (x, y, theta)%s, got %r'
                                   % (what, ' or (x, y)' if allow_xy else '', pose))
-    if not all(math.isfinite(v) for v in values):
+    if not all(map(math.isfinite, values)):
         raise DetectionInputError('%s must be finite, got %r' % (what, pose))
     return values[0], values[1], (heading if allow_xy else values[2])
 

@@ -137,7 +137,8 @@ class LeaderShape:
         u, v, umin, umax = view.project(self.heading)[:4]
         su, pu = tx * ch + ty * sh, predicted[0] * ch + predicted[1] * sh
         v = v[u <= umin + self.face_band if su < pu else u >= umax - self.face_band]
-        span = float(np.maximum.reduce(v) - np.minimum.reduce(v))
+        v = v.tolist()
+        span = max(v) - min(v)
         return span >= self.shape.min_visible * width - 2.0 * self.face_band
 
     def size(self):
@@ -236,7 +237,8 @@ class LeaderShape:
         self._rigid_cache = None
         uncut_single = len(legs) == 1 and view.own_first and view.own_last
         if uncut_single:
-            self._size = None
+            if len(self._widths) < self.shape.min_samples:
+                self._size = None                  # the width is still the extents' median
             self._extents.append(view.extent)
             if view.leg_sized:
                 self._legs.append(view.extent)
@@ -367,8 +369,8 @@ class LeaderView:
             u += py * sh
             v = py * ch
             v -= px * sh
-            cached = self._projection = (heading, u, v, float(np.minimum.reduce(u)), float(np.maximum.reduce(u)),
-                                         float(np.minimum.reduce(v)), float(np.maximum.reduce(v)))
+            ul, vl = u.tolist(), v.tolist()           # extremes of a few dozen floats: cheaper as lists
+            cached = self._projection = (heading, u, v, min(ul), max(ul), min(vl), max(vl))
         return cached[1:]
 
 

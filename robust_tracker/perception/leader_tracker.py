@@ -5,9 +5,9 @@ gate ahead of the robot, is followed with a constant-velocity Kalman filter in t
 through brief occlusions, with the state machine SEARCHING -> TRACKING -> OCCLUDED -> LOST. All numbers live in
 ``config/leader_follower.yaml`` (:func:`.config.load_leader_follower_config`). No rclpy.
 """
-import dataclasses
 import enum
 import math
+from bisect import bisect_left
 from dataclasses import dataclass
 from typing import Optional
 
@@ -203,6 +203,7 @@ class LeaderTracker:
         self._last_stamp = None
         self._last_seen = None
         self._n_beams = None
+        self._geometry = (None, None)   # (scan geometry arguments, validated) of the last scan
         self._objects = []
         self._lost_at = None      # (stamp, x, y) of the last LOST
         self._shape = None        # the leader's outline (LeaderShape)
@@ -316,14 +317,31 @@ class LeaderTracker:
         """
         stamp = finite_number(stamp, 'stamp')
         ex, ey, eth = check_pose(ego_pose, 'ego_pose')
-        r, angle_min, angle_increment, range_min, range_max = check_scan(
-            ranges, angle_min, angle_increment, range_min, range_max, angle_max)
+        geometry = (angle_min, angle_increment, range_min, range_max, angle_max)
+        try:
+            same = geometry == self._geometry[0] and len(ranges) == self._n_beams
+        except (TypeError, ValueError):         # not numbers (or arrays): check_scan says what is wrong
+            same = False
+        if same:
+            # the scan geometry validated for the previous scan: only the ranges need checking
+            try:
+                r = np.asarray(ranges, dtype=float)
+            except (TypeError, ValueError):
+                raise DetectionInputError('ranges must be a sequence of numbers') from None
+            if r.ndim != 1:
+                raise DetectionInputError('ranges must be a non-empty 1-D sequence, got shape %s' % (r.shape,))
+            angle_min, angle_increment, range_min, range_max = self._geometry[1]
+        else:
+            r, angle_min, angle_increment, range_min, range_max = check_scan(
+                ranges, angle_min, angle_increment, range_min, range_max, angle_max)
         if self._n_beams is not None and r.shape[0] != self._n_beams:
             raise DetectionInputError('ranges has %d beams, previous scans had %d'
                                       % (r.shape[0], self._n_beams))
         if self._last_stamp is not None and stamp < self._last_stamp:
             raise DetectionInputError('stamp %.6f s is earlier than the previous scan (%.6f s)'
                                       % (stamp, self._last_stamp))
+        if not same:       # remembered once the whole scan is accepted (its beam count included)
+            self._geometry = (geometry, (angle_min, angle_increment, range_min, range_max))
         self._n_beams = r.shape[0]
         dt = 0.0 if self._last_stamp is None else stamp - self._last_stamp
         self._last_stamp = stamp
@@ -385,20 +403,24 @@ class LeaderTracker:
         meas = []
         if not len(seg):
             return meas, points, idx
-        k = ((seg.width >= gate.min_width) & (seg.width <= gate.max_width)).nonzero()[0]
-        nk = k.shape[0]
+        # candidates of plausible width; the cluster arrays are short: read as lists
+        widths = seg.width.tolist()
+        min_width, max_width = gate.min_width, gate.max_width
+        klist = [q for q, w in enumerate(widths) if min_width <= w <= max_width]
+        nk = len(klist)
         if nk == 0:
             return meas, points, idx
+        starts, ends, firsts, lasts = (seg.starts.tolist(), seg.ends.tolist(), seg.first.tolist(),
+                                       seg.last.tolist())
+        if nk < len(widths):
+            starts, ends, firsts, lasts, widths = ([v[q] for q in klist]
+                                                   for v in (starts, ends, firsts, lasts, widths))
+        k = np.array(klist, np.intp)
         tcfg = self.config.tracker
         margin = seg_cfg.edge_margin
         tol = seg_cfg.continuation_tolerance
         far_limit = range_max - margin
         spx, spy = seg.px, seg.py
-        starts = seg.starts[k].tolist()
-        ends = seg.ends[k].tolist()
-        firsts = seg.first[k].tolist()
-        lasts = seg.last[k].tolist()
-        widths = seg.width[k].tolist()
         nears = self._near_range(seg, k, starts, ends)
         ex, ey, eth = ego
         ce, se = math.cos(eth), math.sin(eth)
@@ -466,11 +488,12 @@ class LeaderTracker:
                     qdx, qdy = cq[0] - ex, cq[1] - ey
                     subs.append((cq[0], cq[1], math.hypot(qdx, qdy),
                                  math.atan2(-se * qdx + ce * qdy, ce * qdx + se * qdy), cq[2] and cq[3],
-                                 ((cq[0], cq[1]),), int(k[q]), (seg, k[q:q + 1]), cq[5],
+                                 ((cq[0], cq[1]),), klist[q], (seg, k[q:q + 1]), cq[5],
                                  (cq[2], cq[3], cq[4], nears[q]), None))
             gdx, gdy = gx - ex, gy - ey
             meas.append((gx, gy, math.hypot(gdx, gdy), math.atan2(-se * gdx + ce * gdy, ce * gdx + se * gdy),
-                         g0[2] and cand[group[-1]][3], legs, int(k[group[0]]), (seg, k[group]), g0[5], shape, subs))
+                         g0[2] and cand[group[-1]][3], legs, klist[group[0]], (seg, k[group[0]:group[-1] + 1]),
+                         g0[5], shape, subs))
             group = [j]
         return meas, points, idx
 
@@ -478,27 +501,24 @@ class LeaderTracker:
     def _near_range(seg, k, starts, ends):
         """Nearest range of clusters ``k`` (``starts``/``ends``: their return slices, lists), of the
         3-return running mean where a cluster has >= 3 returns: the minimum of raw noisy returns lies
-        about 2 noise std short of the surface."""
+        about 2 noise std short of the surface. (The minimum of the window sums times 1/3 is the
+        minimum of the means: rounding is monotonic.)"""
         rr = seg.rv
-        # window sums of 3 returns (a window of 1 where a cluster has fewer), minimum per cluster
-        smooth = np.empty(rr.shape[0] + 1)
-        np.add(rr[:-2], rr[1:-1], out=smooth[:-3])
-        smooth[:-3] += rr[2:]
-        smooth[:-3] *= 1.0 / 3.0
-        smooth[-3:] = np.inf
-        bounds = []
-        short = False
+        if rr.shape[0] < 3:
+            return [min(rr[a:e].tolist()) for a, e in zip(starts, ends)]
+        sums = rr[:-2] + rr[1:-1]                # window sums of 3 returns
+        sums += rr[2:]
+        sums = sums.tolist()
+        ranges = None
+        third = 1.0 / 3.0
+        near = []
         for a, e in zip(starts, ends):
             if e - a >= 3:
-                bounds += (a, e - 2)
+                near.append(min(sums[a:e - 2]) * third)
             else:
-                short = True
-                bounds += (a, a + 1)                 # placeholder, replaced below
-        near = np.minimum.reduceat(smooth, bounds)[::2].tolist()
-        if short:
-            for q, (a, e) in enumerate(zip(starts, ends)):
-                if e - a < 3:
-                    near[q] = float(np.minimum.reduce(rr[a:e]))
+                if ranges is None:
+                    ranges = rr.tolist()
+                near.append(min(ranges[a:e]))
         return near
 
     def _clear_seen_through(self, r, n, full, angle_min, angle_increment, c, s, tx, ty, stamp):
@@ -521,8 +541,10 @@ class LeaderTracker:
             b[b < 0] += int(round(_TWO_PI / angle_increment))
             inside = (b >= 1) & (b <= n - 2)
             np.clip(b, 1, n - 2, out=b)
-        rr = np.where(r != r, np.inf, r)                           # NaN: nothing seen
-        ext = np.concatenate((rr[-1:], rr, rr[:1]))
+        ext = np.empty(n + 2)                                      # the ranges, wrapped by one beam
+        ext[1:-1] = r
+        ext[0], ext[-1] = ext[n], ext[1]
+        ext[np.isnan(ext)] = np.inf                                # NaN: nothing seen
         reach = np.minimum(ext[:-2], ext[1:-1])
         np.minimum(reach, ext[2:], out=reach)
         free = reach[b] - self.config.background.clear_margin       # > the point's range: seen through
@@ -600,17 +622,20 @@ class LeaderTracker:
             pairs.sort()                          # by distance, then index: the array path's order
             order = [p for _, p in pairs]
         else:
-            state = np.array([(o.x, o.y, o.vx, o.vy, o.stamp) for o in objects])
-            age = stamp - state[:, 4]
-            px = state[:, 0] + state[:, 2] * age
-            py = state[:, 1] + state[:, 3] * age
-            limit = cfg.max_speed * age + reach
-            mxy = np.array([(m[0], m[1]) for m in meas])
-            dx = mxy[:, 0] - px[:, None]
-            dy = mxy[:, 1] - py[:, None]
-            d2 = dx * dx + dy * dy
-            pairs = (d2 <= (limit * limit)[:, None]).ravel().nonzero()[0]
-            order = pairs[np.argsort(d2.ravel()[pairs], kind='stable')].tolist()
+            # predictions and gates as plain floats (the same arithmetic), the pairs as arrays
+            ages = [stamp - o.stamp for o in objects]
+            px = np.array([o.x + o.vx * age for o, age in zip(objects, ages)])[:, None]
+            py = np.array([o.y + o.vy * age for o, age in zip(objects, ages)])[:, None]
+            limit2 = [cfg.max_speed * age + reach for age in ages]
+            limit2 = np.array([g * g for g in limit2])[:, None]
+            dx = np.array([m[0] for m in meas]) - px
+            dy = np.array([m[1] for m in meas]) - py
+            dx *= dx
+            dy *= dy
+            dx += dy
+            d2 = dx.ravel()
+            pairs = (dx <= limit2).ravel().nonzero()[0]
+            order = pairs[np.argsort(d2[pairs], kind='stable')].tolist()
         assigned, taken = {}, set()
         most = min(len(objects), nm)
         for p in order:
@@ -773,8 +798,8 @@ class LeaderTracker:
                 m = meas[b]
                 if (m[0] - leader_m[0]) ** 2 + (m[1] - leader_m[1]) ** 2 >= far2:
                     obj.apart = stamp
-        self._objects = [o for o in self._objects
-                         if o is self._leader_obj or stamp - o.stamp <= cfg.object_timeout]
+        leader_obj, timeout = self._leader_obj, cfg.object_timeout
+        self._objects = [o for o in self._objects if o is leader_obj or stamp - o.stamp <= timeout]
 
         event = None
         chosen = None
@@ -822,7 +847,7 @@ class LeaderTracker:
                 bearing=math.atan2(-s * dx + c * dy, c * dx + s * dy),
                 detected=chosen is not None,
                 coasting=stamp - self._last_seen >= cfg.occlusion_timeout,
-                cluster=None if chosen is None else self._sensor_cluster(chosen[7][0].cluster(chosen[6])),
+                cluster=None if chosen is None else chosen[7][0].cluster(chosen[6], self._tf),
                 event=event,
                 width=width, length=length)
         return LeaderEstimate(stamp=stamp, state=self._state, track_id=0, event=event)
@@ -914,13 +939,6 @@ class LeaderTracker:
             own_first, own_last, extent, near = shape
         return LeaderView(m[0], m[1], m[5], view_points(seg, ks), own_first, own_last, extent, near, m[8])
 
-    def _sensor_cluster(self, cluster):
-        """``cluster`` (odom centroid, :meth:`_measurements` clusters in the odom frame) with its
-        centroid in the sensor frame, as :class:`LeaderEstimate` reports it."""
-        c, s, tx, ty = self._tf
-        dx, dy = cluster.x - tx, cluster.y - ty
-        return dataclasses.replace(cluster, x=c * dx + s * dy, y=c * dy - s * dx)
-
     def _shape_measure(self, m, view=None):
         """The leader's outline model (:class:`.leader_shape.LeaderShape`) learns from measurement
         ``m`` (or its ``view``, when already made) and returns the filter's measurement ``(x, y, noise)``."""
@@ -933,7 +951,7 @@ class LeaderTracker:
             seg, ks = leader_m[7]
             keep = np.ones(valid_idx.shape[0], bool)
             for first, last in zip(seg.first[ks].tolist(), seg.last[ks].tolist()):
-                lo, hi = np.searchsorted(valid_idx, (first, last + 1))
+                lo, hi = bisect_left(valid_idx, first), bisect_left(valid_idx, last + 1)
                 if first <= last:
                     keep[lo:hi] = False
                 else:                                 # wraps around the end of a 360 deg scan

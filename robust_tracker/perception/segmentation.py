@@ -97,16 +97,23 @@ class Segments:
                 self._min_range = np.zeros(0)
         return self._min_range
 
-    def cluster(self, k):
-        """Cluster ``k`` as a :class:`Cluster`."""
+    def centroid(self, k):
+        """``(x, y, min_range)`` of cluster ``k`` (floats)."""
         if self._x is None:                     # one cluster: its own sums
             a, b = int(self.starts[k]), int(self.ends[k])
-            x, y = np.add.reduce(self.px[a:b]) / (b - a), np.add.reduce(self.py[a:b]) / (b - a)
-            near = np.minimum.reduce(self.rv[a:b])
-        else:
-            x, y, near = self._x[k], self._y[k], self.min_range[k]
-        return Cluster(float(x), float(y), float(self.width[k]), int(self.count[k]),
-                       int(self.first[k]), int(self.last[k]), float(near))
+            return (float(np.add.reduce(self.px[a:b]) / (b - a)), float(np.add.reduce(self.py[a:b]) / (b - a)),
+                    min(self.rv[a:b].tolist()))
+        return float(self._x[k]), float(self._y[k]), float(self.min_range[k])
+
+    def cluster(self, k, transform=None):
+        """Cluster ``k`` as a :class:`Cluster`; with ``transform`` = (cos, sin, tx, ty) its centroid
+        ``p`` is given as ``R^T (p - t)`` (the points' frame -> the frame of the pose (R, t))."""
+        x, y, near = self.centroid(k)
+        if transform is not None:
+            c, s, tx, ty = transform
+            dx, dy = x - tx, y - ty
+            x, y = c * dx + s * dy, c * dy - s * dx
+        return Cluster(x, y, float(self.width[k]), int(self.count[k]), int(self.first[k]), int(self.last[k]), near)
 
 
 def check_scan(ranges, angle_min, angle_increment, range_min, range_max, angle_max=None):
@@ -168,11 +175,12 @@ def segment_points(idx, rv, z, n, full_circle, jump_distance, max_gap_beams, min
     m = idx.shape[0]
     if m == 0:
         return Segments.empty()
-    joined = (idx[1:] - idx[:-1] <= max_gap_beams + 1) & (np.abs(z[1:] - z[:-1]) <= jump_distance)
-    breaks = (~joined).nonzero()[0]
-    breaks += 1
-    starts = np.concatenate(([0], breaks))
-    ends = np.concatenate((breaks, [m]))            # exclusive
+    # a break after return i: a gap of more than max_gap_beams beams or a jump (the points are finite)
+    breaks = ((idx[1:] - idx[:-1] > max_gap_beams + 1) | (np.abs(z[1:] - z[:-1]) > jump_distance)).nonzero()[0]
+    bounds = np.empty(breaks.shape[0] + 2, np.intp)
+    bounds[0], bounds[-1] = 0, m
+    np.add(breaks, 1, out=bounds[1:-1])
+    starts, ends = bounds[:-1], bounds[1:]           # ends exclusive
     if full_circle and starts.shape[0] > 1:
         gap = idx[0] + n - idx[-1] - 1
         if gap <= max_gap_beams and abs(complex(z[0] - z[-1])) <= jump_distance:
@@ -184,12 +192,11 @@ def segment_points(idx, rv, z, n, full_circle, jump_distance, max_gap_beams, min
             starts = np.concatenate(([0], starts[1:-1] + count_last))
             ends = np.concatenate((ends[:1] + count_last, ends[1:-1] + count_last))
     count = ends - starts
-    if min_points > 1:
+    if min_points > 1 and np.minimum.reduce(count) < min_points:
         keep = count >= min_points
-        if not keep.all():
-            starts, ends, count = starts[keep], ends[keep], count[keep]
-            if starts.shape[0] == 0:
-                return Segments.empty(z.real, z.imag, rv)
+        starts, ends, count = starts[keep], ends[keep], count[keep]
+        if starts.shape[0] == 0:
+            return Segments.empty(z.real, z.imag, rv)
     last = ends - 1
     return Segments(np.abs(z[last] - z[starts]), count, idx[starts], idx[last], z.real, z.imag, rv, starts, ends)
 
