@@ -317,6 +317,29 @@ def reference_motion(ref, leader_speed, reference_config, min_leader_speed):
     return 0.0, float(ref.arc_gap)
 
 
+def follow_trajectory(breadcrumbs, ref, estimate, pose, config, params):
+    """The follower's timed reference (t from 0) for one scan, as ``leader_reference`` carries it.
+
+    ``breadcrumbs``: the :class:`BreadcrumbReference` just updated with the leader's position,
+    ``ref`` its :class:`FollowReference`; ``estimate``: the valid LeaderEstimate; ``pose``: the
+    follower's (x, y, theta); ``config``: the LeaderFollowerConfig; ``params``: the node's
+    ``min_leader_speed``, ``distance_mode`` and ``reference_horizon``. Speed and gap from
+    :func:`reference_motion`; in ``euclidean`` mode a follower that has not caught up starts
+    from the track point ``follow_distance`` in a straight line from the leader (Fig. 13b),
+    never behind its own place on the track. The offline convoy bench runs the same function.
+    """
+    leader_xy = tuple(estimate.position)
+    speed, gap = reference_motion(ref, math.hypot(*estimate.velocity), breadcrumbs.config,
+                                  params['min_leader_speed'])
+    track = leader_track(breadcrumbs.crumbs, leader_xy)
+    if params['distance_mode'] == 'euclidean' and not ref.holding:
+        gap = min(euclidean_arc_gap(track, breadcrumbs.config.follow_distance),
+                  follower_arc_gap(track, pose[:2]))
+    t, x, y, theta = timed_reference(track, gap, speed, params['reference_horizon'],
+                                     heading=ref.heading, smoothing=config.reference.crumb_spacing)
+    return Trajectory('leader_reference', t, x, y, theta, timed=True)
+
+
 def check_parameters(values, config_loader=load_leader_follower_config):
     """Why the parameter set ``values`` (name -> value) is unusable, or None.
 
@@ -639,18 +662,8 @@ class LeaderFollowerNode(Node):
         if rate > 0.0 and self._following and self._last_publish is not None \
                 and stamp - self._last_publish < 1.0 / rate - 1e-6:
             return
-        speed, gap = reference_motion(ref, math.hypot(*estimate.velocity),
-                                      self._reference.config, self._params['min_leader_speed'])
-        track = leader_track(self._reference.crumbs, (lx, ly))
-        if self._params['distance_mode'] == 'euclidean' and not ref.holding:
-            # the track point follow_distance in a straight line from the leader, never behind
-            # the follower's own place on the track
-            gap = min(euclidean_arc_gap(track, self._reference.config.follow_distance),
-                      follower_arc_gap(track, pose[:2]))
-        t, x, y, theta = timed_reference(track, gap, speed, self._params['reference_horizon'],
-                                         heading=ref.heading,
-                                         smoothing=self._config.reference.crumb_spacing)
-        trajectory = Trajectory('leader_reference', t, x, y, theta, timed=True)
+        trajectory = follow_trajectory(self._reference, ref, estimate, pose, self._config,
+                                       self._params)
         self._path_pub.publish(trajectory_to_path(trajectory, header_frame, stamp))
         self._last_publish = stamp
         if not self._following:
