@@ -37,7 +37,7 @@ import numpy as np  # noqa: E402
 
 from robust_tracker.config import ConfigError  # noqa: E402
 from robust_tracker.evaluate.closed_loop import CONTROLLERS, evaluate, limit_metrics  # noqa: E402
-from robust_tracker.evaluate.metrics import default_divergence  # noqa: E402
+from robust_tracker.evaluate.metrics import default_divergence, json_ready  # noqa: E402
 from robust_tracker.evaluate.variation import (family_draws, load_robustness_config,  # noqa: E402
                                                sweep_corners)
 from robust_tracker.reference.trajectories import BUILTIN_TRAJECTORIES, builtin_trajectory  # noqa: E402
@@ -287,16 +287,6 @@ def format_limits(rows, controllers):
     return '\n'.join(lines)
 
 
-def _json_ready(value):
-    if isinstance(value, dict):
-        return {key: _json_ready(item) for key, item in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_ready(item) for item in value]
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
-
-
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--quick', action='store_true',
@@ -349,7 +339,7 @@ def main(argv=None):
     if options.json:
         result['wall_time_s'] = elapsed
         with open(options.json, 'w', encoding='utf-8') as handle:
-            json.dump(_json_ready(result), handle, indent=1, sort_keys=True)
+            json.dump(json_ready(result), handle, indent=1, sort_keys=True)
     return 0
 
 

@@ -26,6 +26,7 @@ import sys
 import numpy as np
 
 from .design.cli import main as design_main
+from .evaluate.metrics import json_ready
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SCENARIOS = ('tracking', 'leader', 'convoy', 'formation')
@@ -72,20 +73,9 @@ def main(args=None):
             return status
     print('\nOutputs in %s' % options.output_dir, flush=True)
     if options.json:
-        print(json.dumps(_json_ready(results[scenarios[0]] if len(scenarios) == 1 else results),
+        print(json.dumps(json_ready(results[scenarios[0]] if len(scenarios) == 1 else results),
                          sort_keys=True))
     return 0
-
-
-def _json_ready(value):
-    """``value`` with non-finite floats as None (strict JSON)."""
-    if isinstance(value, dict):
-        return {key: _json_ready(item) for key, item in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_ready(item) for item in value]
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
 
 
 def run_offline(output_dir):

@@ -45,6 +45,7 @@ import sys
 import numpy as np
 
 from . import storage
+from ..evaluate.metrics import json_ready
 from ..evaluate.plotting import RunTrace, write_figure_files
 
 PROG = 'bag_report'
@@ -438,22 +439,6 @@ def draw_figures(data, trajectory, start, directory, title):
 # Command line
 # --------------------------------------------------------------------------------------------
 
-def _json_ready(values):
-    return {key: (None if isinstance(value, float) and not math.isfinite(value) else value)
-            for key, value in values.items()}
-
-
-def _json_deep(value):
-    """``value`` with non-finite floats as None, through nested dicts and lists."""
-    if isinstance(value, dict):
-        return {key: _json_deep(item) for key, item in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_deep(item) for item in value]
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
-
-
 def _fmt(value, scale=1.0, unit=''):
     return 'n/a' if value is None else '%.3f%s' % (value * scale, unit)
 
@@ -554,7 +539,7 @@ def report(args=None):
         return _fail('cannot write the figures (%s)' % (error.strerror or error)), None
     frames = summary.pop('_frames')
     if options.json:
-        print(json.dumps(_json_deep(summary), sort_keys=True))
+        print(json.dumps(json_ready(summary), sort_keys=True))
     else:
         for key, value in summary.items():
             if key == 'figures':

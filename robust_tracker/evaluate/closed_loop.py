@@ -32,7 +32,7 @@ from ..reference.trajectories import (BUILTIN_TRAJECTORIES, TrajectoryError, bui
 from ..sim.robot import load_odometry_noise, load_robot_limits
 from ..sim.simulator import PioneerSimulator
 from .limit import physical_limit, window_rms
-from .metrics import default_divergence, tracking_metrics
+from .metrics import default_divergence, json_ready, tracking_metrics
 from .plotting import RunTrace, draw_run_figure
 from .variation import NOMINAL, PlantVariation, PlantVariationError, parse_start_offset
 
@@ -154,12 +154,6 @@ def plot_run(run, trajectory, path, title=None):
     return draw_run_figure(trace, path, title or trajectory.name)
 
 
-def _json_ready(metrics):
-    return {key: (_json_ready(value) if isinstance(value, dict) else
-                  None if isinstance(value, float) and not math.isfinite(value) else value)
-            for key, value in metrics.items()}
-
-
 class _Parser(argparse.ArgumentParser):
     """argparse with its errors on one line (``evaluate: error: ...``) and exit code 2."""
 
@@ -270,7 +264,7 @@ def main(args=None):
     if options.plot:
         plot_run(run, trajectory, options.plot, '%s on %s' % (options.controller, trajectory.name))
     if options.json:
-        print(json.dumps(_json_ready(metrics), sort_keys=True))
+        print(json.dumps(json_ready(metrics), sort_keys=True))
     else:
         flat = dict(metrics)
         for key, value in flat.pop('plant_variation').items():

@@ -26,6 +26,7 @@ import os
 import numpy as np
 
 from ..config import config_path, load_yaml, require, require_section
+from .metrics import json_ready
 
 
 class ConvoyError(ValueError):
@@ -300,10 +301,7 @@ def json_summary(result):
     "spacing_max_m", "wrong_target_scans", "string_stability_ratio"}, ...]}``."""
     keys = ('name', 'spacing_min_m', 'spacing_mean_m', 'spacing_max_m', 'wrong_target_scans',
             'string_stability_ratio')
-
-    def clean(value):
-        return None if isinstance(value, float) and not math.isfinite(value) else value
-    return {'followers': [{key: clean(f[key]) for key in keys} for f in result['followers']]}
+    return json_ready({'followers': [{key: f[key] for key in keys} for f in result['followers']]})
 
 
 def draw_convoy_figures(names, truths, errors, directory, title, follow_distance, band=None,

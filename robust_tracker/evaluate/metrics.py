@@ -142,3 +142,15 @@ def tracking_metrics(times, xs, ys, trajectory, v_cmd=None, w_cmd=None, goal_tol
     if w_cmd is not None:
         result['max_abs_w'] = float(np.max(np.abs(_vector(w_cmd, 'w_cmd'))))
     return result
+
+
+def json_ready(value):
+    """``value`` for strict JSON: non-finite floats become None, through nested dicts, lists and
+    tuples (every ``--json`` output of the package goes through this)."""
+    if isinstance(value, dict):
+        return {key: json_ready(item) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_ready(item) for item in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value

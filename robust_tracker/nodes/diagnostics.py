@@ -112,6 +112,16 @@ def load_diagnostics_config(path=None):
                              tracker=tracker, leader=leader)
 
 
+def load_or_packaged(path, logger):
+    """The thresholds of ``path`` ('' = the packaged file); a file that does not load is logged
+    as one error line and the packaged thresholds are used instead (a node keeps running)."""
+    try:
+        return load_diagnostics_config(path or None)
+    except ConfigError as error:
+        logger.error('diagnostics_file: %s; using the packaged thresholds' % error)
+        return load_diagnostics_config()
+
+
 # ---------------------------------------------------------------------------------------------
 # rolling statistics
 # ---------------------------------------------------------------------------------------------

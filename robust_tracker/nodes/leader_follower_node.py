@@ -456,7 +456,7 @@ class LeaderFollowerNode(Node):
         self._candidate = None
         self._geometry = None         # scan_geometry() the detection was built for
         self._previous = None         # last valid LeaderEstimate (identity switch check)
-        self._diagnostics_config = self._load_diagnostics(self._params['diagnostics_file'])
+        self._diagnostics_config = diagnostics.load_or_packaged(self._params['diagnostics_file'], self.get_logger())
         self._scan_window = diagnostics.RollingWindow(self._diagnostics_config.window)
         self._track_seen = (0, None)  # (track id, scan stamp it was first seen at)
         self._last_detection = None   # scan stamp of the last scan that detected the leader
@@ -528,7 +528,7 @@ class LeaderFollowerNode(Node):
             if parameter.name in PARAMETERS:
                 self._params[parameter.name] = parameter.value
         if 'diagnostics_file' in names:
-            self._diagnostics_config = self._load_diagnostics(self._params['diagnostics_file'])
+            self._diagnostics_config = diagnostics.load_or_packaged(self._params['diagnostics_file'], self.get_logger())
             self._diagnostics_timer.timer_period_ns = int(self._diagnostics_config.period * 1e9)
         if self._candidate is None or not names & {'config_file', 'config_profile', 'laser_file',
                                                    'follow_distance', 'lost_timeout'}:
@@ -544,13 +544,6 @@ class LeaderFollowerNode(Node):
             self.get_logger().info('configuration reloaded: tracking restarted')
         self.get_logger().info('follow_distance %g m, lost_timeout %g s' % (
             config.reference.follow_distance, config.tracker.lost_timeout))
-
-    def _load_diagnostics(self, path):
-        try:
-            return diagnostics.load_diagnostics_config(path or None)
-        except ConfigError as error:
-            self.get_logger().error('diagnostics_file: %s; using the packaged thresholds' % error)
-            return diagnostics.load_diagnostics_config()
 
     def _install(self, built):
         config, mount = built

@@ -311,7 +311,7 @@ class TrackerNode(LifecycleNode):
         for name, (default, descriptor) in PARAMETERS.items():
             self._params[name] = self._declare(name, default, descriptor)
         self._stamped = self._params['use_stamped_cmd_vel']
-        self._diagnostics_config = self._load_diagnostics(self._params['diagnostics_file'])
+        self._diagnostics_config = diagnostics.load_or_packaged(self._params['diagnostics_file'], self.get_logger())
         # absolute, as diagnostic_updater: one /diagnostics for every robot (the status name
         # carries the namespace); every other topic is relative
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, diagnostics.TOPIC, 10)
@@ -365,13 +365,6 @@ class TrackerNode(LifecycleNode):
         window = self._diagnostics_config.window
         self._odom_window = diagnostics.RollingWindow(window)    # valid odometry arrivals
         self._loop_window = diagnostics.RollingWindow(window)    # control samples, compute time
-
-    def _load_diagnostics(self, path):
-        try:
-            return diagnostics.load_diagnostics_config(path or None)
-        except ConfigError as error:
-            self.get_logger().error('diagnostics_file: %s; using the packaged thresholds' % error)
-            return diagnostics.load_diagnostics_config()
 
     # -- lifecycle ---------------------------------------------------------------------------
     def _autostart(self):
@@ -574,7 +567,7 @@ class TrackerNode(LifecycleNode):
                 self._params[parameter.name] = parameter.value
         self._last_path_data = None   # the next path (even an identical one) is read anew
         if 'diagnostics_file' in names:
-            self._diagnostics_config = self._load_diagnostics(self._params['diagnostics_file'])
+            self._diagnostics_config = diagnostics.load_or_packaged(self._params['diagnostics_file'], self.get_logger())
             self._diagnostics_timer.timer_period_ns = int(self._diagnostics_config.period * 1e9)
         candidate, self._candidate = self._candidate, None
         if self._lifecycle in ('inactive', 'active'):
