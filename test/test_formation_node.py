@@ -17,6 +17,7 @@ from robust_tracker.reference.formation import load_formation, slot_trajectories
 from robust_tracker.reference.trajectories import builtin_trajectory
 
 import robust_tracker.nodes.formation_node as fn
+from ros_probe import ProbeNode  # noqa: E402
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 FORMATION_PATHS = config_path('formation_trajectories.yaml')
@@ -102,34 +103,18 @@ def start_node(ros_env):
         proc.stdout.close()
 
 
-class Robots:
+class Robots(ProbeNode):
     """A test node standing in for the four trackers: subscribes /robot_k/path."""
 
     def __init__(self, context, robots=ROBOTS):
         import rclpy
         from nav_msgs.msg import Path
-        from rclpy.executors import SingleThreadedExecutor
-        self.node = rclpy.create_node('formation_robots', context=context)
-        self.executor = SingleThreadedExecutor(context=context)
-        self.executor.add_node(self.node)
+        super().__init__(context, 'formation_robots')
         self.paths = {robot: [] for robot in robots}
         for robot in robots:
             self.node.create_subscription(Path, '/%s/path' % robot, self.paths[robot].append,
                                           fn.PATH_QOS)
         self.formation_pub = self.node.create_publisher(Path, '/formation/path', fn.PATH_QOS)
-
-    def spin(self, predicate, timeout):
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.02)
-            if predicate():
-                return True
-        return False
-
-    def close(self):
-        self.executor.remove_node(self.node)
-        self.node.destroy_node()
-        self.executor.shutdown()
 
 
 @pytest.fixture
@@ -143,7 +128,7 @@ def test_slot_paths_reach_every_robot_namespace(start_node, robots):
     from robust_tracker.nodes.conversions import path_to_trajectory, stamp_to_seconds
     proc, log = start_node('-p', 'trajectory:=circle', '-p', 'trajectories_file:=%s' % FORMATION_PATHS,
                            '-p', 'start_delay:=3.0')
-    assert robots.spin(lambda: all(robots.paths.values()), START_TIMEOUT), log.text
+    assert robots.spin_until(lambda: all(robots.paths.values()), START_TIMEOUT), log.text
     expected = slot_trajectories(builtin_trajectory('circle', FORMATION_PATHS),
                                  load_formation('diamond_1m'))
     published = robots.node.get_clock().now().nanoseconds * 1e-9
@@ -167,7 +152,7 @@ def test_slot_paths_reach_every_robot_namespace(start_node, robots):
 def test_infeasible_formation_is_reported_and_not_published(start_node, robots):
     proc, log = start_node('-p', 'trajectory:=sinusoid')      # the package's sinusoid: too tight
     assert log.wait_for('no slot path published', START_TIMEOUT), log.text
-    robots.spin(lambda: any(robots.paths.values()), 1.5)
+    robots.spin_until(lambda: any(robots.paths.values()), 1.5)
     assert not any(robots.paths.values())
     for robot in ('robot_1', 'robot_3'):
         assert 'slot %s infeasible: forward speed' % robot in log.text
@@ -179,9 +164,9 @@ def test_infeasible_formation_is_reported_and_not_published(start_node, robots):
 def test_refuse_slot_publishes_the_feasible_slots_only(start_node, robots):
     proc, log = start_node('-p', 'trajectory:=sinusoid', '-p', 'on_infeasible:=refuse_slot',
                            '-p', 'wait_for_robots:=0.0')
-    assert robots.spin(lambda: robots.paths['robot_0'] and robots.paths['robot_2'], START_TIMEOUT), \
+    assert robots.spin_until(lambda: robots.paths['robot_0'] and robots.paths['robot_2'], START_TIMEOUT), \
         log.text
-    robots.spin(lambda: False, 1.0)
+    robots.spin_until(lambda: False, 1.0)
     assert not robots.paths['robot_1'] and not robots.paths['robot_3']
     assert log.wait_for('refused: robot_1, robot_3', 5.0), log.text
 
@@ -194,7 +179,7 @@ def test_formation_path_from_the_topic(start_node, robots):
     reference = builtin_trajectory('sinusoid', FORMATION_PATHS)
     start = robots.node.get_clock().now().nanoseconds * 1e-9 + 5.0
     robots.formation_pub.publish(trajectory_to_path(reference, 'odom', start))
-    assert robots.spin(lambda: all(robots.paths.values()), START_TIMEOUT), log.text
+    assert robots.spin_until(lambda: all(robots.paths.values()), START_TIMEOUT), log.text
     expected = slot_trajectories(reference, load_formation('diamond_1m'))
     for robot in ROBOTS:
         received = path_to_trajectory(robots.paths[robot][-1], name=robot)
@@ -205,13 +190,13 @@ def test_formation_path_from_the_topic(start_node, robots):
     robots.formation_pub.publish(untimed)
     assert log.wait_for('formation path refused', 10.0), log.text
     assert 'untimed' in log.text
-    robots.spin(lambda: False, 0.5)
+    robots.spin_until(lambda: False, 0.5)
     assert all(len(robots.paths[robot]) == 1 for robot in ROBOTS)
     # an empty path stops every robot
     empty = Path()
     empty.header.frame_id = 'odom'
     robots.formation_pub.publish(empty)
-    assert robots.spin(lambda: all(len(p) == 2 for p in robots.paths.values()), 10.0), log.text
+    assert robots.spin_until(lambda: all(len(p) == 2 for p in robots.paths.values()), 10.0), log.text
     assert all(not robots.paths[robot][-1].poses for robot in ROBOTS)
     assert proc.poll() is None and 'Traceback' not in log.text
 
@@ -241,7 +226,7 @@ def test_parameters_are_validated_at_run_time(start_node, robots):
     assert result.successful, result.reason
     result = set_parameter('trajectories_file', FORMATION_PATHS)
     assert result.successful, result.reason
-    assert robots.spin(lambda: all(robots.paths.values()), START_TIMEOUT), log.text
+    assert robots.spin_until(lambda: all(robots.paths.values()), START_TIMEOUT), log.text
     assert proc.poll() is None
 
 

@@ -20,6 +20,7 @@ from robust_tracker.sim.laser import load_laser_config, simulate_scan
 from robust_tracker.perception.config import load_leader_follower_config
 from robust_tracker.perception.follow_reference import BreadcrumbReference, FollowReference
 from robust_tracker.reference.trajectories import Trajectory
+from ros_probe import ProbeNode  # noqa: E402
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PARAM_FILE = os.path.join(REPO, 'config', 'leader_follower_node.yaml')
@@ -208,7 +209,7 @@ def test_overrides_replace_the_yaml_values():
 # ---------------------------------------------------------------------------------------------
 # the node over DDS
 # ---------------------------------------------------------------------------------------------
-class World:
+class World(ProbeNode):
     """Test-side node: a static follower at the origin (odom at 20 Hz) and its laser (10 Hz)
     seeing a Pioneer-sized leader box that drives along +x from LEADER_START after 0.5 s;
     records leader_reference, leader_distance and leader_pose."""
@@ -217,13 +218,10 @@ class World:
         import rclpy
         from geometry_msgs.msg import PointStamped
         from nav_msgs.msg import Odometry, Path
-        from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import qos_profile_sensor_data
         from sensor_msgs.msg import LaserScan
         from std_msgs.msg import Float64
-        self.node = rclpy.create_node('leader_follower_test_%d' % os.getpid(), context=context)
-        self.executor = SingleThreadedExecutor(context=context)
-        self.executor.add_node(self.node)
+        super().__init__(context, 'leader_follower_test_%d' % os.getpid())
         self.laser = load_laser_config()
         self.config = load_leader_follower_config()
         self.t0 = self.now()
@@ -276,24 +274,11 @@ class World:
         msg.ranges = ranges.astype(np.float32).tolist()
         self.scan_pub.publish(msg)
 
-    def spin_until(self, predicate, timeout):
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.02)
-            if predicate():
-                return True
-        return False
-
     def references_since(self, mark):
         return [m for t, m in self.paths if t > mark and m.poses]
 
     def empty_since(self, mark):
         return [m for t, m in self.paths if t > mark and not m.poses]
-
-    def close(self):
-        self.executor.remove_node(self.node)
-        self.node.destroy_node()
-        self.executor.shutdown()
 
 
 @pytest.fixture

@@ -19,6 +19,7 @@ from robust_tracker.control.controller_file import load_controller
 from robust_tracker.processes import stop_process
 
 from test_tracker_node import commands_within_reach_of_the_base
+from ros_probe import ProbeNode  # noqa: E402
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 NODES = {'tracking_sim.launch.py': ('pioneer_sim_node', 'tracker_node', 'reference_publisher'),
@@ -53,17 +54,13 @@ def test_ros2_run_design_controller_writes_the_packaged_controller(sourced_env, 
         assert output.read_bytes() == handle.read()
 
 
-class Listener:
+class Listener(ProbeNode):
     """Test-side node: cmd_vel (Twist or TwistStamped) with receipt times, and leader_distance."""
 
     def __init__(self, context, stamped):
-        import rclpy
         from geometry_msgs.msg import Twist, TwistStamped
-        from rclpy.executors import SingleThreadedExecutor
         from std_msgs.msg import Float64
-        self.node = rclpy.create_node('cli_test_%d' % os.getpid(), context=context)
-        self.executor = SingleThreadedExecutor(context=context)
-        self.executor.add_node(self.node)
+        super().__init__(context, 'cli_test_%d' % os.getpid())
         self.cmds = []
         self.distances = []
 
@@ -79,21 +76,8 @@ class Listener:
         self.node.create_subscription(Float64, 'leader_distance',
                                       lambda m: self.distances.append((time.monotonic(), m.data)), 50)
 
-    def spin_until(self, predicate, timeout):
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.02)
-            if predicate():
-                return True
-        return False
-
     def moving(self, since=0.0):
         return any(t > since and abs(v) > 0.02 for t, v, _ in self.cmds)
-
-    def close(self):
-        self.executor.remove_node(self.node)
-        self.node.destroy_node()
-        self.executor.shutdown()
 
 
 @pytest.fixture

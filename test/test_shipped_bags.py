@@ -18,6 +18,7 @@ import pytest
 
 from robust_tracker.bags import storage as bag_io
 from robust_tracker.reference.trajectories import builtin_trajectory
+from ros_probe import ProbeNode  # noqa: E402
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BAGS = os.path.join(REPO, 'bags')
@@ -128,18 +129,15 @@ def children(ros_env, tmp_path):
     started.stop_all()
 
 
-class Observer:
+class Observer(ProbeNode):
     """Test-side node recording odom, tracking_error and cmd_vel as they arrive."""
 
     def __init__(self, context):
         import rclpy
         from geometry_msgs.msg import Twist, Vector3Stamped
         from nav_msgs.msg import Odometry
-        from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import qos_profile_sensor_data
-        self.node = rclpy.create_node('shipped_bags_test_%d' % os.getpid(), context=context)
-        self.executor = SingleThreadedExecutor(context=context)
-        self.executor.add_node(self.node)
+        super().__init__(context, 'shipped_bags_test_%d' % os.getpid())
         self.odom, self.errors, self.cmds = [], [], []
         self.node.create_subscription(Odometry, 'odom', lambda m: self.odom.append(
             (m.pose.pose.position.x, m.pose.pose.position.y)), qos_profile_sensor_data)
@@ -147,19 +145,6 @@ class Observer:
             (m.vector.x, m.vector.y)), 50)
         self.node.create_subscription(Twist, 'cmd_vel', lambda m: self.cmds.append(
             (m.linear.x, m.angular.z)), 50)
-
-    def spin_until(self, predicate, timeout):
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.05)
-            if predicate():
-                return True
-        return False
-
-    def close(self):
-        self.executor.remove_node(self.node)
-        self.node.destroy_node()
-        self.executor.shutdown()
 
 
 @pytest.fixture

@@ -28,6 +28,7 @@ from robust_tracker.nodes.tracker_node import (control_state, cross_track_error,
                                          odometry_stale, path_start_time, same_path,
                                          tracking_errors)
 from robust_tracker.reference.trajectories import Trajectory, TrajectoryError, builtin_trajectory
+from ros_probe import ProbeNode  # noqa: E402
 
 
 def make_path(points, stamps=None, frame='odom', yaws=None):
@@ -225,7 +226,7 @@ def finite(values):
     return all(math.isfinite(v) for v in values)
 
 
-class Harness:
+class Harness(ProbeNode):
     """Test-side node: publishes odometry (at ODOM_RATE, a settable pose) and paths, records
     cmd_vel and tracking_error."""
 
@@ -233,12 +234,9 @@ class Harness:
         import rclpy
         from geometry_msgs.msg import Twist, TwistStamped, Vector3Stamped
         from nav_msgs.msg import Odometry
-        from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import qos_profile_sensor_data
         from robust_tracker.nodes.tracker_node import PATH_QOS
-        self.node = rclpy.create_node('tracker_test_%d' % os.getpid(), context=context)
-        self.executor = SingleThreadedExecutor(context=context)
-        self.executor.add_node(self.node)
+        super().__init__(context, 'tracker_test_%d' % os.getpid())
         self.cmds = []      # (receipt time, v, w, message)
         self.errors = []
         self.pose = (0.0, 0.0, 0.0)
@@ -300,19 +298,6 @@ class Harness:
         self.path_pub.publish(msg)
         return msg
 
-    def spin_for(self, seconds):
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.02)
-
-    def spin_until(self, predicate, timeout):
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.02)
-            if predicate():
-                return True
-        return False
-
     def moving(self, since=0.0):
         """A command received after ``since`` with a clearly non-zero forward speed."""
         return any(t > since and abs(v) > 0.01 for t, v, _, _ in self.cmds)
@@ -325,11 +310,6 @@ class Harness:
     def all_finite(self):
         return finite(v for c in self.cmds for v in c[1:3]) and finite(
             v for e in self.errors for v in e)
-
-    def close(self):
-        self.executor.remove_node(self.node)
-        self.node.destroy_node()
-        self.executor.shutdown()
 
 
 def value_of(status, key):
