@@ -91,6 +91,56 @@ def stop_process(process, sig=signal.SIGTERM, timeout=5.0):
     return process.returncode
 
 
+def group_running(pgid):
+    """Whether a process of group ``pgid`` still runs (zombies, which an init that does not reap
+    leaves behind, do not count; without /proc, whether the group exists at all)."""
+    if not os.path.isdir('/proc'):
+        try:
+            os.killpg(pgid, 0)
+            return True
+        except (ProcessLookupError, PermissionError):
+            return False
+    for entry in os.listdir('/proc'):
+        if not entry.isdigit():
+            continue
+        try:
+            with open('/proc/%s/stat' % entry) as handle:
+                fields = handle.read().rsplit(')', 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[2]) == pgid and fields[0] != 'Z':
+            return True
+    return False
+
+
+def stop_process_group(process, sig=signal.SIGINT, timeout=5.0):
+    """Like :func:`stop_process` for a process started with ``start_new_session=True`` (a
+    ``ros2 run`` or ``ros2 launch`` wrapper): ``sig`` and, after ``timeout`` s, SIGKILL go to its
+    whole process group, so no node it started outlives it (even when the wrapper has exited)."""
+    def signal_group(which):
+        try:
+            os.killpg(process.pid, which)
+        except (ProcessLookupError, PermissionError):
+            pass
+    signal_group(sig)
+    try:
+        process.wait(timeout)
+    except subprocess.TimeoutExpired:
+        pass
+    # the wrapper may be gone while a child still runs: a group without its leader
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if not group_running(process.pid):
+            break
+        time.sleep(0.1)
+    else:
+        signal_group(signal.SIGKILL)
+    if process.poll() is None:
+        process.kill()
+        process.wait(5.0)
+    return process.returncode
+
+
 def stop_all(processes, timeout=10.0):
     """Stop processes in reverse start order; returns {name: exit code}."""
     return {p.name: p.stop(timeout) for p in reversed(processes)}

@@ -16,7 +16,7 @@ import pytest
 
 from robust_tracker.config import config_path
 from robust_tracker.control.controller_file import load_controller
-from robust_tracker.processes import stop_process
+from robust_tracker.processes import stop_process_group
 
 from test_tracker_node import commands_within_reach_of_the_base
 from ros_probe import ProbeNode  # noqa: E402
@@ -96,7 +96,7 @@ def launch(sourced_env, ros_context):
 
     yield _launch
     for proc, listener in started:
-        stop_process(proc, signal.SIGINT, 15.0)
+        stop_process_group(proc, signal.SIGINT, 15.0)
         listener.close()
 
 
@@ -120,14 +120,21 @@ def assert_clean_exits(text, nodes, code):
     assert code == 0, text[-4000:]
 
 
+def until_found(env, *args, patience=90.0):
+    """``ros2 ARGS``; without a daemon the verb's own fresh node may not have discovered the
+    target yet ("Node not found"): asked again then, until ``patience`` seconds have passed (at a
+    load of 7 five quick attempts were not enough)."""
+    deadline = time.monotonic() + patience
+    while True:
+        done = ros2(env, *args, timeout=30)
+        if 'Node not found' not in done.stdout + done.stderr or time.monotonic() > deadline:
+            return done
+        time.sleep(0.5)
+
+
 def param_set(env, node, name, value):
-    """``ros2 param set --no-daemon``; without a daemon the verb's own fresh node may not have
-    discovered the target yet ("Node not found"): asked again then, a few times."""
-    for _ in range(5):
-        done = ros2(env, 'param', 'set', '--no-daemon', node, name, value, timeout=30)
-        if 'Node not found' not in done.stdout + done.stderr:
-            break
-    return done
+    """``ros2 param set --no-daemon`` (:func:`until_found`)."""
+    return until_found(env, 'param', 'set', '--no-daemon', node, name, value)
 
 
 def test_launch_tracking_sim_param_set_goal_and_clean_sigint(launch, sourced_env, tmp_path):
@@ -195,14 +202,9 @@ def test_launch_leader_follower_sim_distance_and_sigint_while_moving(launch):
 
 
 def lifecycle(env, *args):
-    """``ros2 lifecycle VERB --no-daemon ...``; asked again when the verb's fresh node has not
-    discovered the target yet ("Node not found"), as :func:`param_set`."""
+    """``ros2 lifecycle VERB --no-daemon ...`` (:func:`until_found`)."""
     verb, rest = args[0], args[1:]
-    for _ in range(5):
-        done = ros2(env, 'lifecycle', verb, '--no-daemon', *rest, timeout=30)
-        if 'Node not found' not in done.stdout + done.stderr:
-            break
-    return done
+    return until_found(env, 'lifecycle', verb, '--no-daemon', *rest)
 
 
 def test_ros2_lifecycle_get_and_set_on_tracker_node(sourced_env, ros_context):
@@ -241,5 +243,5 @@ def test_ros2_lifecycle_get_and_set_on_tracker_node(sourced_env, ros_context):
         assert proc.returncode == 0 and 'Traceback' not in text, text[-3000:]
         assert 'deactivate: zero velocity published' in text and 'active: commanding' in text, text
     finally:
-        stop_process(proc, signal.SIGINT, 15.0)
+        stop_process_group(proc, signal.SIGINT, 15.0)
         h.close()
