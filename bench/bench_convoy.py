@@ -62,8 +62,8 @@ def run_convoy(robots, seed, params):
     starts = lineup_poses(path.initial_pose(), robots, convoy.spacing)
     world = MultiRobotWorld([RobotSpec(name, pose) for name, pose in zip(names, starts)],
                             limits, laser)
-    sample = make_hinf_tracker(limits).sample_time
     trackers = [make_hinf_tracker(limits) for _ in names]
+    sample = trackers[0].sample_time
     trackers[0].reset(reference, world.odom_pose(0), delay)
     detectors = [None] + [LeaderTracker(config, laser_mount=laser.mount) for _ in names[1:]]
     crumbs = [None] + [BreadcrumbReference(config) for _ in names[1:]]
@@ -137,9 +137,8 @@ def main(argv=None):
                 name, seed, _m(f['spacing_min_m']), _m(f['spacing_mean_m']),
                 _m(f['spacing_max_m']), f['wrong_target_scans'],
                 '-' if ratio is None or not math.isfinite(ratio) else '%.2f' % ratio))
-        within = sum(1 for f in runs if f['spacing_min_m'] is not None and
-                     abs(f['spacing_min_m'] - distance) <= band and
-                     abs(f['spacing_max_m'] - distance) <= band)
+        within = sum(1 for f in runs if f['max_spacing_error_m'] is not None
+                     and f['max_spacing_error_m'] <= band)
         clean = sum(1 for f in runs if f['wrong_target_scans'] == 0)
         print('%-8s runs within %.2f +- %.2f m: %d of %d; without a wrong-target scan: %d of %d'
               % (name, distance, band, within, len(runs), clean, len(runs)))

@@ -123,20 +123,13 @@ def stop_process_group(process, sig=signal.SIGINT, timeout=5.0):
         except (ProcessLookupError, PermissionError):
             pass
     signal_group(sig)
-    try:
-        process.wait(timeout)
-    except subprocess.TimeoutExpired:
-        pass
-    # the wrapper may be gone while a child still runs: a group without its leader
     deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if not group_running(process.pid):
-            break
+    # the wrapper may be gone while a child still runs: a group without its leader
+    while ((process.poll() is None or group_running(process.pid))
+           and time.monotonic() < deadline):
         time.sleep(0.1)
-    else:
+    if process.poll() is None or group_running(process.pid):
         signal_group(signal.SIGKILL)
-    if process.poll() is None:
-        process.kill()
         process.wait(5.0)
     return process.returncode
 

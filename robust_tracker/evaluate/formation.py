@@ -18,7 +18,7 @@ import numpy as np
 
 from ..config import require, require_section
 from ..reference.formation import formation_config
-from .metrics import MetricsError, _rms, _vector
+from .metrics import MetricsError, _rms, position_samples
 
 
 def default_settling_time(config_file=None):
@@ -28,21 +28,11 @@ def default_settling_time(config_file=None):
     return require(require_section(data, 'metrics', path), 'settling_time', path, minimum=0.0)
 
 
-def _samples(times, xs, ys):
-    times = _vector(times, 'times')
-    xs = _vector(xs, 'xs')
-    ys = _vector(ys, 'ys')
-    if not times.size == xs.size == ys.size:
-        raise MetricsError('times, xs and ys must have the same length, got %d, %d, %d'
-                           % (times.size, xs.size, ys.size))
-    return times, xs, ys
-
-
 def slot_error(times, xs, ys, slot_trajectory):
     """Slot error [m] of each sample: the distance from the robot's position (xs, ys) [m] at
     ``times`` [s] (on the slot trajectory's clock) to the slot's reference position at the same
     time (held at the first/last point outside the path's time span)."""
-    times, xs, ys = _samples(times, xs, ys)
+    times, xs, ys = position_samples(times, xs, ys)
     if not slot_trajectory.timed:
         raise MetricsError('slot trajectory %r is untimed: a slot error needs a timed slot path'
                            % slot_trajectory.name)
@@ -63,7 +53,7 @@ def slot_error_metrics(times, xs, ys, slot_trajectory, settling_time=None):
     if not (math.isfinite(settling) and settling >= 0.0):
         raise MetricsError('settling_time must be a finite number of seconds >= 0, got %r'
                            % (settling_time,))
-    times, xs, ys = _samples(times, xs, ys)
+    times, xs, ys = position_samples(times, xs, ys)
     start = float(slot_trajectory.t[0]) + settling
     end = float(slot_trajectory.t[-1])
     window = (times >= start) & (times <= end)
@@ -100,7 +90,7 @@ def draw_formation_figure(runs, path, title='formation', settling_time=None):
     corners = ([], [])
     for index, (name, times, xs, ys, slot) in enumerate(runs):
         color = 'C%d' % (index % 10)
-        times, xs, ys = _samples(times, xs, ys)
+        times, xs, ys = position_samples(times, xs, ys)
         xy.plot(slot.x, slot.y, '--', color=color, linewidth=1.0)
         xy.plot(xs, ys, '-', color=color, label=name)
         xy.plot(slot.x[0], slot.y[0], 'o', color=color)

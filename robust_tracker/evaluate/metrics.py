@@ -52,6 +52,18 @@ def _rms(values):
     return float(np.sqrt(np.mean(values * values)))
 
 
+def position_samples(times, xs, ys):
+    """``times`` [s], ``xs``, ``ys`` [m] as finite 1-D float arrays of one length, or
+    :class:`MetricsError` naming the bad one (the check of every metric over sampled positions)."""
+    times = _vector(times, 'times')
+    xs = _vector(xs, 'xs')
+    ys = _vector(ys, 'ys')
+    if not times.size == xs.size == ys.size:
+        raise MetricsError('times, xs and ys must have the same length, got %d, %d and %d'
+                           % (times.size, xs.size, ys.size))
+    return times, xs, ys
+
+
 def tracking_metrics(times, xs, ys, trajectory, v_cmd=None, w_cmd=None, goal_tolerance=None,
                      config_file=None, divergence=None):
     """Figures of merit of the robot positions (xs, ys) [m] at ``times`` [s].
@@ -81,12 +93,7 @@ def tracking_metrics(times, xs, ys, trajectory, v_cmd=None, w_cmd=None, goal_tol
     """
     if not isinstance(trajectory, Trajectory):
         raise MetricsError('trajectory must be a Trajectory, got %r' % (type(trajectory).__name__,))
-    times = _vector(times, 'times')
-    xs = _vector(xs, 'xs')
-    ys = _vector(ys, 'ys')
-    if not times.size == xs.size == ys.size:
-        raise MetricsError('times, xs and ys must have the same length, got %d, %d and %d'
-                           % (times.size, xs.size, ys.size))
+    times, xs, ys = position_samples(times, xs, ys)
     if np.any(np.diff(times) < 0.0):
         bad = int(np.flatnonzero(np.diff(times) < 0.0)[0])
         raise MetricsError('times must be non-decreasing, but times[%d] = %r > times[%d] = %r'
