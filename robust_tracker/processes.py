@@ -131,6 +131,10 @@ def stop_process_group(process, sig=signal.SIGINT, timeout=5.0):
     if process.poll() is None or group_running(process.pid):
         signal_group(signal.SIGKILL)
         process.wait(5.0)
+        # SIGKILL is delivered asynchronously: wait until the group's last process has died
+        deadline = time.monotonic() + 5.0
+        while group_running(process.pid) and time.monotonic() < deadline:
+            time.sleep(0.05)
     return process.returncode
 
 
