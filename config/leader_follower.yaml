@@ -95,6 +95,9 @@ background:
   clear_margin: 0.15        # m, a cell that held a return of the previous scan is seen free (its evidence
                             #    forgotten) when the beam towards it and both neighbouring beams now reach
                             #    at least this much farther: a person who stood still and walks away
+  clear_window: 0.5         # s, ... and so is a static cell whose last return is at most this old (an object
+                            #    that stood still and left slowly: a robot waiting at the start of a convoy
+                            #    whose back face recedes 1-2 cm per scan at first)
 
 # Breadcrumb reference: the point follow_distance (arc length) behind the leader along its own track.
 reference:

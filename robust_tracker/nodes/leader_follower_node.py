@@ -73,7 +73,8 @@ from std_msgs.msg import Float64  # noqa: E402
 from ..config import ConfigError  # noqa: E402
 from ..sim.laser import load_laser_config  # noqa: E402
 from ..perception.config import DetectionInputError, load_leader_follower_config  # noqa: E402
-from ..perception.follow_reference import BreadcrumbReference, point_at_distance  # noqa: E402
+from ..perception.follow_reference import (BreadcrumbReference, distance_keeping_speed,  # noqa: E402
+                                          point_at_distance)
 from ..perception.leader_tracker import LeaderTracker  # noqa: E402
 from .conversions import (pose_from_odometry, seconds_to_stamp, stamp_to_seconds,  # noqa: E402
                           trajectory_to_path)
@@ -231,6 +232,79 @@ def timed_reference(track, arc_gap, speed, horizon, step=REFERENCE_STEP, heading
     return t, xy[:, 0], xy[:, 1], theta
 
 
+def distance_keeping_reference(track, leader_xy, leader_velocity, distance, horizon,
+                               step=REFERENCE_STEP, curvature=0.0, smoothing=0.2):
+    """The follower's timed reference in ``euclidean`` mode: at each time t of the horizon, the
+    point of the leader's track at straight-line distance ``distance`` [m] (the paper's Fig. 13b)
+    from where the leader will be at t.
+
+    The leader is predicted from ``leader_xy`` at its ``leader_velocity`` (vx, vy) [m/s] along an
+    arc of ``curvature`` [1/m] (0: straight on), and the track is extended by the prediction; the
+    point at the distance (:func:`~robust_tracker.perception.follow_reference.point_at_distance`)
+    then moves along the track as the chord geometry says (slower than the leader as the leader
+    turns into a curve, faster out of it), never backwards. Returns ``(t, x, y, theta)`` as
+    :func:`timed_reference` does.
+    """
+    pts = np.asarray(track, dtype=float).reshape(-1, 2)
+    lead = np.asarray(leader_xy, dtype=float).reshape(2)
+    vx, vy = (float(v) for v in leader_velocity)
+    distance, horizon, step = float(distance), float(horizon), float(step)
+    if pts.shape[0] == 0 or not (np.all(np.isfinite(pts)) and np.all(np.isfinite(lead))
+                                 and math.isfinite(vx) and math.isfinite(vy)
+                                 and math.isfinite(curvature)):
+        raise FollowerInputError('distance_keeping_reference: track, leader and its motion must be finite')
+    if not (math.isfinite(horizon) and horizon > 0.0 and math.isfinite(step) and step > 0.0):
+        raise FollowerInputError('distance_keeping_reference: horizon and step must be > 0 s')
+    if pts.shape[0] == 0 or math.hypot(*(pts[-1] - lead)) > 1e-9:
+        pts = np.vstack([pts, lead[None, :]])
+    n = max(2, int(math.ceil(horizon / step - 1e-9)) + 1)
+    t = np.arange(n) * (horizon / (n - 1))
+    speed, heading = math.hypot(vx, vy), math.atan2(vy, vx)
+    travelled = speed * t
+    if abs(curvature) * travelled[-1] > 1e-6:
+        turn = curvature * travelled
+        ahead = np.column_stack([np.sin(turn), 1.0 - np.cos(turn)]) / curvature
+    else:
+        ahead = np.column_stack([travelled, np.zeros(n)])
+    c, s_ = math.cos(heading), math.sin(heading)
+    future = lead + ahead @ np.array([[c, s_], [-s_, c]])
+    ext = np.vstack([pts, future[1:]])
+    arc = _arc(ext)
+    last = pts.shape[0] - 1                   # index of the leader at t = 0 in ext
+    s = np.empty(n)
+    for k in range(n):
+        found = point_at_distance(ext[:last + k + 1], future[k], distance)
+        s[k] = arc[0] if found is None else arc[last + k] - found[3]
+    np.maximum.accumulate(s, out=s)
+    if s[-1] - s[0] < STANDING_LENGTH:
+        s = s[0] + t / t[-1] * STANDING_LENGTH
+        if s[-1] > arc[-1]:
+            ext = np.vstack([ext, ext[-1] + STANDING_LENGTH * np.array([c, s_])])
+            arc = _arc(ext)
+    xy = np.array([_point_at(ext, arc, si) for si in s])
+    chord = (np.array([_point_at(ext, arc, si + smoothing) for si in s])
+             - np.array([_point_at(ext, arc, si - smoothing) for si in s]))
+    theta = np.arctan2(chord[:, 1], chord[:, 0])
+    return t, xy[:, 0], xy[:, 1], theta
+
+
+def track_curvature(track, length):
+    """Signed curvature [1/m] (positive: turning left) of the circle through the end of ``track``
+    (the leader) and its points ``length / 2`` and ``length`` [m] of arc behind it (Menger
+    curvature); 0 for a track shorter than ``length`` or three points in a line."""
+    pts = np.asarray(track, dtype=float).reshape(-1, 2)
+    if pts.shape[0] < 3:
+        return 0.0
+    arc = _arc(pts)
+    if arc[-1] < length:
+        return 0.0
+    a, b, c = (_point_at(pts, arc, arc[-1] - d) for d in (length, 0.5 * length, 0.0))
+    ab, bc, ca = b - a, c - b, a - c
+    cross = ab[0] * bc[1] - ab[1] * bc[0]
+    sides = math.hypot(*ab) * math.hypot(*bc) * math.hypot(*ca)
+    return 0.0 if sides <= 0.0 else 2.0 * cross / sides
+
+
 def euclidean_arc_gap(track, distance):
     """Arc length [m] from the end of ``track`` (the leader) back to its last point whose
     straight-line distance to the end is ``distance`` (the paper's Fig. 13b distance), or the whole
@@ -332,9 +406,12 @@ def follow_trajectory(breadcrumbs, ref, estimate, pose, config, params):
     speed, gap = reference_motion(ref, math.hypot(*estimate.velocity), breadcrumbs.config,
                                   params['min_leader_speed'])
     track = leader_track(breadcrumbs.crumbs, leader_xy)
-    if params['distance_mode'] == 'euclidean' and not ref.holding:
-        gap = min(euclidean_arc_gap(track, breadcrumbs.config.follow_distance),
-                  follower_arc_gap(track, pose[:2]))
+    if params['distance_mode'] == 'euclidean' and speed > 0.0:
+        t, x, y, theta = distance_keeping_reference(
+            track, leader_xy, estimate.velocity, breadcrumbs.config.follow_distance,
+            params['reference_horizon'], curvature=track_curvature(track, params.get('_curv_len', 0.6)) if params.get('_curv_len', 0.6) > 0 else 0.0,
+            smoothing=config.reference.crumb_spacing)
+        return Trajectory('leader_reference', t, x, y, theta, timed=True)
     t, x, y, theta = timed_reference(track, gap, speed, params['reference_horizon'],
                                      heading=ref.heading, smoothing=config.reference.crumb_spacing)
     return Trajectory('leader_reference', t, x, y, theta, timed=True)

@@ -21,7 +21,13 @@ class BackgroundMap:
     scan's foreground and the ragged edge of the walls) look at their 8 neighbours.
 
     Points are given as cells (:meth:`cells`: row and column of each point, float arrays), so a
-    scan's points are binned once for the look-up, the credit and the next scan's clearing.
+    scan's points are binned once for the look-up and the credit.
+
+    The cells that have become static are also kept in a register (:meth:`static_register`), so
+    that a scan can forget every static cell it sees through (:meth:`clear_flat`), however long
+    ago it was last hit: an object that stood still long enough to be learnt (a robot waiting at
+    the start) and then drove off leaves no masking evidence behind for whatever passes there
+    later (the next robot of a convoy, whose returns it would hide).
     """
 
     def __init__(self, cfg):
@@ -37,6 +43,9 @@ class BackgroundMap:
         self._inverse_cell = 1.0 / cfg.cell_size
         self._half = float(n // 2)
         self._offset_i = self._offset_j = self._half   # the torus's seams half a grid from the origin
+        self._register = np.zeros(0, np.intp)         # flat indices of cells that became static
+        self._hit = np.zeros(self._stride * self._stride, complex)  # odom x + i y of each cell's last return
+        self._hit_time = np.full(self._stride * self._stride, -np.inf)  # ... and its stamp
 
     def cells(self, x, y, centre=None, radius=None):
         """Grid cells ``(i, j, flat)`` of the odom points ``x, y`` (arrays): row and column on the
@@ -134,22 +143,52 @@ class BackgroundMap:
         self.key[cells[2]] = -np.inf
         self._mirror(cells)
 
+    def clear_flat(self, flat):
+        """Forget the evidence of the cells of flat indices ``flat`` (from :meth:`static_register`)."""
+        if flat.shape[0]:
+            i, j = np.divmod(flat, self._stride)
+            self.clear_cells(((i - 1).astype(float), (j - 1).astype(float), flat))
+
+    def stale_static(self, stamp, before, since):
+        """The cells of the register static at ``stamp`` whose last return came at or after
+        ``since`` and before ``before``: ``(flat, z)``, their flat indices and the odometry position ``x + i y`` of that
+        last return (a point on the object's surface: a cell's centre may lie off it, and a beam
+        grazing a wall passes beside the centre of a wall cell). Cells no longer static leave the
+        register."""
+        register = self._register
+        if register.shape[0]:
+            register = register[self.key[register] >= self._threshold(stamp)]
+            self._register = register
+        hit = self._hit_time[register]
+        stale = register[(hit < before) & (hit >= since)]
+        return stale, self._hit[stale]
+
     def clear(self, xy):
         """Forget the evidence of the cells of the points ``xy`` (they have been seen free)."""
         if xy.shape[0]:
             self.clear_cells(self.cells(xy[:, 0], xy[:, 1]))
 
-    def add_cells(self, cells, stamp, seconds):
+    def add_cells(self, cells, stamp, seconds, points=None):
         """Credit ``seconds`` of presence to the cells ``cells`` (:meth:`cells`; once per cell: a
-        cell hit twice gets the same new key twice)."""
+        cell hit twice gets the same new key twice); ``points``: the returns (odom ``x + i y``)
+        in them, remembered as each cell's last return."""
         flat = cells[2]
         if flat.shape[0] == 0 or seconds <= 0.0:
             return
+        if points is not None:
+            self._hit[flat] = points
+            self._hit_time[flat] = stamp
         # ln(exp(k - t / tau) + seconds) + t / tau
-        self.key[flat] = np.logaddexp(self.key[flat], stamp / self.cfg.time_constant + math.log(seconds))
+        old = self.key[flat]
+        new = np.logaddexp(old, stamp / self.cfg.time_constant + math.log(seconds))
+        self.key[flat] = new
+        threshold = self._threshold(stamp)
+        crossed = ((new >= threshold) & (old < threshold)).nonzero()[0]
+        if crossed.shape[0]:
+            self._register = np.union1d(self._register, flat[crossed])
         self._mirror(cells)
 
     def add(self, xy, stamp, seconds):
         """Credit ``seconds`` of presence to the cells of the points ``xy`` (once per cell)."""
         if xy.shape[0]:
-            self.add_cells(self.cells(xy[:, 0], xy[:, 1]), stamp, seconds)
+            self.add_cells(self.cells(xy[:, 0], xy[:, 1]), stamp, seconds, xy[:, 0] + 1j * xy[:, 1])

@@ -91,6 +91,7 @@ class BackgroundConfig:
     min_time: float                  # s
     max_scan_interval: float         # s
     clear_margin: float              # m
+    clear_window: float              # s
 
 
 @dataclass(frozen=True)
@@ -218,7 +219,8 @@ def load_leader_follower_config(path=None, profile=None):
         time_constant=num('background.time_constant', positive=True),
         min_time=num('background.min_time', positive=True),
         max_scan_interval=num('background.max_scan_interval', positive=True),
-        clear_margin=num('background.clear_margin', positive=True))
+        clear_margin=num('background.clear_margin', positive=True),
+        clear_window=num('background.clear_window', positive=True))
     if background.cell_size * background.grid_cells < 4.0 * tracker.track_max_range:
         raise ConfigError('%s: background grid (cell_size * grid_cells) must span >= 4 * tracker.track_max_range'
                           % path)

@@ -129,17 +129,36 @@ class LeaderShape:
             return False
         if self.heading is None:
             return True
-        ch, sh = math.cos(self.heading), math.sin(self.heading)
+        heading = self._view_heading(view)
+        ch, sh = math.cos(heading), math.sin(heading)
         tx, ty = sensor
         sv, pv = ty * ch - tx * sh, predicted[1] * ch - predicted[0] * sh
         if abs(sv - pv) > 0.5 * width:
             return True
-        u, v, umin, umax = view.project(self.heading)[:4]
+        u, v, umin, umax = view.project(heading)[:4]
         su, pu = tx * ch + ty * sh, predicted[0] * ch + predicted[1] * sh
         v = v[u <= umin + self.face_band if su < pu else u >= umax - self.face_band]
         v = v.tolist()
         span = max(v) - min(v)
         return span >= self.shape.min_visible * width - 2.0 * self.face_band
+
+    def _view_heading(self, view):
+        """The heading to judge the uncut ``view`` with: the direction of its own best-seen face,
+        turned by a multiple of 90 deg to lie nearest the learnt heading, when within ``max_turn``
+        of it; else the learnt heading. The learnt heading is only steered by accepted views, so
+        a leader that turned while its views were cut (at the edge of the field of view, behind
+        another robot) would otherwise have each uncut view judged against a stale heading and
+        rejected, and never be steered back: measured in a convoy, robot_1 seen in plain view by
+        robot_2 but rejected for 0.7 s with its heading 20 deg stale, until a piece of robot_0
+        took the track."""
+        face = self._face_direction(view)
+        if face is None:
+            return self.heading
+        turns = round((self.heading - face) / (0.5 * math.pi))
+        heading = face + turns * 0.5 * math.pi
+        if abs(math.remainder(heading - self.heading, 2.0 * math.pi)) <= self.shape.max_turn:
+            return heading
+        return self.heading
 
     def size(self):
         """``(width, length)`` [m] of the leader's rectangle (across, along its heading), or

@@ -208,8 +208,8 @@ class LeaderTracker:
         self._lost_at = None      # (stamp, x, y) of the last LOST
         self._shape = None        # the leader's outline (LeaderShape)
         self._background = BackgroundMap(self.config.background)
+        self._prev_points, self._prev_stamp = None, -math.inf   # the last scan's learnt returns
         self._centred = False
-        self._prev_points = None
         self._leader_obj = None   # the leader's _Object
         self.last_event = None
 
@@ -522,13 +522,21 @@ class LeaderTracker:
         return near
 
     def _clear_seen_through(self, r, n, full, angle_min, angle_increment, c, s, tx, ty, stamp):
-        """Forget the map evidence under the previous scan's returns that this scan sees through:
-        the beam towards such a point and both its neighbours reach ``background.clear_margin``
-        farther (or see nothing), so the object there has left."""
+        """Forget the map evidence that this scan sees through: the beam towards a point and both
+        its neighbours reach ``background.clear_margin`` farther (or see nothing), so the object
+        there has left. The points: the previous scan's learnt returns (a person who stood still
+        and walks away), and the last return of each static cell not hit since, within
+        ``background.clear_window`` (a robot that waited at the start and drove off slowly: its
+        evidence would otherwise hide whatever passes there later, the next robot of a convoy)."""
+        background = self._background
         prev = self._prev_points
-        if prev is None or prev[0].shape[0] == 0:
+        n_prev = 0 if prev is None else prev[0].shape[0]
+        stale, z_stale = background.stale_static(stamp, self._prev_stamp,
+                                                 stamp - self.config.background.clear_window)
+        if n_prev + stale.shape[0] == 0:
             return
-        w = prev[0] - complex(tx, ty)
+        w = z_stale if n_prev == 0 else (prev[0] if stale.shape[0] == 0 else np.concatenate([prev[0], z_stale]))
+        w = w - complex(tx, ty)
         w *= complex(c, -s)                                        # odom -> sensor frame
         b = np.arctan2(w.imag, w.real)
         b -= angle_min
@@ -551,11 +559,13 @@ class LeaderTracker:
         seen = free > np.abs(w)
         if inside is not None:
             seen &= inside
-        seen = seen.nonzero()[0]
-        if seen.shape[0]:
-            background = self._background
-            cells = background.take(prev[1], seen)
-            background.clear_cells(background.take(cells, background.static_cells(cells, stamp)))  # what masks
+        if n_prev:
+            seen_prev = seen[:n_prev].nonzero()[0]
+            if seen_prev.shape[0]:
+                cells = background.take(prev[1], seen_prev)
+                background.clear_cells(background.take(cells, background.static_cells(cells, stamp)))  # what masks
+        if stale.shape[0]:
+            background.clear_flat(stale[seen[n_prev:]])
 
     def _event(self, stamp, new, reason):
         event = StateChange(stamp, self._state, new, self._track_id, reason)
@@ -958,5 +968,6 @@ class LeaderTracker:
                     keep[lo:] = False
                     keep[:hi] = False
             points = (points[0][keep], self._background.take(points[1], keep))
-        self._background.add_cells(points[1], stamp, min(dt, self.config.background.max_scan_interval))
-        self._prev_points = points
+        self._background.add_cells(points[1], stamp, min(dt, self.config.background.max_scan_interval),
+                                   points[0])
+        self._prev_points, self._prev_stamp = points, stamp
