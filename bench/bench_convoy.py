@@ -26,7 +26,8 @@ import numpy as np  # noqa: E402
 
 from robust_tracker.config import config_path, load_yaml, ros_parameters  # noqa: E402
 from robust_tracker.control.hinf import make_hinf_tracker  # noqa: E402
-from robust_tracker.evaluate.convoy import convoy_metrics, load_convoy_config  # noqa: E402
+from robust_tracker.evaluate.convoy import (convoy_metrics, exact_follower_demand,  # noqa: E402
+                                            load_convoy_config)
 from robust_tracker.nodes.leader_follower_node import follow_trajectory  # noqa: E402
 from robust_tracker.perception.config import load_leader_follower_config  # noqa: E402
 from robust_tracker.perception.follow_reference import BreadcrumbReference  # noqa: E402
@@ -142,6 +143,17 @@ def main(argv=None):
         clean = sum(1 for f in runs if f['wrong_target_scans'] == 0)
         print('%-8s runs within %.2f +- %.2f m: %d of %d; without a wrong-target scan: %d of %d'
               % (name, distance, band, within, len(runs), clean, len(runs)))
+    limit = load_robot_limits().max_linear_acceleration
+    print('What holding exactly %.2f m behind the predecessor on its true track demands (last seed; '
+          'max_linear_acceleration %.2f m/s^2):' % (distance, limit))
+    delay = convoy.reference_delay
+    for k in range(1, len(names)):
+        t, speed, accel = exact_follower_demand(truths[names[k - 1]], distance, delay + 5.0,
+                                                delay + reference[-1, 0] - reference[0, 0])
+        over = float(np.mean(np.abs(accel) > limit)) if accel.size else 0.0
+        print('  %s: speed 5-95 %% %.2f..%.2f m/s, |acceleration| 95th percentile %.2f m/s^2, above the '
+              'limit %.0f %% of the time' % (names[k], *np.percentile(speed, [5, 95]),
+                                             np.percentile(np.abs(accel), 95), 100 * over))
     return 0
 
 

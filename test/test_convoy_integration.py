@@ -133,6 +133,23 @@ def test_convoy_metrics_of_a_synthetic_convoy():
          'string_stability_ratio'])] * 2
 
 
+def test_exact_follower_demand_is_the_motion_of_the_point_at_the_distance():
+    t = np.arange(0.0, 12.0, 0.02)
+    # on a straight line, accelerating at 0.1 m/s^2: the point 1 m behind moves the same way
+    ahead = np.column_stack([t, 0.05 * t ** 2, np.zeros_like(t)])
+    times, speed, accel = convoy.exact_follower_demand(ahead, 1.0, 6.0, 11.0)
+    assert times[0] >= 6.0 and times[-1] <= 11.0 and len(times) > 100
+    assert speed == pytest.approx(0.1 * times, abs=0.01)
+    assert accel == pytest.approx(np.full_like(times, 0.1), abs=0.01)
+    # on a circle at constant speed the chord's point keeps that speed: no acceleration at all
+    radius, v = 0.8, 0.3
+    a = v * t / radius
+    circle = np.column_stack([t, radius * np.sin(a), radius * (1.0 - np.cos(a))])
+    times, speed, accel = convoy.exact_follower_demand(circle, 1.0, 6.0, 11.0)
+    assert speed == pytest.approx(np.full_like(times, v), abs=0.01)
+    assert np.abs(accel).max() < 0.02
+
+
 def test_bad_series_are_refused(tmp_path):
     with pytest.raises(convoy.ConvoyError, match='fewer than two'):
         convoy.spacing([(0.0, 0.0, 0.0)], [(0.0, 1.0, 0.0), (1.0, 1.0, 0.0)])

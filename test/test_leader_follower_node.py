@@ -417,3 +417,61 @@ def test_scan_geometry_change_while_searching_reinitialises_the_detection(runnin
     log = log_of(proc)
     assert 'scan geometry changed (181 beams' in log and '-> 361 beams' in log, log
     assert 'SEARCHING -> TRACKING' in log and 'Traceback' not in log
+
+
+def _circle_track(radius, arc_end, spacing=0.05, speed=None):
+    """Points of a counter-clockwise circle about the origin up to arc ``arc_end``, and the
+    leader's velocity there at ``speed``."""
+    s = np.arange(0.0, arc_end + 1e-9, spacing)
+    a = s / radius
+    track = np.column_stack([radius * np.sin(a), radius * (1.0 - np.cos(a))])
+    end = arc_end / radius
+    velocity = None if speed is None else (speed * math.cos(end), speed * math.sin(end))
+    return track, velocity
+
+
+def test_track_curvature_is_the_circle_through_three_track_points():
+    track, _ = _circle_track(0.5, 2.0)
+    assert lfn.track_curvature(track, 1.0) == pytest.approx(2.0, rel=0.01)
+    assert lfn.track_curvature(track[:, ::-1], 1.0) == pytest.approx(-2.0, rel=0.01)  # mirrored: a right turn
+    straight = np.column_stack([np.linspace(0.0, 3.0, 31), np.zeros(31)])
+    assert lfn.track_curvature(straight, 1.0) == pytest.approx(0.0, abs=1e-12)
+    assert lfn.track_curvature(straight[:5], 1.0) == 0.0           # shorter than the length
+
+
+def test_distance_keeping_reference_on_a_straight_track_moves_with_the_leader():
+    track = np.column_stack([np.linspace(-3.0, 0.0, 16), np.zeros(16)])
+    t, x, y, theta = lfn.distance_keeping_reference(track, (0.0, 0.0), (0.3, 0.0), 1.0, 2.0)
+    assert t[0] == 0.0 and t[-1] == pytest.approx(2.0)
+    assert x == pytest.approx(-1.0 + 0.3 * t, abs=1e-9)
+    assert y == pytest.approx(np.zeros_like(t), abs=1e-12) and theta == pytest.approx(np.zeros_like(t), abs=1e-12)
+
+
+def test_distance_keeping_reference_keeps_the_chord_on_a_circle():
+    """On a circle the leader is predicted along the track's own curvature, so every reference
+    point lies on the circle, at the straight-line distance from the leader's true position then."""
+    radius, speed, distance = 0.6, 0.3, 1.0
+    track, velocity = _circle_track(radius, 2.5, speed=speed)
+    lead = track[-1]
+    t, x, y, _ = lfn.distance_keeping_reference(track, lead, velocity, distance, 2.0)
+    future_angle = (2.5 + speed * t) / radius
+    future = np.column_stack([radius * np.sin(future_angle), radius * (1.0 - np.cos(future_angle))])
+    chord = np.hypot(x - future[:, 0], y - future[:, 1])
+    assert chord == pytest.approx(np.full_like(t, distance), abs=0.02)
+    assert np.hypot(x, y - radius) == pytest.approx(np.full_like(t, radius), abs=0.01)
+    # on a circle the chord's point moves at the leader's speed (0.03 m per 0.1 s step)
+    steps = np.hypot(np.diff(x), np.diff(y))
+    assert steps == pytest.approx(np.full_like(steps, speed * 0.1), abs=0.005)
+
+
+def test_distance_keeping_reference_rejects_bad_input_and_holds_on_a_short_track():
+    track = np.array([[0.0, 0.0], [0.5, 0.0]])
+    t, x, y, _ = lfn.distance_keeping_reference(track, (0.5, 0.0), (0.0, 0.0), 1.0, 2.0)
+    Trajectory('standing', t, x, y, np.zeros_like(t))            # a valid (standing) trajectory
+    assert (x[0], y[0]) == pytest.approx((0.0, 0.0))              # the whole track is within 1 m
+    for bad in (dict(leader_velocity=(float('nan'), 0.0)), dict(distance=0.0), dict(horizon=0.0)):
+        args = dict(track=track, leader_xy=(0.5, 0.0), leader_velocity=(0.1, 0.0), distance=1.0,
+                    horizon=2.0)
+        args.update(bad)
+        with pytest.raises(lfn.FollowerInputError):
+            lfn.distance_keeping_reference(**args)

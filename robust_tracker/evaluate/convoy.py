@@ -281,6 +281,45 @@ def convoy_metrics(names, truths, estimates, config, reference=None, odoms=None)
     return result
 
 
+def exact_follower_demand(predecessor, distance, start, end, smoothing=0.5):
+    """What keeping exactly ``distance`` [m] (straight line) behind ``predecessor`` on its own track
+    demands of a follower: ``(t, speed, acceleration)`` at the predecessor's stamps in
+    ``[start, end]`` [s], speed [m/s] and acceleration [m/s^2] along the track.
+
+    At each stamp the follower's place is the point of the predecessor's track so far at
+    ``distance`` from the predecessor (:func:`~robust_tracker.perception.follow_reference.point_at_distance`,
+    the reference of ``distance_mode: euclidean``); its arc coordinate is differentiated after a
+    centred moving average over ``smoothing`` [s] (the ground truth's sample-to-sample jitter would
+    otherwise dominate the second derivative). Where this acceleration exceeds the robot's
+    ``max_linear_acceleration``, no tracker can hold the distance exactly: on the figure-eight's
+    0.31 m lobes the convoy's first follower would need more than the Pioneer's 0.3 m/s^2 in
+    about an eighth of the run (``bench/bench_convoy.py`` prints it).
+    """
+    from ..perception.follow_reference import point_at_distance
+    track = as_track(predecessor, 'predecessor track')
+    arc = np.concatenate(([0.0], np.cumsum(np.hypot(np.diff(track[:, 1]), np.diff(track[:, 2])))))
+    t, s = [], []
+    for k in np.flatnonzero((track[:, 0] >= start) & (track[:, 0] <= end)):
+        found = point_at_distance(track[:k + 1, 1:3], track[k, 1:3], distance)
+        if found is not None:
+            t.append(track[k, 0])
+            s.append(arc[k] - found[3])
+    t, s = np.asarray(t), np.asarray(s)
+    if t.shape[0] < 5:
+        return t, np.zeros_like(t), np.zeros_like(t)
+    dt = float(np.median(np.diff(t)))
+    width = max(1, int(round(smoothing / dt)))
+    kernel = np.ones(width) / width
+    if t.shape[0] < 2 * width + 3:
+        return t[:0], t[:0], t[:0]
+    t1 = np.convolve(t, kernel, mode='valid')
+    speed = np.gradient(np.convolve(s, kernel, mode='valid'), t1)
+    t2 = np.convolve(t1, kernel, mode='valid')
+    acceleration = np.gradient(np.convolve(speed, kernel, mode='valid'), t2)
+    half = (width - 1) // 2
+    return t2, speed[half:half + t2.shape[0]], acceleration
+
+
 def spacing_errors(names, truths, follow_distance):
     """``[(name, t, spacing - follow_distance)]`` for every follower (for figures)."""
     out = []

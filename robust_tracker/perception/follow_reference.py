@@ -230,35 +230,3 @@ def point_at_distance(track, leader_xy, follow_distance):
     arc_gap = float((1.0 - u) * seg[0] + seg[1:].sum())
     return float(x), float(y), math.atan2(e[1], e[0]), arc_gap
 
-
-# The chord to the leader must be at least this aligned (cosine) with the track at the target
-# point for the rate below to be taken as it is; where the track there runs nearly across the
-# chord, the exact rate grows without bound for the leader's speed, and a bounded rate (at most
-# 1 / MIN_CHORD_ALIGNMENT times the leader's speed along the chord) is used instead.
-MIN_CHORD_ALIGNMENT = 0.25
-
-
-def distance_keeping_speed(target_xy, target_heading, leader_xy, leader_velocity):
-    """Speed [m/s] along the leader's track of the point at a fixed straight-line distance D
-    behind the leader (:func:`point_at_distance`), for the leader moving at ``leader_velocity``
-    (vx, vy) [m/s].
-
-    Differentiating |L - P(s)|^2 = D^2 with dL/dt = v_L and dP/dt = ds/dt t_P (t_P the track's
-    unit tangent at P, along ``target_heading``) gives ds/dt = (L - P).v_L / ((L - P).t_P). On a
-    straight track this is the leader's speed; as the leader turns into a curve the chord
-    shortens and the point at distance D slows down (it speeds up out of the curve), which the
-    leader's own speed would miss: a follower fed the leader's speed on the figure-eight closed
-    in to 0.80 m of a 1.0 m distance. Never negative (the reference does not back up).
-    """
-    lx, ly = check_point(leader_xy, 'leader position')
-    px, py = check_point(target_xy, 'target point')
-    vx, vy = check_point(leader_velocity, 'leader velocity')
-    if not math.isfinite(float(target_heading)):
-        raise DetectionInputError('target heading must be finite, got %r' % (target_heading,))
-    cx, cy = lx - px, ly - py
-    chord = math.hypot(cx, cy)
-    if chord <= 0.0:
-        return math.hypot(vx, vy)
-    along = (cx * math.cos(target_heading) + cy * math.sin(target_heading)) / chord
-    rate = (cx * vx + cy * vy) / chord
-    return max(0.0, rate / max(along, MIN_CHORD_ALIGNMENT))
