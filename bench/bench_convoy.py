@@ -1,6 +1,7 @@
 """The convoy of config/convoy.yaml offline: the same pieces as the DDS demo, one process, no DDS.
 
     python bench/bench_convoy.py [--seeds 6] [--robots 3] [--distance-mode euclidean|along_track]
+                                 [--trajectory line_step]
 
 robot_0's H-infinity tracker follows the convoy's reference (reference_delay after the start);
 robot k (k >= 1) sees robot k-1 only through its own simulated laser
@@ -49,13 +50,13 @@ def node_parameters(distance_mode):
     return chosen
 
 
-def run_convoy(robots, seed, params):
-    """One convoy run; returns (names, ground-truth rows per robot, estimate rows per follower,
-    robot 0's reference rows)."""
+def run_convoy(robots, seed, params, trajectory=None):
+    """One convoy run (robot 0 on ``trajectory``, default config/convoy.yaml's); returns (names,
+    ground-truth rows per robot, estimate rows per follower, robot 0's reference rows)."""
     convoy = load_convoy_config()
     limits, laser = load_robot_limits(), load_laser_config()
     config = load_leader_follower_config()
-    path = builtin_trajectory(convoy.trajectory)
+    path = builtin_trajectory(trajectory or convoy.trajectory)
     delay = convoy.reference_delay
     reference = Trajectory(path.name, path.t - path.t[0] + delay, path.x, path.y, path.theta,
                            timed=True)
@@ -113,16 +114,20 @@ def main(argv=None):
     parser.add_argument('--seeds', type=int, default=6, help='runs (laser-noise seeds 0..N-1)')
     parser.add_argument('--robots', type=int, default=None, help='default: config/convoy.yaml')
     parser.add_argument('--distance-mode', choices=('euclidean', 'along_track'), default=None)
+    parser.add_argument('--trajectory', default=None,
+                        help="robot_0's built-in reference (default: config/convoy.yaml's; "
+                             "line_step: the same speed step on a straight line)")
     args = parser.parse_args(argv)
     convoy = load_convoy_config()
     robots = args.robots or convoy.robots
     params = node_parameters(args.distance_mode)
+    trajectory = args.trajectory or convoy.trajectory
     print('convoy of %d robots on %s, %s following, %d seeds' % (
-        robots, convoy.trajectory, params['distance_mode'], args.seeds))
+        robots, trajectory, params['distance_mode'], args.seeds))
     per_follower = {}
     started = time.perf_counter()
     for seed in range(args.seeds):
-        names, truths, estimates, reference = run_convoy(robots, seed, params)
+        names, truths, estimates, reference = run_convoy(robots, seed, params, trajectory)
         result = convoy_metrics(names, truths, estimates, convoy.metrics, reference=reference)
         for follower in result['followers']:
             per_follower.setdefault(follower['name'], []).append(follower)

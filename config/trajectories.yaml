@@ -50,6 +50,15 @@ figure_eight_step:               # the figure_eight's lemniscate at a constant p
   step_time: 20.0                # s, time of the step (4 m into the figure)
   laps: 1.0                      # figures driven
 
+line_step:                       # a straight line with the same speed step (the convoy's step response
+                                 #    without curvature: bench/bench_convoy.py --trajectory line_step)
+  start: [0.0, 0.0]              # m, [x, y]
+  heading_deg: 0.0               # deg
+  length: 10.0                   # m
+  speed: 0.2                     # m/s, path speed before the step
+  speed_step: 0.1                # m/s, added to the path speed at step_time
+  step_time: 20.0                # s, time of the step (4 m along the line)
+
 projection:                      # robust_tracker.trajectories.project_onto_polyline
   window_m: 1.0                  # m, with a hint: search only this much path ahead of the hint
 

@@ -96,6 +96,13 @@ def test_speed_step_of_the_convoy_reference():
     assert v[step.t[:-1] < 19.9] == pytest.approx(0.2, abs=1e-3)
     assert v[step.t[:-1] > 20.1] == pytest.approx(0.3, abs=1e-3)
     assert step.initial_pose() == pytest.approx(builtin_trajectory('figure_eight').initial_pose())
+    line = builtin_trajectory('line_step')                       # the same step without curvature
+    rows = np.column_stack([line.t, line.x, line.y])
+    assert convoy.speed_step_time(rows, METRICS.speed_step_min) == pytest.approx(20.0, abs=0.06)
+    v = np.hypot(np.diff(line.x), np.diff(line.y)) / np.diff(line.t)
+    assert v[line.t[:-1] < 19.9] == pytest.approx(0.2, abs=1e-3)
+    assert v[line.t[:-1] > 20.1] == pytest.approx(0.3, abs=1e-3)
+    assert line.y == pytest.approx(np.zeros_like(line.y)) and line.length == pytest.approx(10.0)
 
 
 def test_string_stability_ratio_is_the_growth_of_the_peak_down_the_chain():
@@ -235,28 +242,38 @@ def test_convoy_follows_the_robot_ahead_all_the_way(convoy_run):
     assert result['followers'][0]['spacing_min_m'] > 0.5, _describe(result)
 
 
-@pytest.mark.xfail(reason='robot_2\'s leader track can jump to robot_0 near the figure-eight\'s '
-                          'crossing (OCCLUDED for 0.4 s, then re-acquired 0.9 m away: the perception '
-                          'logs "possible leader identity switch"; in 6 of 12 runs on the loaded '
-                          'machine, 17-41 scans; offline, python bench/bench_convoy.py --seeds 8: 5 of '
-                          '8 runs), which also spoils the string-stability ratio and can bring robot_2 '
-                          'within 0.25 m of robot_1',
-                   strict=False)
-def test_convoy_never_locks_onto_the_wrong_robot_and_is_string_stable(convoy_run):
+def test_convoy_never_locks_onto_the_wrong_robot(convoy_run):
     result = convoy_run['result']
     for follower in result['followers']:
         assert follower['wrong_target_scans'] == 0, _describe(result)
         assert follower['spacing_min_m'] > 0.5, _describe(result)     # never ran into it
+
+
+def test_the_first_follower_keeps_the_spacing_band_once_caught_up(convoy_run):
+    result = convoy_run['result']
+    first = result['followers'][0]
+    assert first['max_spacing_error_m'] is not None
+    assert first['max_spacing_error_m'] <= METRICS.band, _describe(result)
+
+
+@pytest.mark.xfail(reason='holding 1.0 m in a straight line on the figure-eight\'s 0.31 m lobes makes '
+                          'robot_1 swing between 0.09 and 0.55 m/s (above the Pioneer\'s 0.3 m/s^2 an '
+                          'eighth of the time) while robot_0 drives at constant speed; robot_2 follows '
+                          'those swings through its own laser, prediction and 0.46 s lag, and its '
+                          'spacing peaks at 1.15-1.19 m (python bench/bench_convoy.py --seeds 8: 2 of 8 '
+                          'runs within the band)', strict=False)
+def test_the_second_follower_keeps_the_spacing_band_once_caught_up(convoy_run):
+    result = convoy_run['result']
+    second = result['followers'][1]
+    assert second['max_spacing_error_m'] is not None
+    assert second['max_spacing_error_m'] <= METRICS.band, _describe(result)
+
+
+@pytest.mark.xfail(reason='after the speed step robot_1 holds its spacing within 3-9 cm, robot_2 '
+                          'within 8-17 cm: the swings of the first follower\'s speed that straight-line '
+                          'distance keeping on the lobes demands reach robot_2 amplified (offline '
+                          'ratios 1.1-3.6 over 8 seeds, 1.38 in one DDS run)', strict=False)
+def test_convoy_is_string_stable_after_the_speed_step(convoy_run):
+    result = convoy_run['result']
     ratio = result['followers'][1]['string_stability_ratio']
     assert ratio is not None and ratio <= 1.0, _describe(result)
-
-
-@pytest.mark.xfail(reason='leader_follower_node\'s reference lies 0.92 m (p5 0.82 m) from the leader '
-                          'estimate on the figure-eight, not 1.0 m (the follower tracks it within 2 cm): '
-                          'its holding branch and the clamp to the follower\'s own place on the track; '
-                          'the spacing then swings 0.80-1.10 m, the target band is 0.15 m', strict=False)
-def test_convoy_keeps_the_spacing_band_once_caught_up(convoy_run):
-    result = convoy_run['result']
-    for follower in result['followers']:
-        assert follower['max_spacing_error_m'] is not None
-        assert follower['max_spacing_error_m'] <= METRICS.band, _describe(result)

@@ -25,7 +25,7 @@ from ..config import ConfigError, config_path, load_yaml, require, require_list,
 BUILTIN_TRAJECTORIES = ('abrupt', 'sinusoid', 'line_offset', 'circle', 'figure_eight')
 # Built-ins outside the benchmark set above (which benchmarks, tuning and launch files enumerate):
 # references for particular experiments, e.g. the convoy's leader speed step.
-EXTRA_TRAJECTORIES = ('figure_eight_step',)
+EXTRA_TRAJECTORIES = ('figure_eight_step', 'line_step')
 CSV_HEADERS = (('t', 'x', 'y'), ('t', 'x', 'y', 'theta'))
 _PROJECTION_CHUNK = 1 << 14  # points x segments per block of the batch projection (cache-sized)
 # Above this many point-segment pairs the batch projection prunes with a k-d tree instead of
@@ -593,37 +593,56 @@ def _figure_eight(cfg, period, path):
     return Trajectory('figure_eight', t, x, y, theta)
 
 
-def _figure_eight_step(cfg, period, path):
-    """The figure-eight's lemniscate (``center``, ``half_width``) driven at a constant path speed
-    ``speed`` that steps up by ``speed_step`` at ``step_time``: the leader's speed step of the
-    convoy's string-stability test (a step in V only; W follows the path's curvature)."""
-    cx, cy = _pair(cfg, 'center', path)
-    a = require(cfg, 'half_width', path, positive=True)
+def _speed_step_profile(length, cfg, period, path):
+    """``(t, s)``: times [s] and arc coordinates [m] of a path of ``length`` driven at a constant
+    path speed ``speed`` that steps up by ``speed_step`` at ``step_time`` (``cfg``): the leader's
+    speed step of the convoy's string-stability test (a step in V only; W follows the path's
+    curvature)."""
     v0 = require(cfg, 'speed', path, positive=True)
     dv = require(cfg, 'speed_step', path)
     t_step = require(cfg, 'step_time', path, minimum=0.0)
-    laps = require(cfg, 'laps', path, positive=True)
     v1 = v0 + dv
     if not v1 > 0.0:
         raise ConfigError('%s: speed + speed_step must be > 0 m/s, got %r' % (path, v1))
-    u = np.linspace(0.0, 2.0 * math.pi * laps, int(20000 * laps) + 1)
-    gx, gy = cx + a * np.sin(u), cy + 0.5 * a * np.sin(2.0 * u)
-    arc = np.concatenate(([0.0], np.cumsum(np.hypot(np.diff(gx), np.diff(gy)))))
-    length = float(arc[-1])
     s_step = v0 * t_step
     duration = length / v0 if s_step >= length else t_step + (length - s_step) / v1
     t = _time_grid(duration, period, extra=(t_step,) if 0.0 < t_step < duration else ())
     s = np.where(t <= t_step, v0 * t, s_step + v1 * (t - t_step))
     s[-1] = length
+    return t, s
+
+
+def _figure_eight_step(cfg, period, path):
+    """The figure-eight's lemniscate (``center``, ``half_width``, ``laps`` figures) with the speed
+    step of :func:`_speed_step_profile`."""
+    cx, cy = _pair(cfg, 'center', path)
+    a = require(cfg, 'half_width', path, positive=True)
+    laps = require(cfg, 'laps', path, positive=True)
+    u = np.linspace(0.0, 2.0 * math.pi * laps, int(20000 * laps) + 1)
+    gx, gy = cx + a * np.sin(u), cy + 0.5 * a * np.sin(2.0 * u)
+    arc = np.concatenate(([0.0], np.cumsum(np.hypot(np.diff(gx), np.diff(gy)))))
+    t, s = _speed_step_profile(float(arc[-1]), cfg, period, path)
     along = np.interp(s, arc, u)
     x, y = cx + a * np.sin(along), cy + 0.5 * a * np.sin(2.0 * along)
     theta = np.arctan2(a * np.cos(2.0 * along), a * np.cos(along))
     return Trajectory('figure_eight_step', t, x, y, theta)
 
 
+def _line_step(cfg, period, path):
+    """A straight line (``start``, ``heading_deg``, ``length``) with the speed step of
+    :func:`_speed_step_profile`: the convoy's step response without curvature, so that what
+    grows down the chain is the follow loop's own doing."""
+    sx, sy = _pair(cfg, 'start', path)
+    heading = math.radians(require(cfg, 'heading_deg', path))
+    length = require(cfg, 'length', path, positive=True)
+    t, s = _speed_step_profile(length, cfg, period, path)
+    return Trajectory('line_step', t, sx + s * math.cos(heading), sy + s * math.sin(heading),
+                      np.full(t.shape, heading))
+
+
 _BUILDERS = {'abrupt': _abrupt, 'sinusoid': _sinusoid, 'line_offset': _line_offset,
              'circle': _circle, 'figure_eight': _figure_eight,
-             'figure_eight_step': _figure_eight_step}
+             'figure_eight_step': _figure_eight_step, 'line_step': _line_step}
 
 
 def builtin_trajectory(name, config_file=None):
