@@ -249,24 +249,21 @@ def test_convoy_never_locks_onto_the_wrong_robot(convoy_run):
         assert follower['spacing_min_m'] > 0.5, _describe(result)     # never ran into it
 
 
-def test_the_first_follower_keeps_the_spacing_band_once_caught_up(convoy_run):
-    result = convoy_run['result']
-    first = result['followers'][0]
-    assert first['max_spacing_error_m'] is not None
-    assert first['max_spacing_error_m'] <= METRICS.band, _describe(result)
+SECOND_FOLLOWER_BAND = ('holding 1.0 m in a straight line on the figure-eight\'s 0.31 m lobes makes '
+                        'robot_1 swing between 0.09 and 0.55 m/s (above the Pioneer\'s 0.3 m/s^2 an '
+                        'eighth of the time) while robot_0 drives at constant speed; robot_2 follows '
+                        'those swings through its own laser, prediction and 0.46 s lag, and its '
+                        'spacing peaks at 1.15-1.19 m (python bench/bench_convoy.py --seeds 8: 2 of 8 '
+                        'runs within the band)')
 
 
-@pytest.mark.xfail(reason='holding 1.0 m in a straight line on the figure-eight\'s 0.31 m lobes makes '
-                          'robot_1 swing between 0.09 and 0.55 m/s (above the Pioneer\'s 0.3 m/s^2 an '
-                          'eighth of the time) while robot_0 drives at constant speed; robot_2 follows '
-                          'those swings through its own laser, prediction and 0.46 s lag, and its '
-                          'spacing peaks at 1.15-1.19 m (python bench/bench_convoy.py --seeds 8: 2 of 8 '
-                          'runs within the band)', strict=False)
-def test_the_second_follower_keeps_the_spacing_band_once_caught_up(convoy_run):
+@pytest.mark.parametrize('index', [0, pytest.param(1, marks=pytest.mark.xfail(reason=SECOND_FOLLOWER_BAND,
+                                                                              strict=False))])
+def test_each_follower_keeps_the_spacing_band_once_caught_up(convoy_run, index):
     result = convoy_run['result']
-    second = result['followers'][1]
-    assert second['max_spacing_error_m'] is not None
-    assert second['max_spacing_error_m'] <= METRICS.band, _describe(result)
+    follower = result['followers'][index]
+    assert follower['max_spacing_error_m'] is not None
+    assert follower['max_spacing_error_m'] <= METRICS.band, _describe(result)
 
 
 @pytest.mark.xfail(reason='after the speed step robot_1 holds its spacing within 3-9 cm, robot_2 '
