@@ -23,7 +23,7 @@ class BackgroundMap:
     Points are given as cells (:meth:`cells`: row and column of each point, float arrays), so a
     scan's points are binned once for the look-up and the credit.
 
-    The cells that have become static are also kept in a register (:meth:`static_register`), so
+    The cells that have become static are also kept in a register (:meth:`stale_static`), so
     that a scan can forget every static cell it sees through (:meth:`clear_flat`), however long
     ago it was last hit: an object that stood still long enough to be learnt (a robot waiting at
     the start) and then drove off leaves no masking evidence behind for whatever passes there
@@ -44,6 +44,12 @@ class BackgroundMap:
         self._half = float(n // 2)
         self._offset_i = self._offset_j = self._half   # the torus's seams half a grid from the origin
         self._register = np.zeros(0, np.intp)         # flat indices of cells that became static
+        self._registered = np.zeros(self._stride * self._stride, bool)   # ... as a membership table
+        self._prune_at = 256                          # register size at which cells no longer static leave
+        self._slot = np.zeros(self._stride * self._stride, np.intp)      # scratch: duplicate removal
+        rows = np.arange(self._stride * self._stride) // self._stride
+        cols = np.arange(self._stride * self._stride) % self._stride
+        self._on_edge = (rows == 1) | (rows == n) | (cols == 1) | (cols == n)   # the torus's edge cells
         self._hit = np.zeros(self._stride * self._stride, complex)  # odom x + i y of each cell's last return
         self._hit_time = np.full(self._stride * self._stride, -np.inf)  # ... and its stamp
 
@@ -79,6 +85,22 @@ class BackgroundMap:
         flat += j
         return i, j, flat.astype(np.intp) + 1
 
+    def point_cells(self, z, centre, radius):
+        """:meth:`cells` of the odom points ``z`` (complex, x + i y) within ``radius`` of ``centre``."""
+        n = self.cfg.grid_cells
+        inv = self._inverse_cell
+        ci, cj, reach = centre[0] * inv + self._offset_i, centre[1] * inv + self._offset_j, radius * inv
+        if 1.0 <= ci - reach and ci + reach < n - 1 and 1.0 <= cj - reach and cj + reach < n - 1:
+            # x * inv and y * inv at once (times inv + 0i: exactly the real products), then as cells()
+            w = z * inv
+            w += complex(self._offset_i, self._offset_j)
+            fi = np.floor(w.real)
+            fi *= self._stride
+            fi += np.floor(w.imag)
+            fi += self._stride + 1
+            return None, None, fi.astype(np.intp)
+        return self.cells(z.real, z.imag, centre, radius)
+
     @staticmethod
     def take(cells, index):
         """The cells (:meth:`cells`) of the points ``index`` (an index array or mask)."""
@@ -98,6 +120,17 @@ class BackgroundMap:
         if undecided.shape[0]:
             static[undecided] = np.maximum.reduce(self.key[self._around + flat[undecided]], axis=0) >= threshold
         return static
+
+    def foreground(self, cells, stamp):
+        """Indices of the points given by their cells (:meth:`cells`) that are not static at
+        ``stamp`` (see :meth:`static_cells`), increasing."""
+        flat = cells[2]
+        threshold = self._threshold(stamp)
+        key = self.key
+        undecided = (key[flat] < threshold).nonzero()[0]    # (keys are never NaN)
+        if undecided.shape[0]:
+            undecided = undecided[np.maximum.reduce(key[self._around + flat[undecided]], axis=0) < threshold]
+        return undecided
 
     def _mirror(self, cells):
         """Copy the keys of the cells on the torus's edge rows/columns to the border."""
@@ -143,24 +176,52 @@ class BackgroundMap:
         self.key[cells[2]] = -np.inf
         self._mirror(cells)
 
+    def clear_static(self, cells, index, stamp):
+        """Forget the evidence of the own cells of the points ``index`` (an index array) of the cells
+        ``cells`` (:meth:`cells`) that are static at ``stamp`` (:meth:`static_cells`; they have been
+        seen free)."""
+        i, j, flat = cells
+        flat = flat[index]
+        threshold = self._threshold(stamp)
+        key = self.key
+        static = key[flat] >= threshold
+        undecided = (~static).nonzero()[0]
+        if undecided.shape[0]:
+            static[undecided] = np.maximum.reduce(key[self._around + flat[undecided]], axis=0) >= threshold
+        cleared = flat[static]
+        key[cleared] = -np.inf
+        if i is not None:
+            self._mirror((i[index][static], j[index][static], cleared))
+
     def clear_flat(self, flat):
-        """Forget the evidence of the cells of flat indices ``flat`` (from :meth:`static_register`)."""
+        """Forget the evidence of the cells of flat indices ``flat`` (from :meth:`stale_static`)."""
         if flat.shape[0]:
-            i, j = np.divmod(flat, self._stride)
-            self.clear_cells(((i - 1).astype(float), (j - 1).astype(float), flat))
+            self.key[flat] = -np.inf
+            if self._on_edge[flat].any():
+                i, j = np.divmod(flat, self._stride)
+                self._mirror(((i - 1).astype(float), (j - 1).astype(float), flat))
 
     def stale_static(self, stamp, before, since):
         """The cells of the register static at ``stamp`` whose last return came at or after
         ``since`` and before ``before``: ``(flat, z)``, their flat indices and the odometry position ``x + i y`` of that
         last return (a point on the object's surface: a cell's centre may lie off it, and a beam
         grazing a wall passes beside the centre of a wall cell). Cells no longer static leave the
-        register."""
+        register once it has doubled in size."""
         register = self._register
-        if register.shape[0]:
-            register = register[self.key[register] >= self._threshold(stamp)]
-            self._register = register
+        if register.shape[0] == 0:
+            return register, self._hit[register]
+        threshold = self._threshold(stamp)
+        if register.shape[0] > self._prune_at:
+            # the register keeps cells that have stopped being static until it has grown (the
+            # result is the same: only those static now are returned)
+            keep = self.key[register] >= threshold
+            self._registered[register[~keep]] = False
+            register = self._register = register[keep]
+            self._prune_at = 2 * register.shape[0] + 256
         hit = self._hit_time[register]
         stale = register[(hit < before) & (hit >= since)]
+        if stale.shape[0]:
+            stale = stale[self.key[stale] >= threshold]
         return stale, self._hit[stale]
 
     def clear(self, xy):
@@ -185,8 +246,17 @@ class BackgroundMap:
         threshold = self._threshold(stamp)
         crossed = ((new >= threshold) & (old < threshold)).nonzero()[0]
         if crossed.shape[0]:
-            self._register = np.union1d(self._register, flat[crossed])
-        self._mirror(cells)
+            fresh = flat[crossed]
+            fresh = fresh[~self._registered[fresh]]
+            if fresh.shape[0]:
+                # each cell once (a cell hit by several returns appears several times)
+                order = np.arange(fresh.shape[0])
+                self._slot[fresh] = order
+                fresh = fresh[self._slot[fresh] == order]
+                self._registered[fresh] = True
+                self._register = np.concatenate((self._register, fresh))
+        if cells[0] is not None:
+            self._mirror(cells)
 
     def add(self, xy, stamp, seconds):
         """Credit ``seconds`` of presence to the cells of the points ``xy`` (once per cell)."""

@@ -212,25 +212,33 @@ class LeaderShape:
         split at the one farthest from the chord between the end returns when it lies more than
         ``face_band`` off it (the corner of an L-shaped view); a line fitted to each part. None for
         fewer than 5 returns on it or an RMS distance from its line above ``face_band / 2``.
-        Computed in the frame of the current heading (the view's cached projection)."""
+        Computed in the frame of the current heading (the view's cached projection), once per
+        view and heading."""
         base = 0.0 if self.heading is None else self.heading
+        faces = view.faces
+        if base not in faces:
+            faces[base] = self._fit_face(view, base)
+        return faces[base]
+
+    def _fit_face(self, view, base):
+        """:meth:`_face_direction` computed in the frame of ``base`` [rad]."""
         u, v = view.project(base)[:2]
         n = u.shape[0]
         if n < 5:
             return None
-        u0, v0 = float(u[0]), float(v[0])
-        du, dv = float(u[-1]) - u0, float(v[-1]) - v0
+        u0, v0 = u.item(0), v.item(0)
+        du, dv = u.item(-1) - u0, v.item(-1) - v0
         chord = math.hypot(du, dv)
         if chord < 1e-6:
             return None
         off = np.abs((u - u0) * dv - (v - v0) * du)
         k = int(off.argmax())
-        if off[k] > self.face_band * chord:
+        if off.item(k) > self.face_band * chord:
             u, v = (u[:k + 1], v[:k + 1]) if k + 1 >= n - k else (u[k:], v[k:])
             if u.shape[0] < 5:
                 return None
         eu, ev = u - np.add.reduce(u) / u.shape[0], v - np.add.reduce(v) / v.shape[0]
-        suu, svv, suv = float(eu @ eu), float(ev @ ev), float(eu @ ev)
+        suu, svv, suv = float(eu.dot(eu)), float(ev.dot(ev)), float(eu.dot(ev))
         # smaller eigenvalue of the scatter: the squared residuals about the fitted line
         residual = 0.5 * (suu + svv - math.hypot(suu - svv, 2.0 * suv))
         if residual > (0.5 * self.face_band) ** 2 * u.shape[0]:
@@ -301,7 +309,7 @@ class LeaderShape:
 
     def _rigid(self, view, sensor, predicted, std, cut):
         """The rectangle model's measurement (see the module), learning its size from this view;
-        None before the heading or a size is known."""
+        None before the heading or a size is known, or while the leader is not :attr:`rigid`."""
         if self.heading is None:
             return None
         ch, sh = math.cos(self.heading), math.sin(self.heading)
@@ -316,6 +324,7 @@ class LeaderShape:
         side = sv < pv - 0.5 * width or sv > pv + 0.5 * width        # a face along the heading is seen
         count = u.shape[0]
         uncut = view.own_first and view.own_last and len(view.legs) == 1 and count >= 2
+        near_u = near_v = None                         # the returns of the faces toward the sensor
         if uncut:
             # a size is learnt from a view that shows the face spanning it and, beyond the band of
             # the face across the other axis, at least min_samples returns (no grazing glimpse)
@@ -337,24 +346,27 @@ class LeaderShape:
                 self._lengths.append((umax - umin) * grow)
             self._size = self._rigid_cache = None
             width, length = self.size()
-        cu, std_u = self._axis(u, umin, umax, su, pu, length, back, view, std, cut)
-        cv, std_v = self._axis(v, vmin, vmax, sv, pv, width, side, view, std, cut)
+        if not self.rigid:                              # the measurement would not be used
+            return None
+        cu, std_u = self._axis(u, umin, umax, su, pu, length, back, view, std, cut, near_u)
+        cv, std_v = self._axis(v, vmin, vmax, sv, pv, width, side, view, std, cut, near_v)
         # back to odom; noise diag(std_u^2, std_v^2) rotated by the heading
         x, y = cu * ch - cv * sh, cu * sh + cv * ch
         a, b = std_u * std_u, std_v * std_v
         return x, y, (a * ch * ch + b * sh * sh, (a - b) * ch * sh, a * sh * sh + b * ch * ch)
 
-    def _axis(self, w, wmin, wmax, sw, pw, extent, face_seen, view, std, cut):
-        """Centre coordinate (and its std) along one axis of the rectangle (see the module)."""
+    def _axis(self, w, wmin, wmax, sw, pw, extent, face_seen, view, std, cut, near=None):
+        """Centre coordinate (and its std) along one axis of the rectangle (see the module);
+        ``near``: the mask of the face's returns, when already known."""
         if face_seen:                                   # the face across this axis, toward the sensor
             if sw < pw:
-                face = w[w <= wmin + self.face_band]
+                face = w[w <= wmin + self.face_band if near is None else near]
                 return float(np.add.reduce(face)) / face.shape[0] + 0.5 * extent, std
-            face = w[w >= wmax - self.face_band]
+            face = w[w >= wmax - self.face_band if near is None else near]
             return float(np.add.reduce(face)) / face.shape[0] - 0.5 * extent, std
-        first, last = float(w[0]), float(w[-1])
         if view.own_first and view.own_last or wmax - wmin >= extent:
             return 0.5 * (wmin + wmax), std
+        first, last = float(w[0]), float(w[-1])
         if view.own_first:
             return first + math.copysign(0.5 * extent, last - first), cut
         if view.own_last:
@@ -369,19 +381,21 @@ class LeaderView:
     whether its ends are its own edges, ``extent`` the visible extent and ``near`` the nearest range
     of a single cluster [m], ``leg_sized`` whether it is (a group of) leg-sized clusters."""
 
-    __slots__ = ('x', 'y', 'legs', 'points', 'own_first', 'own_last', 'extent', 'near', 'leg_sized', '_projection')
+    __slots__ = ('x', 'y', 'legs', 'points', 'own_first', 'own_last', 'extent', 'near', 'leg_sized', '_projections',
+                 'faces')
 
     def __init__(self, x, y, legs, points, own_first, own_last, extent, near, leg_sized):
         self.x, self.y, self.legs, self.points = x, y, legs, points
         self.own_first, self.own_last, self.extent, self.near = own_first, own_last, extent, near
         self.leg_sized = leg_sized
-        self._projection = None
+        self._projections = {}
+        self.faces = {}        # LeaderShape._face_direction's results, by the heading it worked in
 
     def project(self, heading):
         """``(u, v, u_min, u_max, v_min, v_max)``: the points along and across ``heading`` [rad]
-        (kept for the last heading asked for)."""
-        cached = self._projection
-        if cached is None or cached[0] != heading:
+        (kept for every heading asked for: a detection is judged and measured in two)."""
+        cached = self._projections.get(heading)
+        if cached is None:
             ch, sh = math.cos(heading), math.sin(heading)
             px, py = self.points
             u = px * ch
@@ -389,8 +403,8 @@ class LeaderView:
             v = py * ch
             v -= px * sh
             ul, vl = u.tolist(), v.tolist()           # extremes of a few dozen floats: cheaper as lists
-            cached = self._projection = (heading, u, v, min(ul), max(ul), min(vl), max(vl))
-        return cached[1:]
+            cached = self._projections[heading] = (u, v, min(ul), max(ul), min(vl), max(vl))
+        return cached
 
 
 def view_points(seg, ks):

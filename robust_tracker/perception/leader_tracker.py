@@ -7,7 +7,7 @@ through brief occlusions, with the state machine SEARCHING -> TRACKING -> OCCLUD
 """
 import enum
 import math
-from bisect import bisect_left
+from bisect import bisect_left, bisect_right
 from dataclasses import dataclass
 from typing import Optional
 
@@ -191,6 +191,7 @@ class LeaderTracker:
         self.last_event = None
         self._track_count = 0
         self._trig = None
+        self._ext = None          # scratch: the ranges wrapped by one beam (_clear_seen_through)
         self.reset()
 
     # -- state --------------------------------------------------------------------------------
@@ -242,9 +243,8 @@ class LeaderTracker:
         x[1] += move * x[3]
         P = self._P
         P0, P1, P2, P3 = P
-        for j in range(4):                    # F P: rows 0, 1 += move * rows 2, 3
-            P0[j] += move * P2[j]
-            P1[j] += move * P3[j]
+        P0[:] = [a + move * b for a, b in zip(P0, P2)]    # F P: rows 0, 1 += move * rows 2, 3
+        P1[:] = [a + move * b for a, b in zip(P1, P3)]
         for row in P:                         # (F P) F^T: columns 0, 1 += move * columns 2, 3
             row[0] += move * row[2]
             row[1] += move * row[3]
@@ -274,14 +274,13 @@ class LeaderTracker:
         det = s00 * s11 - s01 * s01
         i00, i01, i11 = s11 / det, -s01 / det, s00 / det
         nu0, nu1 = z[0] - x[0], z[1] - x[1]
-        H0, H1 = P[0][:], P[1][:]             # H P: the first two rows
+        H0, H1 = P[0], P[1]                   # H P: the first two rows (replaced, not changed, below)
         for i in range(4):
             row = P[i]
             k0 = row[0] * i00 + row[1] * i01
             k1 = row[0] * i01 + row[1] * i11
             x[i] += k0 * nu0 + k1 * nu1
-            for j in range(4):
-                row[j] -= k0 * H0[j] + k1 * H1[j]
+            P[i] = [p - (k0 * h0 + k1 * h1) for p, h0, h1 in zip(row, H0, H1)]
         speed = math.hypot(x[2], x[3])
         if speed > cfg.max_speed:
             x[2] *= cfg.max_speed / speed
@@ -355,13 +354,15 @@ class LeaderTracker:
         yaw = eth + myaw
         return math.cos(yaw), math.sin(yaw), ex + c * mx - s * my, ey + s * mx + c * my
 
-    def _beams(self, n, angle_min, angle_increment):
-        """Cached (cos, sin, cos + i sin) of the beam angles."""
-        key = (n, angle_min, angle_increment)
+    def _beams(self, n_beams, angle_min, angle_increment):
+        """Cached beam table of the scan geometry: ``(n, full_circle, cos, sin, cos + i sin)`` of the
+        beams used (:func:`.segmentation.beam_layout`)."""
+        key = (n_beams, angle_min, angle_increment)
         if self._trig is None or self._trig[0] != key:
+            n, full = beam_layout(n_beams, angle_increment)
             ang = angle_min + np.arange(n) * angle_increment
             cos, sin = np.cos(ang), np.sin(ang)
-            self._trig = (key, cos, sin, cos + 1j * sin)
+            self._trig = (key, n, full, cos, sin, cos + 1j * sin)
         return self._trig[1:]
 
     def _measurements(self, r, angle_min, angle_increment, range_min, range_max, ego, stamp):
@@ -369,16 +370,15 @@ class LeaderTracker:
 
         Returns ``(meas, points, valid_idx)``: ``meas`` a list of tuples (x, y odom centre, base
         range, base bearing, both edges own, odom centres of its clusters, first cluster index,
-        (segments, cluster indices), leg-sized, (own first end, own last end, visible extent,
-        nearest range) of a single cluster or None, a group's members as single-cluster tuples or
-        None); ``points`` the odom points of every valid return (complex x + i y) and their map
-        cells, ``valid_idx`` their beam indices.
+        (segments, cluster indices as a list), leg-sized, (own first end, own last end, visible
+        extent, nearest range) of a single cluster or None, a group's members as single-cluster
+        tuples or None); ``points`` the odom points of every valid return (complex x + i y) and
+        their map cells, ``valid_idx`` their beam indices.
         """
         seg_cfg = self.config.segmentation
-        gate = self.config.gate
-        n, full = beam_layout(r.shape[0], angle_increment)
-        r = r[:n]
-        cos_b, sin_b, unit = self._beams(n, angle_min, angle_increment)
+        n, full, cos_b, sin_b, unit = self._beams(r.shape[0], angle_min, angle_increment)
+        if r.shape[0] != n:
+            r = r[:n]
         idx = ((r >= range_min) & (r <= range_max)).nonzero()[0]     # NaN compares False
         rv = r[idx]
         # points as complex numbers x + i y: sensor frame, and odom frame (one rotation and shift)
@@ -392,10 +392,10 @@ class LeaderTracker:
         if not self._centred:                                 # first scan: the map's seams far from it
             background.centre_on(ego[0], ego[1])
             self._centred = True
-        cells = background.cells(zo.real, zo.imag, (tx, ty), range_max)
+        cells = background.point_cells(zo, (tx, ty), range_max)
         points = (zo, cells)
         self._clear_seen_through(r, n, full, angle_min, angle_increment, c, s, tx, ty, stamp)
-        fg = (~background.static_cells(cells, stamp)).nonzero()[0]
+        fg = background.foreground(cells, stamp)
         # clustered in the odom frame (distances do not depend on the frame): the clusters' points
         # are then the odom points every later stage needs
         seg = segment_points(idx[fg], rv[fg], zo[fg], n, full, seg_cfg.jump_distance,
@@ -404,6 +404,7 @@ class LeaderTracker:
         if not len(seg):
             return meas, points, idx
         # candidates of plausible width; the cluster arrays are short: read as lists
+        gate = self.config.gate
         widths = seg.width.tolist()
         min_width, max_width = gate.min_width, gate.max_width
         klist = [q for q, w in enumerate(widths) if min_width <= w <= max_width]
@@ -415,86 +416,92 @@ class LeaderTracker:
         if nk < len(widths):
             starts, ends, firsts, lasts, widths = ([v[q] for q in klist]
                                                    for v in (starts, ends, firsts, lasts, widths))
-        k = np.array(klist, np.intp)
         tcfg = self.config.tracker
         margin = seg_cfg.edge_margin
         tol = seg_cfg.continuation_tolerance
         far_limit = range_max - margin
-        spx, spy = seg.px, seg.py
-        nears = self._near_range(seg, k, starts, ends)
+        nears = self._near_range(seg, klist, starts, ends)
         ex, ey, eth = ego
         ce, se = math.cos(eth), math.sin(eth)
         radius2 = tcfg.group_radius ** 2
         small_width = tcfg.group_max_width
-        rget, cget, sget, xget, yget = r.item, cos_b.item, sin_b.item, spx.item, spy.item
+        inf = math.inf
+        rget, xget, yget = r.item, seg.px.item, seg.py.item
 
-        def own_edge(e, inner, beam, nb):
-            """Is the cluster end at return ``e`` (beam ``beam``; ``inner``: the next return inside the
-            cluster, ``nb``: the neighbouring beam outside) the object's own edge? Not when the
-            neighbour beam lies outside the field of view, sees something nearer than ``edge_margin``
-            farther (an occluder), the end is near ``range_max``, or the neighbour's return continues
-            the cluster's last step within ``continuation_tolerance`` (the same surface broken up by
-            grazing incidence: a wall)."""
-            if full:
-                nb %= n
-            elif nb < 0 or nb >= n:
-                return False
-            re, rn = rget(beam), rget(nb)
-            if not re < far_limit or rn < re + margin:   # NaN / +inf (nothing seen) compare False
-                return False
-            if not rn < math.inf:                         # nothing seen (inf or NaN)
-                return True
+        def continues(e, inner, nb, rn):
+            """Does the return ``rn`` of beam ``nb``, beside the cluster end at return ``e`` (``inner``:
+            the next return inside the cluster), continue the cluster's last step within
+            ``continuation_tolerance`` (the same surface broken up by grazing incidence: a wall)?"""
             x, y = xget(e), yget(e)                       # odom
             ux, uy = x - xget(inner), y - yget(inner)
-            bx, by = cget(nb), sget(nb)                   # the neighbour's return, sensor -> odom
+            bx, by = cos_b.item(nb), sin_b.item(nb)       # the neighbour's return, sensor -> odom
             nx, ny = tx + rn * (c * bx - s * by) - x, ty + rn * (s * bx + c * by) - y
             norm = max(math.hypot(ux, uy), 1e-9)
-            return not (nx * ux + ny * uy > 0.0 and abs(nx * uy - ny * ux) <= tol * norm)
+            return nx * ux + ny * uy > 0.0 and abs(nx * uy - ny * ux) <= tol * norm
 
         # per candidate: odom centre of its outline (min range + extent / 2 along the ray through the
         # chord's middle; the chord between the end returns falls short of the object's extent by
-        # 0..2 beam spacings, as the edges lie between beams, one spacing on average), own ends
+        # 0..2 beam spacings, as the edges lie between beams, one spacing on average), own ends.
+        # A cluster end is the object's own edge unless the neighbouring beam lies outside the field
+        # of view, sees something nearer than edge_margin farther (an occluder), the end is near
+        # range_max, or the neighbour's return continues the cluster's surface (``continues``).
         cand = []
-        for q in range(nk):
-            a0, a1 = starts[q], ends[q] - 1
-            own_l = own_edge(a0, a0 + 1, firsts[q], firsts[q] - 1)
-            own_r = own_edge(a1, a1 - 1, lasts[q], lasts[q] + 1)
+        for a0, a1, first, last, width, near in zip(starts, ends, firsts, lasts, widths, nears):
+            a1 -= 1
+            nb = first - 1
+            if nb < 0 and not full:
+                own_l = False
+            else:
+                re, rn = rget(first), rget(nb)            # (nb = -1: the last beam of a full circle)
+                if not re < far_limit or rn < re + margin:   # NaN / +inf (nothing seen) compare False
+                    own_l = False
+                else:
+                    own_l = not rn < inf or not continues(a0, a0 + 1, nb % n, rn)
+            nb = last + 1
+            if nb >= n and not full:
+                own_r = False
+            else:
+                nb %= n
+                re, rn = rget(last), rget(nb)
+                if not re < far_limit or rn < re + margin:
+                    own_r = False
+                else:
+                    own_r = not rn < inf or not continues(a1, a1 - 1, nb, rn)
             mx_, my_ = 0.5 * (xget(a0) + xget(a1)) - tx, 0.5 * (yget(a0) + yget(a1)) - ty   # from the sensor
             mid = max(math.hypot(mx_, my_), 1e-9)
-            extent = widths[q] + mid * angle_increment
-            scale = (nears[q] + 0.5 * extent) / mid
-            cand.append((tx + mx_ * scale, ty + my_ * scale, own_l, own_r, extent, widths[q] <= small_width))
-        group = [0]
+            extent = width + mid * angle_increment
+            scale = (near + 0.5 * extent) / mid
+            cand.append((tx + mx_ * scale, ty + my_ * scale, own_l, own_r, extent, width <= small_width))
+        # leg-sized candidates within group_radius of a group's first member join it (a person's legs)
+        g = 0
         for j in range(1, nk + 1):
+            cg = cand[g]
             if j < nk:
-                cj_, cg = cand[j], cand[group[0]]
+                cj_ = cand[j]
                 if cj_[5] and cg[5] and (cj_[0] - cg[0]) ** 2 + (cj_[1] - cg[1]) ** 2 <= radius2:
-                    group.append(j)
                     continue
-            g0 = cand[group[0]]
-            if len(group) == 1:
-                gx, gy = g0[0], g0[1]
-                shape = (g0[2], g0[3], g0[4], nears[group[0]])
+            if j - g == 1:
+                gx, gy = cg[0], cg[1]
+                shape = (cg[2], cg[3], cg[4], nears[g])
                 legs = ((gx, gy),)
                 subs = None
             else:
-                legs = tuple((cand[q][0], cand[q][1]) for q in group)
-                gx = sum(leg[0] for leg in legs) / len(group)
-                gy = sum(leg[1] for leg in legs) / len(group)
+                legs = tuple((cand[q][0], cand[q][1]) for q in range(g, j))
+                gx = sum(leg[0] for leg in legs) / (j - g)
+                gy = sum(leg[1] for leg in legs) / (j - g)
                 shape = None
                 subs = []                 # each member alone: a rigid leader is never a group
-                for q in group:
+                for q in range(g, j):
                     cq = cand[q]
                     qdx, qdy = cq[0] - ex, cq[1] - ey
                     subs.append((cq[0], cq[1], math.hypot(qdx, qdy),
                                  math.atan2(-se * qdx + ce * qdy, ce * qdx + se * qdy), cq[2] and cq[3],
-                                 ((cq[0], cq[1]),), klist[q], (seg, k[q:q + 1]), cq[5],
+                                 ((cq[0], cq[1]),), klist[q], (seg, klist[q:q + 1]), cq[5],
                                  (cq[2], cq[3], cq[4], nears[q]), None))
             gdx, gdy = gx - ex, gy - ey
             meas.append((gx, gy, math.hypot(gdx, gdy), math.atan2(-se * gdx + ce * gdy, ce * gdx + se * gdy),
-                         g0[2] and cand[group[-1]][3], legs, klist[group[0]], (seg, k[group[0]:group[-1] + 1]),
-                         g0[5], shape, subs))
-            group = [j]
+                         cg[2] and cand[j - 1][3], legs, klist[g], (seg, klist[g:j]), cg[5], shape, subs))
+            g = j
         return meas, points, idx
 
     @staticmethod
@@ -509,16 +516,14 @@ class LeaderTracker:
         sums = rr[:-2] + rr[1:-1]                # window sums of 3 returns
         sums += rr[2:]
         sums = sums.tolist()
-        ranges = None
         third = 1.0 / 3.0
+        rget = rr.item
         near = []
         for a, e in zip(starts, ends):
             if e - a >= 3:
                 near.append(min(sums[a:e - 2]) * third)
-            else:
-                if ranges is None:
-                    ranges = rr.tolist()
-                near.append(min(ranges[a:e]))
+            else:                                # 2 returns (min_points >= 2) or 1
+                near.append(min(rget(a), rget(e - 1)))
         return near
 
     def _clear_seen_through(self, r, n, full, angle_min, angle_increment, c, s, tx, ty, stamp):
@@ -549,8 +554,10 @@ class LeaderTracker:
             b[b < 0] += int(round(_TWO_PI / angle_increment))
             inside = (b >= 1) & (b <= n - 2)
             np.clip(b, 1, n - 2, out=b)
-        ext = np.empty(n + 2)                                      # the ranges, wrapped by one beam
-        ext[1:-1] = r
+        ext = self._ext
+        if ext is None or ext.shape[0] != n + 2:
+            ext = self._ext = np.empty(n + 2)
+        ext[1:-1] = r                                              # the ranges, wrapped by one beam
         ext[0], ext[-1] = ext[n], ext[1]
         ext[np.isnan(ext)] = np.inf                                # NaN: nothing seen
         reach = np.minimum(ext[:-2], ext[1:-1])
@@ -562,8 +569,7 @@ class LeaderTracker:
         if n_prev:
             seen_prev = seen[:n_prev].nonzero()[0]
             if seen_prev.shape[0]:
-                cells = background.take(prev[1], seen_prev)
-                background.clear_cells(background.take(cells, background.static_cells(cells, stamp)))  # what masks
+                background.clear_static(prev[1], seen_prev, stamp)     # what masks
         if stale.shape[0]:
             background.clear_flat(stale[seen[n_prev:]])
 
@@ -583,9 +589,8 @@ class LeaderTracker:
         """
         cfg = self.config.tracker
         n = len(hist)
-        mt = sum(h[0] for h in hist) / n
-        mx = sum(h[1] for h in hist) / n
-        my = sum(h[2] for h in hist) / n
+        ts, xs, ys = zip(*hist)
+        mt, mx, my = sum(ts) / n, sum(xs) / n, sum(ys) / n
         stt = sxt = syt = sxx = syy = 0.0
         for t, x, y in hist:
             t, x, y = t - mt, x - mx, y - my
@@ -618,37 +623,42 @@ class LeaderTracker:
         cfg = self.config.tracker
         nm = len(meas)
         reach = 3.0 * cfg.measurement_std
-        if len(objects) * nm <= 16:               # a few pairs: plain floats cost less than arrays
-            pairs = []
+        max_speed = cfg.max_speed
+        pairs = []                                # (distance^2, object index * nm + measurement index)
+        if len(objects) * nm <= 16:               # a few pairs: each tested
             for a, o in enumerate(objects):
                 age = stamp - o.stamp
                 px, py = o.x + o.vx * age, o.y + o.vy * age
-                limit = cfg.max_speed * age + reach
+                limit = max_speed * age + reach
                 limit2 = limit * limit
                 for b, m in enumerate(meas):
                     d2 = (m[0] - px) ** 2 + (m[1] - py) ** 2
                     if d2 <= limit2:
                         pairs.append((d2, a * nm + b))
-            pairs.sort()                          # by distance, then index: the array path's order
-            order = [p for _, p in pairs]
         else:
-            # predictions and gates as plain floats (the same arithmetic), the pairs as arrays
-            ages = [stamp - o.stamp for o in objects]
-            px = np.array([o.x + o.vx * age for o, age in zip(objects, ages)])[:, None]
-            py = np.array([o.y + o.vy * age for o, age in zip(objects, ages)])[:, None]
-            limit2 = [cfg.max_speed * age + reach for age in ages]
-            limit2 = np.array([g * g for g in limit2])[:, None]
-            dx = np.array([m[0] for m in meas]) - px
-            dy = np.array([m[1] for m in meas]) - py
-            dx *= dx
-            dy *= dy
-            dx += dy
-            d2 = dx.ravel()
-            pairs = (dx <= limit2).ravel().nonzero()[0]
-            order = pairs[np.argsort(d2[pairs], kind='stable')].tolist()
+            # the measurements in order of x: only those in a window a little wider than an object's
+            # gate are tested (as dx * dx + dy * dy <= limit * limit)
+            by_x = sorted([(m[0], m[1], b) for b, m in enumerate(meas)])
+            xs = [m[0] for m in by_x]
+            for a, o in enumerate(objects):
+                age = stamp - o.stamp
+                px, py = o.x + o.vx * age, o.y + o.vy * age
+                limit = max_speed * age + reach
+                limit2 = limit * limit
+                window = 1.001 * limit + 1e-9
+                lo = bisect_left(xs, px - window)
+                hi = bisect_right(xs, px + window, lo)
+                base = a * nm
+                for q in range(lo, hi):
+                    mx, my, b = by_x[q]
+                    dx, dy = mx - px, my - py
+                    d2 = dx * dx + dy * dy
+                    if d2 <= limit2:
+                        pairs.append((d2, base + b))
+        pairs.sort()                              # by distance, then index
         assigned, taken = {}, set()
         most = min(len(objects), nm)
-        for p in order:
+        for _, p in pairs:
             a, b = divmod(p, nm)
             if a in taken or b in assigned:
                 continue
@@ -761,13 +771,16 @@ class LeaderTracker:
         kx, ky = self._x[0], self._x[1]
         reach = cfg.association_distance + cfg.max_speed * (stamp - self._last_seen)
         reach2 = reach * reach
+        max_range, chi2 = cfg.track_max_range, cfg.gate_chi2
         out = []
         for j, m in enumerate(meas):
-            if not min_range <= m[2] <= cfg.track_max_range:
+            if not min_range <= m[2] <= max_range:
                 continue
             nx, ny = m[0] - kx, m[1] - ky
+            if nx * nx + ny * ny > reach2:
+                continue
             d2 = i00 * nx * nx + 2.0 * i01 * nx * ny + i11 * ny * ny
-            if d2 <= cfg.gate_chi2 and nx * nx + ny * ny <= reach2:
+            if d2 <= chi2:
                 out.append((d2, j))
         return out
 
@@ -783,19 +796,30 @@ class LeaderTracker:
         group, leader_m = self._associate_leader(stamp, meas, assigned) if tracking else ([], None)
         radius2 = cfg.group_radius ** 2
         legs = None
+        window = cfg.acquire_window
         for b, m in enumerate(meas):
             obj = assigned.get(b)
+            x, y = m[0], m[1]
             if obj is None:
-                if b not in group and m[8]:
+                if m[8] and b not in group:
                     if legs is None:          # established objects' leg-sized measurements
                         legs = [(meas[c][0], meas[c][1]) for c, o in assigned.items()
                                 if o.hits >= cfg.acquire_scans and meas[c][8]]
-                    if any((x - m[0]) ** 2 + (y - m[1]) ** 2 <= radius2 for x, y in legs):
+                    if any((lx - x) ** 2 + (ly - y) ** 2 <= radius2 for lx, ly in legs):
                         continue      # a leg beside an established object's: not a new object
                 # also the leader's measurements: their objects say what the leader's filter sits on
-                obj = assigned[b] = _Object(stamp, m[0], m[1])
+                obj = assigned[b] = _Object(stamp, x, y)
                 self._objects.append(obj)
-            self._observe(obj, stamp, m)
+            # the object observed (as _observe, inline: there is one per measurement)
+            obj.x, obj.y = x, y
+            obj.span = max(obj.span, math.hypot(x - obj.x0, y - obj.y0))
+            obj.stamp = stamp
+            obj.hits += 1
+            hist = obj.history
+            if m[4]:
+                hist.append((stamp, x, y))
+            while hist and stamp - hist[0][0] > window:
+                hist.pop(0)
         owner = None
         if group:
             self._observe(self._leader_obj, stamp, leader_m)
@@ -901,7 +925,7 @@ class LeaderTracker:
         y = sum(m[1] for m in ms) / len(ms)
         seg = ms[0][7][0]
         return (x, y, ms[0][2], ms[0][3], all(m[4] for m in ms), sum((m[5] for m in ms), ()), ms[0][6],
-                (seg, np.concatenate([m[7][1] for m in ms])), True, None, None)
+                (seg, [k for m in ms for k in m[7][1]]), True, None, None)
 
     def _lose(self, stamp, reason):
         event = self._event(stamp, LeaderState.LOST, reason)
@@ -959,15 +983,27 @@ class LeaderTracker:
         """Learn this scan's returns into the static map, except the leader's own."""
         if leader_m is not None and valid_idx.shape[0]:
             seg, ks = leader_m[7]
-            keep = np.ones(valid_idx.shape[0], bool)
-            for first, last in zip(seg.first[ks].tolist(), seg.last[ks].tolist()):
-                lo, hi = bisect_left(valid_idx, first), bisect_left(valid_idx, last + 1)
+            if len(ks) == 1:                          # one cluster: the returns before and after it
+                first, last = seg.first.item(ks[0]), seg.last.item(ks[0])
+                lo, hi = valid_idx.searchsorted((first, last + 1)).tolist()
+                z, (i, j, flat) = points
                 if first <= last:
-                    keep[lo:hi] = False
+                    points = (np.concatenate((z[:lo], z[hi:])),
+                              (None if i is None else np.concatenate((i[:lo], i[hi:])),
+                               None if j is None else np.concatenate((j[:lo], j[hi:])),
+                               np.concatenate((flat[:lo], flat[hi:]))))
                 else:                                 # wraps around the end of a 360 deg scan
-                    keep[lo:] = False
-                    keep[:hi] = False
-            points = (points[0][keep], self._background.take(points[1], keep))
+                    points = (z[hi:lo], self._background.take(points[1], slice(hi, lo)))
+            else:
+                keep = np.ones(valid_idx.shape[0], bool)
+                for first, last in zip(seg.first[ks].tolist(), seg.last[ks].tolist()):
+                    lo, hi = bisect_left(valid_idx, first), bisect_left(valid_idx, last + 1)
+                    if first <= last:
+                        keep[lo:hi] = False
+                    else:                             # wraps around the end of a 360 deg scan
+                        keep[lo:] = False
+                        keep[:hi] = False
+                points = (points[0][keep], self._background.take(points[1], keep))
         self._background.add_cells(points[1], stamp, min(dt, self.config.background.max_scan_interval),
                                    points[0])
         self._prev_points, self._prev_stamp = points, stamp

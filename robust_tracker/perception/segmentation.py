@@ -100,7 +100,7 @@ class Segments:
     def centroid(self, k):
         """``(x, y, min_range)`` of cluster ``k`` (floats)."""
         if self._x is None:                     # one cluster: its own sums
-            a, b = int(self.starts[k]), int(self.ends[k])
+            a, b = self.starts.item(k), self.ends.item(k)
             return (float(np.add.reduce(self.px[a:b]) / (b - a)), float(np.add.reduce(self.py[a:b]) / (b - a)),
                     min(self.rv[a:b].tolist()))
         return float(self._x[k]), float(self._y[k]), float(self.min_range[k])
@@ -113,7 +113,7 @@ class Segments:
             c, s, tx, ty = transform
             dx, dy = x - tx, y - ty
             x, y = c * dx + s * dy, c * dy - s * dx
-        return Cluster(x, y, float(self.width[k]), int(self.count[k]), int(self.first[k]), int(self.last[k]), near)
+        return Cluster(x, y, self.width.item(k), self.count.item(k), self.first.item(k), self.last.item(k), near)
 
 
 def check_scan(ranges, angle_min, angle_increment, range_min, range_max, angle_max=None):
