@@ -980,7 +980,20 @@ class LeaderTracker:
         return self._shape.measure(view or self._view(m), (self._tf[2], self._tf[3]), (x[0], x[1]), (x[2], x[3]))
 
     def _update_background(self, points, valid_idx, leader_m, stamp, dt):
-        """Learn this scan's returns into the static map, except the leader's own."""
+        """Learn this scan's returns into the static map, except the leader's own: those of its
+        measurement and every return within its learnt outline's half diagonal (plus a cell) of
+        its estimate. The outline matters where the measurement holds only part of the leader: a
+        side face seen at a grazing angle is a cluster of its own, and as the leader drives along
+        it the face keeps falling into the same cells; learnt, it became static within 2 s and
+        masked half the leader (measured in the convoy: an estimate 0.3 m off for 1.2 s)."""
+        if self._x is not None:
+            width, length = self._shape.size()
+            if width is not None and points[0].shape[0]:
+                reach = 0.5 * math.hypot(width, length) + self.config.background.cell_size
+                outside = np.abs(points[0] - complex(self._x[0], self._x[1])) > reach
+                if not outside.all():
+                    points = (points[0][outside], self._background.take(points[1], outside))
+                    valid_idx = valid_idx[outside]
         if leader_m is not None and valid_idx.shape[0]:
             seg, ks = leader_m[7]
             if len(ks) == 1:                          # one cluster: the returns before and after it
