@@ -39,6 +39,7 @@ class BackgroundMap:
         self.key = np.full(self._stride * self._stride, -np.inf)
         self._around = np.array([di * self._stride + dj for di in (-1, 0, 1) for dj in (-1, 0, 1) if di or dj],
                                 np.intp)[:, None]      # a column: (8, points) gathers, reduced along axis 0
+        self._block = np.concatenate((self._around, [[0]]))   # ... and with the cell itself
         self._log_min_time = math.log(cfg.min_time)
         self._inverse_cell = 1.0 / cfg.cell_size
         self._half = float(n // 2)
@@ -91,14 +92,14 @@ class BackgroundMap:
         inv = self._inverse_cell
         ci, cj, reach = centre[0] * inv + self._offset_i, centre[1] * inv + self._offset_j, radius * inv
         if 1.0 <= ci - reach and ci + reach < n - 1 and 1.0 <= cj - reach and cj + reach < n - 1:
-            # x * inv and y * inv at once (times inv + 0i: exactly the real products), then as cells()
+            # x * inv and y * inv at once (times inv + 0i: exactly the real products), shifted by the
+            # offsets plus the border cell; every coordinate is >= 1 there, so truncation is the floor
             w = z * inv
-            w += complex(self._offset_i, self._offset_j)
-            fi = np.floor(w.real)
-            fi *= self._stride
-            fi += np.floor(w.imag)
-            fi += self._stride + 1
-            return None, None, fi.astype(np.intp)
+            w += complex(self._offset_i + 1.0, self._offset_j + 1.0)
+            ij = w.view(float).astype(np.intp)
+            flat = ij[0::2] * self._stride
+            flat += ij[1::2]
+            return None, None, flat
         return self.cells(z.real, z.imag, centre, radius)
 
     @staticmethod
@@ -127,6 +128,8 @@ class BackgroundMap:
         flat = cells[2]
         threshold = self._threshold(stamp)
         key = self.key
+        if flat.shape[0] <= 128:            # a few points: the whole 3 x 3 block of each in one gather
+            return (np.maximum.reduce(key[self._block + flat], axis=0) < threshold).nonzero()[0]
         undecided = (key[flat] < threshold).nonzero()[0]    # (keys are never NaN)
         if undecided.shape[0]:
             undecided = undecided[np.maximum.reduce(key[self._around + flat[undecided]], axis=0) < threshold]
@@ -182,14 +185,10 @@ class BackgroundMap:
         seen free)."""
         i, j, flat = cells
         flat = flat[index]
-        threshold = self._threshold(stamp)
-        key = self.key
-        static = key[flat] >= threshold
-        undecided = (~static).nonzero()[0]
-        if undecided.shape[0]:
-            static[undecided] = np.maximum.reduce(key[self._around + flat[undecided]], axis=0) >= threshold
+        # (the points seen through are few: the whole 3 x 3 block of each in one gather)
+        static = np.maximum.reduce(self.key[self._block + flat], axis=0) >= self._threshold(stamp)
         cleared = flat[static]
-        key[cleared] = -np.inf
+        self.key[cleared] = -np.inf
         if i is not None:
             self._mirror((i[index][static], j[index][static], cleared))
 

@@ -137,8 +137,12 @@ class LeaderShape:
             return True
         u, v, umin, umax = view.project(heading)[:4]
         su, pu = tx * ch + ty * sh, predicted[0] * ch + predicted[1] * sh
-        v = v[u <= umin + self.face_band if su < pu else u >= umax - self.face_band]
-        v = v.tolist()
+        if su < pu:
+            limit = umin + self.face_band
+            v = [b for a, b in zip(u, v) if a <= limit]
+        else:
+            limit = umax - self.face_band
+            v = [b for a, b in zip(u, v) if a >= limit]
         span = max(v) - min(v)
         return span >= self.shape.min_visible * width - 2.0 * self.face_band
 
@@ -222,28 +226,33 @@ class LeaderShape:
 
     def _fit_face(self, view, base):
         """:meth:`_face_direction` computed in the frame of ``base`` [rad]."""
-        u, v = view.project(base)[:2]
-        n = u.shape[0]
+        w = view.project(base)[6]
+        n = w.shape[0]
         if n < 5:
             return None
-        u0, v0 = u.item(0), v.item(0)
-        du, dv = u.item(-1) - u0, v.item(-1) - v0
-        chord = math.hypot(du, dv)
+        w = w.tolist()                                   # (a few dozen complex numbers)
+        w0 = w[0]
+        d = w[-1] - w0
+        chord = abs(d)
         if chord < 1e-6:
             return None
-        off = np.abs((u - u0) * dv - (v - v0) * du)
-        k = int(off.argmax())
-        if off.item(k) > self.face_band * chord:
-            u, v = (u[:k + 1], v[:k + 1]) if k + 1 >= n - k else (u[k:], v[k:])
-            if u.shape[0] < 5:
+        dc = d.conjugate()
+        off = [abs(((p - w0) * dc).imag) for p in w]     # distances from the chord (times its length)
+        far = max(off)
+        if far > self.face_band * chord:
+            k = off.index(far)
+            w = w[:k + 1] if k + 1 >= n - k else w[k:]
+            if len(w) < 5:
                 return None
-        eu, ev = u - np.add.reduce(u) / u.shape[0], v - np.add.reduce(v) / v.shape[0]
-        suu, svv, suv = float(eu.dot(eu)), float(ev.dot(ev)), float(eu.dot(ev))
-        # smaller eigenvalue of the scatter: the squared residuals about the fitted line
-        residual = 0.5 * (suu + svv - math.hypot(suu - svv, 2.0 * suv))
-        if residual > (0.5 * self.face_band) ** 2 * u.shape[0]:
+        mean = sum(w) / len(w)
+        e = [p - mean for p in w]
+        # the scatter as sum e^2 = (suu - svv) + 2i suv and sum |e|^2 = suu + svv; its smaller
+        # eigenvalue is the sum of squared residuals about the fitted line
+        sq = sum([q * q for q in e])
+        residual = 0.5 * (sum([q.real * q.real + q.imag * q.imag for q in e]) - abs(sq))
+        if residual > (0.5 * self.face_band) ** 2 * len(w):
             return None                                  # not a straight face (something merged into it)
-        return base + 0.5 * math.atan2(2.0 * suv, suu - svv)
+        return base + 0.5 * math.atan2(sq.imag, sq.real)
 
     # -- one detection ----------------------------------------------------------------------
     def measure(self, view, sensor, predicted, velocity):
@@ -313,7 +322,7 @@ class LeaderShape:
         if self.heading is None:
             return None
         ch, sh = math.cos(self.heading), math.sin(self.heading)
-        u, v, umin, umax, vmin, vmax = view.project(self.heading)
+        u, v, umin, umax, vmin, vmax = view.project(self.heading)[:6]
         tx, ty = sensor
         su, sv = tx * ch + ty * sh, ty * ch - tx * sh
         pu, pv = predicted[0] * ch + predicted[1] * sh, predicted[1] * ch - predicted[0] * sh
@@ -322,7 +331,7 @@ class LeaderShape:
             return None
         back = su < pu - 0.5 * length or su > pu + 0.5 * length      # a face across the heading is seen
         side = sv < pv - 0.5 * width or sv > pv + 0.5 * width        # a face along the heading is seen
-        count = u.shape[0]
+        count = len(u)
         uncut = view.own_first and view.own_last and len(view.legs) == 1 and count >= 2
         near_u = near_v = None                         # the returns of the faces toward the sensor
         if uncut:
@@ -334,11 +343,11 @@ class LeaderShape:
             # few degrees off spreads a little along the heading, and is no side)
             long_enough = umax - umin >= 0.5 * width
             if back and side:
-                near_u = (u <= umin + band) if su < pu else (u >= umax - band)
-                near_v = (v <= vmin + band) if sv < pv else (v >= vmax - band)
-                if count - int(np.count_nonzero(near_v)) >= self.shape.min_samples:
+                near_u = self._face(u, umin, umax, su < pu)
+                near_v = self._face(v, vmin, vmax, sv < pv)
+                if count - len(near_v) >= self.shape.min_samples:
                     self._widths.append((vmax - vmin) * grow)
-                if long_enough and count - int(np.count_nonzero(near_u)) >= self.shape.min_samples:
+                if long_enough and count - len(near_u) >= self.shape.min_samples:
                     self._lengths.append((umax - umin) * grow)
             elif back:
                 self._widths.append((vmax - vmin) * grow)
@@ -355,18 +364,25 @@ class LeaderShape:
         a, b = std_u * std_u, std_v * std_v
         return x, y, (a * ch * ch + b * sh * sh, (a - b) * ch * sh, a * sh * sh + b * ch * ch)
 
+    def _face(self, w, wmin, wmax, low):
+        """The coordinates ``w`` (a list) of the returns within ``face_band`` of the lowest
+        (``low``) or the highest of them, ``wmin``/``wmax``: the face toward the sensor."""
+        if low:
+            limit = wmin + self.face_band
+            return [a for a in w if a <= limit]
+        limit = wmax - self.face_band
+        return [a for a in w if a >= limit]
+
     def _axis(self, w, wmin, wmax, sw, pw, extent, face_seen, view, std, cut, near=None):
-        """Centre coordinate (and its std) along one axis of the rectangle (see the module);
-        ``near``: the mask of the face's returns, when already known."""
+        """Centre coordinate (and its std) along one axis of the rectangle (see the module; ``w``:
+        the coordinates of the returns, a list); ``near``: the face's coordinates
+        (:meth:`_face`), when already known."""
         if face_seen:                                   # the face across this axis, toward the sensor
-            if sw < pw:
-                face = w[w <= wmin + self.face_band if near is None else near]
-                return float(np.add.reduce(face)) / face.shape[0] + 0.5 * extent, std
-            face = w[w >= wmax - self.face_band if near is None else near]
-            return float(np.add.reduce(face)) / face.shape[0] - 0.5 * extent, std
+            face = self._face(w, wmin, wmax, sw < pw) if near is None else near
+            return sum(face) / len(face) + (0.5 * extent if sw < pw else -0.5 * extent), std
         if view.own_first and view.own_last or wmax - wmin >= extent:
             return 0.5 * (wmin + wmax), std
-        first, last = float(w[0]), float(w[-1])
+        first, last = w[0], w[-1]
         if view.own_first:
             return first + math.copysign(0.5 * extent, last - first), cut
         if view.own_last:
@@ -379,39 +395,41 @@ class LeaderView:
     :class:`.leader_tracker.LeaderTracker` (odom), ``legs`` the odom centres of its clusters,
     ``points`` (x array, y array) of its returns in beam order (odom), ``own_first``/``own_last``
     whether its ends are its own edges, ``extent`` the visible extent and ``near`` the nearest range
-    of a single cluster [m], ``leg_sized`` whether it is (a group of) leg-sized clusters."""
+    of a single cluster [m], ``leg_sized`` whether it is (a group of) leg-sized clusters; ``z``:
+    the points as complex numbers x + i y, if at hand (made from ``points`` otherwise)."""
 
     __slots__ = ('x', 'y', 'legs', 'points', 'own_first', 'own_last', 'extent', 'near', 'leg_sized', '_projections',
-                 'faces')
+                 'faces', 'z')
 
-    def __init__(self, x, y, legs, points, own_first, own_last, extent, near, leg_sized):
+    def __init__(self, x, y, legs, points, own_first, own_last, extent, near, leg_sized, z=None):
         self.x, self.y, self.legs, self.points = x, y, legs, points
         self.own_first, self.own_last, self.extent, self.near = own_first, own_last, extent, near
         self.leg_sized = leg_sized
+        self.z = z
         self._projections = {}
         self.faces = {}        # LeaderShape._face_direction's results, by the heading it worked in
 
     def project(self, heading):
-        """``(u, v, u_min, u_max, v_min, v_max)``: the points along and across ``heading`` [rad]
-        (kept for every heading asked for: a detection is judged and measured in two)."""
+        """``(u, v, u_min, u_max, v_min, v_max, w)``: the points along and across ``heading`` [rad]
+        (``u``, ``v`` lists, ``w = u + i v`` an array; kept for every heading asked for: a detection
+        is judged and measured in two)."""
         cached = self._projections.get(heading)
         if cached is None:
-            ch, sh = math.cos(heading), math.sin(heading)
-            px, py = self.points
-            u = px * ch
-            u += py * sh
-            v = py * ch
-            v -= px * sh
-            ul, vl = u.tolist(), v.tolist()           # extremes of a few dozen floats: cheaper as lists
-            cached = self._projections[heading] = (u, v, min(ul), max(ul), min(vl), max(vl))
+            z = self.z
+            if z is None:
+                px, py = self.points
+                z = self.z = px + 1j * py
+            w = z * complex(math.cos(heading), -math.sin(heading))
+            u, v = w.real.tolist(), w.imag.tolist()   # a few dozen floats: cheaper as lists
+            cached = self._projections[heading] = (u, v, min(u), max(u), min(v), max(v), w)
         return cached
 
 
 def view_points(seg, ks):
-    """Points (x, y arrays, beam order) of clusters ``ks`` of :class:`.segmentation.Segments` ``seg``
-    (the tracker clusters odom-frame points)."""
+    """Points (x, y arrays, beam order) and the same as complex numbers of clusters ``ks`` of
+    :class:`.segmentation.Segments` ``seg`` (the tracker clusters odom-frame points)."""
     if len(ks) == 1:
-        a, b = int(seg.starts[ks[0]]), int(seg.ends[ks[0]])
-        return seg.px[a:b], seg.py[a:b]
-    return (np.concatenate([seg.px[seg.starts[k]:seg.ends[k]] for k in ks]),
-            np.concatenate([seg.py[seg.starts[k]:seg.ends[k]] for k in ks]))
+        a, b = seg.starts[ks[0]], seg.ends[ks[0]]
+        return (seg.px[a:b], seg.py[a:b]), seg.z[a:b]
+    z = np.concatenate([seg.z[seg.starts[k]:seg.ends[k]] for k in ks])
+    return (z.real, z.imag), z

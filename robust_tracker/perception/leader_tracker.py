@@ -243,8 +243,9 @@ class LeaderTracker:
         x[1] += move * x[3]
         P = self._P
         P0, P1, P2, P3 = P
-        P0[:] = [a + move * b for a, b in zip(P0, P2)]    # F P: rows 0, 1 += move * rows 2, 3
-        P1[:] = [a + move * b for a, b in zip(P1, P3)]
+        # F P: rows 0, 1 += move * rows 2, 3
+        P0[:] = [P0[0] + move * P2[0], P0[1] + move * P2[1], P0[2] + move * P2[2], P0[3] + move * P2[3]]
+        P1[:] = [P1[0] + move * P3[0], P1[1] + move * P3[1], P1[2] + move * P3[2], P1[3] + move * P3[3]]
         for row in P:                         # (F P) F^T: columns 0, 1 += move * columns 2, 3
             row[0] += move * row[2]
             row[1] += move * row[3]
@@ -274,13 +275,14 @@ class LeaderTracker:
         det = s00 * s11 - s01 * s01
         i00, i01, i11 = s11 / det, -s01 / det, s00 / det
         nu0, nu1 = z[0] - x[0], z[1] - x[1]
-        H0, H1 = P[0], P[1]                   # H P: the first two rows (replaced, not changed, below)
+        (a0, a1, a2, a3), (b0, b1, b2, b3) = P[0], P[1]   # H P: the first two rows
         for i in range(4):
             row = P[i]
             k0 = row[0] * i00 + row[1] * i01
             k1 = row[0] * i01 + row[1] * i11
             x[i] += k0 * nu0 + k1 * nu1
-            P[i] = [p - (k0 * h0 + k1 * h1) for p, h0, h1 in zip(row, H0, H1)]
+            P[i] = [row[0] - (k0 * a0 + k1 * b0), row[1] - (k0 * a1 + k1 * b1), row[2] - (k0 * a2 + k1 * b2),
+                    row[3] - (k0 * a3 + k1 * b3)]
         speed = math.hypot(x[2], x[3])
         if speed > cfg.max_speed:
             x[2] *= cfg.max_speed / speed
@@ -355,14 +357,13 @@ class LeaderTracker:
         return math.cos(yaw), math.sin(yaw), ex + c * mx - s * my, ey + s * mx + c * my
 
     def _beams(self, n_beams, angle_min, angle_increment):
-        """Cached beam table of the scan geometry: ``(n, full_circle, cos, sin, cos + i sin)`` of the
-        beams used (:func:`.segmentation.beam_layout`)."""
+        """Cached beam table of the scan geometry: ``(n, full_circle, cos + i sin)`` of the beams
+        used (:func:`.segmentation.beam_layout`)."""
         key = (n_beams, angle_min, angle_increment)
         if self._trig is None or self._trig[0] != key:
             n, full = beam_layout(n_beams, angle_increment)
             ang = angle_min + np.arange(n) * angle_increment
-            cos, sin = np.cos(ang), np.sin(ang)
-            self._trig = (key, n, full, cos, sin, cos + 1j * sin)
+            self._trig = (key, n, full, np.cos(ang) + 1j * np.sin(ang))
         return self._trig[1:]
 
     def _measurements(self, r, angle_min, angle_increment, range_min, range_max, ego, stamp):
@@ -376,17 +377,17 @@ class LeaderTracker:
         their map cells, ``valid_idx`` their beam indices.
         """
         seg_cfg = self.config.segmentation
-        n, full, cos_b, sin_b, unit = self._beams(r.shape[0], angle_min, angle_increment)
+        n, full, unit = self._beams(r.shape[0], angle_min, angle_increment)
         if r.shape[0] != n:
             r = r[:n]
         idx = ((r >= range_min) & (r <= range_max)).nonzero()[0]     # NaN compares False
         rv = r[idx]
-        # points as complex numbers x + i y: sensor frame, and odom frame (one rotation and shift)
-        zs = unit[idx]
-        zs *= rv
+        # points as complex numbers x + i y in the odom frame
         c, s, tx, ty = self._to_odom(ego)
         self._tf = (c, s, tx, ty)
-        zo = zs * complex(c, s)
+        unit_odom = unit * complex(c, s)           # the beams' directions in the odom frame
+        zo = unit_odom[idx]
+        zo *= rv
         zo += complex(tx, ty)
         background = self._background
         if not self._centred:                                 # first scan: the map's seams far from it
@@ -405,14 +406,13 @@ class LeaderTracker:
             return meas, points, idx
         # candidates of plausible width; the cluster arrays are short: read as lists
         gate = self.config.gate
-        widths = seg.width.tolist()
+        widths = seg.width
         min_width, max_width = gate.min_width, gate.max_width
         klist = [q for q, w in enumerate(widths) if min_width <= w <= max_width]
         nk = len(klist)
         if nk == 0:
             return meas, points, idx
-        starts, ends, firsts, lasts = (seg.starts.tolist(), seg.ends.tolist(), seg.first.tolist(),
-                                       seg.last.tolist())
+        starts, ends, firsts, lasts = seg.starts, seg.ends, seg.first, seg.last
         if nk < len(widths):
             starts, ends, firsts, lasts, widths = ([v[q] for q in klist]
                                                    for v in (starts, ends, firsts, lasts, widths))
@@ -426,18 +426,18 @@ class LeaderTracker:
         radius2 = tcfg.group_radius ** 2
         small_width = tcfg.group_max_width
         inf = math.inf
-        rget, xget, yget = r.item, seg.px.item, seg.py.item
+        rget, zget, uget = r.item, seg.z.item, unit_odom.item
+        t = complex(tx, ty)
 
         def continues(e, inner, nb, rn):
             """Does the return ``rn`` of beam ``nb``, beside the cluster end at return ``e`` (``inner``:
             the next return inside the cluster), continue the cluster's last step within
             ``continuation_tolerance`` (the same surface broken up by grazing incidence: a wall)?"""
-            x, y = xget(e), yget(e)                       # odom
-            ux, uy = x - xget(inner), y - yget(inner)
-            bx, by = cos_b.item(nb), sin_b.item(nb)       # the neighbour's return, sensor -> odom
-            nx, ny = tx + rn * (c * bx - s * by) - x, ty + rn * (s * bx + c * by) - y
-            norm = max(math.hypot(ux, uy), 1e-9)
-            return nx * ux + ny * uy > 0.0 and abs(nx * uy - ny * ux) <= tol * norm
+            p = zget(e)                                   # odom
+            step = p - zget(inner)
+            # the neighbour's return relative to p, times conj(step): along it (real), across (imaginary)
+            q = (t + rn * uget(nb) - p) * step.conjugate()
+            return q.real > 0.0 and abs(q.imag) <= tol * max(abs(step), 1e-9)
 
         # per candidate: odom centre of its outline (min range + extent / 2 along the ray through the
         # chord's middle; the chord between the end returns falls short of the object's extent by
@@ -467,11 +467,11 @@ class LeaderTracker:
                     own_r = False
                 else:
                     own_r = not rn < inf or not continues(a1, a1 - 1, nb, rn)
-            mx_, my_ = 0.5 * (xget(a0) + xget(a1)) - tx, 0.5 * (yget(a0) + yget(a1)) - ty   # from the sensor
-            mid = max(math.hypot(mx_, my_), 1e-9)
+            chord = 0.5 * (zget(a0) + zget(a1)) - t       # the chord's middle, from the sensor
+            mid = max(abs(chord), 1e-9)
             extent = width + mid * angle_increment
-            scale = (near + 0.5 * extent) / mid
-            cand.append((tx + mx_ * scale, ty + my_ * scale, own_l, own_r, extent, width <= small_width))
+            centre = t + chord * ((near + 0.5 * extent) / mid)
+            cand.append((centre.real, centre.imag, own_l, own_r, extent, width <= small_width))
         # leg-sized candidates within group_radius of a group's first member join it (a person's legs)
         g = 0
         for j in range(1, nk + 1):
@@ -540,16 +540,20 @@ class LeaderTracker:
                                                  stamp - self.config.background.clear_window)
         if n_prev + stale.shape[0] == 0:
             return
-        w = z_stale if n_prev == 0 else (prev[0] if stale.shape[0] == 0 else np.concatenate([prev[0], z_stale]))
-        w = w - complex(tx, ty)
-        w *= complex(c, -s)                                        # odom -> sensor frame
+        if n_prev == 0:
+            w = z_stale - complex(tx, ty)
+        elif stale.shape[0] == 0:
+            w = prev[0] - complex(tx, ty)
+        else:
+            w = np.concatenate([prev[0], z_stale])
+            w -= complex(tx, ty)
+        # odom -> sensor frame, turned by -angle_min: the bearing from the first beam
+        w *= complex(c, -s) * complex(math.cos(angle_min), -math.sin(angle_min))
         b = np.arctan2(w.imag, w.real)
-        b -= angle_min
         b *= 1.0 / angle_increment
         b = np.rint(b, out=b).astype(np.intp)
         if full:
-            b %= n
-            inside = None
+            inside = None      # -n <= b < n: a negative index counts from the end, as the beam does
         else:
             b[b < 0] += int(round(_TWO_PI / angle_increment))
             inside = (b >= 1) & (b <= n - 2)
@@ -559,11 +563,12 @@ class LeaderTracker:
             ext = self._ext = np.empty(n + 2)
         ext[1:-1] = r                                              # the ranges, wrapped by one beam
         ext[0], ext[-1] = ext[n], ext[1]
-        ext[np.isnan(ext)] = np.inf                                # NaN: nothing seen
-        reach = np.minimum(ext[:-2], ext[1:-1])
-        np.minimum(reach, ext[2:], out=reach)
-        free = reach[b] - self.config.background.clear_margin       # > the point's range: seen through
-        seen = free > np.abs(w)
+        reach = np.fmin(ext[:-2], ext[1:-1])                      # NaN (nothing seen) is passed over
+        np.fmin(reach, ext[2:], out=reach)
+        free = reach[b]
+        free -= self.config.background.clear_margin                # > the point's range: seen through
+        seen = free <= np.abs(w)
+        np.logical_not(seen, out=seen)                             # (NaN: three beams that see nothing)
         if inside is not None:
             seen &= inside
         if n_prev:
@@ -971,7 +976,8 @@ class LeaderTracker:
             extent = near = 0.0
         else:
             own_first, own_last, extent, near = shape
-        return LeaderView(m[0], m[1], m[5], view_points(seg, ks), own_first, own_last, extent, near, m[8])
+        points, z = view_points(seg, ks)
+        return LeaderView(m[0], m[1], m[5], points, own_first, own_last, extent, near, m[8], z)
 
     def _shape_measure(self, m, view=None):
         """The leader's outline model (:class:`.leader_shape.LeaderShape`) learns from measurement
@@ -986,37 +992,27 @@ class LeaderTracker:
         side face seen at a grazing angle is a cluster of its own, and as the leader drives along
         it the face keeps falling into the same cells; learnt, it became static within 2 s and
         masked half the leader (measured in the convoy: an estimate 0.3 m off for 1.2 s)."""
+        keep = None                                   # the returns learnt (a mask), None: all
         if self._x is not None:
             width, length = self._shape.size()
             if width is not None and points[0].shape[0]:
                 reach = 0.5 * math.hypot(width, length) + self.config.background.cell_size
-                outside = np.abs(points[0] - complex(self._x[0], self._x[1])) > reach
-                if not outside.all():
-                    points = (points[0][outside], self._background.take(points[1], outside))
-                    valid_idx = valid_idx[outside]
+                keep = np.abs(points[0] - complex(self._x[0], self._x[1])) > reach
         if leader_m is not None and valid_idx.shape[0]:
             seg, ks = leader_m[7]
-            if len(ks) == 1:                          # one cluster: the returns before and after it
-                first, last = seg.first.item(ks[0]), seg.last.item(ks[0])
-                lo, hi = valid_idx.searchsorted((first, last + 1)).tolist()
-                z, (i, j, flat) = points
-                if first <= last:
-                    points = (np.concatenate((z[:lo], z[hi:])),
-                              (None if i is None else np.concatenate((i[:lo], i[hi:])),
-                               None if j is None else np.concatenate((j[:lo], j[hi:])),
-                               np.concatenate((flat[:lo], flat[hi:]))))
-                else:                                 # wraps around the end of a 360 deg scan
-                    points = (z[hi:lo], self._background.take(points[1], slice(hi, lo)))
-            else:
+            if keep is None:
                 keep = np.ones(valid_idx.shape[0], bool)
-                for first, last in zip(seg.first[ks].tolist(), seg.last[ks].tolist()):
-                    lo, hi = bisect_left(valid_idx, first), bisect_left(valid_idx, last + 1)
-                    if first <= last:
-                        keep[lo:hi] = False
-                    else:                             # wraps around the end of a 360 deg scan
-                        keep[lo:] = False
-                        keep[:hi] = False
-                points = (points[0][keep], self._background.take(points[1], keep))
+            ends = [(seg.first[k], seg.last[k]) for k in ks]
+            bounds = valid_idx.searchsorted([v for first, last in ends for v in (first, last + 1)]).tolist()
+            for q, (first, last) in enumerate(ends):
+                lo, hi = bounds[2 * q], bounds[2 * q + 1]
+                if first <= last:
+                    keep[lo:hi] = False
+                else:                                 # wraps around the end of a 360 deg scan
+                    keep[lo:] = False
+                    keep[:hi] = False
+        if keep is not None:
+            points = (points[0][keep], self._background.take(points[1], keep))
         self._background.add_cells(points[1], stamp, min(dt, self.config.background.max_scan_interval),
                                    points[0])
         self._prev_points, self._prev_stamp = points, stamp

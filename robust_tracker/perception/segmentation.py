@@ -43,33 +43,36 @@ class Cluster:
 class Segments:
     """Cluster arrays (internal, vectorised form of a list of :class:`Cluster`).
 
-    ``px, py``: every valid return (sensor frame) in cluster order, ``rv`` their ranges; cluster
-    ``k`` owns the returns ``starts[k]:ends[k]`` (returns of clusters dropped by ``min_points``
-    belong to none). Centroids (``x, y``) and nearest ranges (``min_range``) are computed when
-    first asked for.
+    ``z``: every valid return (sensor frame, complex x + i y) in cluster order, ``px, py`` its real
+    and imaginary parts, ``rv`` their ranges (arrays);
+    cluster ``k`` owns the returns ``starts[k]:ends[k]`` (returns of clusters dropped by
+    ``min_points`` belong to none). The per-cluster fields (``width``, ``count``, ``first``,
+    ``last``, ``starts``, ``ends``) are lists: a scan has a few clusters, read one by one.
+    Centroids (``x, y``) and nearest ranges (``min_range``) are computed (as arrays) when first
+    asked for.
     """
 
-    __slots__ = ('width', 'count', 'first', 'last', 'px', 'py', 'rv', 'starts', 'ends', '_x', '_y', '_min_range')
+    __slots__ = ('width', 'count', 'first', 'last', 'z', 'px', 'py', 'rv', 'starts', 'ends', '_x', '_y', '_min_range')
 
-    def __init__(self, width, count, first, last, px, py, rv, starts, ends):
+    def __init__(self, width, count, first, last, z, rv, starts, ends):
         self.width, self.count, self.first, self.last = width, count, first, last
-        self.px, self.py, self.rv, self.starts, self.ends = px, py, rv, starts, ends
+        self.z, self.px, self.py, self.rv, self.starts, self.ends = z, z.real, z.imag, rv, starts, ends
         self._x = self._y = self._min_range = None
 
     @staticmethod
-    def empty(px=None, py=None, rv=None):
-        e, ei = np.zeros(0), np.zeros(0, int)
-        return Segments(e, ei, ei, ei, e if px is None else px, e if py is None else py, e if rv is None else rv,
-                        ei, ei)
+    def empty(z=None, rv=None):
+        return Segments([], [], [], [], np.zeros(0, complex) if z is None else z, np.zeros(0) if rv is None else rv,
+                        [], [])
 
     def __len__(self):
-        return self.width.shape[0]
+        return len(self.width)
 
     def _centroids(self):
         csx = np.concatenate(([0.0], np.cumsum(self.px)))
         csy = np.concatenate(([0.0], np.cumsum(self.py)))
-        self._x = (csx[self.ends] - csx[self.starts]) / self.count
-        self._y = (csy[self.ends] - csy[self.starts]) / self.count
+        starts, ends, count = (np.array(v, np.intp) for v in (self.starts, self.ends, self.count))
+        self._x = (csx[ends] - csx[starts]) / count
+        self._y = (csy[ends] - csy[starts]) / count
 
     @property
     def x(self):
@@ -91,7 +94,7 @@ class Segments:
         if self._min_range is None:
             if len(self):
                 # minimum over [start, end) of each cluster: reduceat over interleaved bounds, every other slice
-                bounds = np.stack((self.starts, self.ends), axis=1).ravel()
+                bounds = [v for a, b in zip(self.starts, self.ends) for v in (a, b)]
                 self._min_range = np.minimum.reduceat(np.append(self.rv, np.inf), bounds)[::2]
             else:
                 self._min_range = np.zeros(0)
@@ -99,10 +102,10 @@ class Segments:
 
     def centroid(self, k):
         """``(x, y, min_range)`` of cluster ``k`` (floats)."""
-        if self._x is None:                     # one cluster: its own sums
-            a, b = self.starts.item(k), self.ends.item(k)
-            return (float(np.add.reduce(self.px[a:b]) / (b - a)), float(np.add.reduce(self.py[a:b]) / (b - a)),
-                    min(self.rv[a:b].tolist()))
+        if self._x is None:                     # one cluster: its own sums (a few dozen floats: as lists)
+            a, b = self.starts[k], self.ends[k]
+            mean = sum(self.z[a:b].tolist()) / (b - a)
+            return mean.real, mean.imag, min(self.rv[a:b].tolist())
         return float(self._x[k]), float(self._y[k]), float(self.min_range[k])
 
     def cluster(self, k, transform=None):
@@ -113,7 +116,7 @@ class Segments:
             c, s, tx, ty = transform
             dx, dy = x - tx, y - ty
             x, y = c * dx + s * dy, c * dy - s * dx
-        return Cluster(x, y, self.width.item(k), self.count.item(k), self.first.item(k), self.last.item(k), near)
+        return Cluster(x, y, self.width[k], self.count[k], self.first[k], self.last[k], near)
 
 
 def check_scan(ranges, angle_min, angle_increment, range_min, range_max, angle_max=None):
@@ -171,34 +174,65 @@ def segment_points(idx, rv, z, n, full_circle, jump_distance, max_gap_beams, min
     points ``z`` (complex, x + i y) of ``n`` beams (``full_circle``: beam ``n - 1`` neighbours beam 0).
     Consecutive returns join when at most ``max_gap_beams`` beams lie between them and they are at
     most ``jump_distance`` apart; clusters of fewer than ``min_points`` returns are dropped. Returns
-    :class:`Segments` (``px, py``: the real and imaginary parts of the points, in cluster order)."""
+    :class:`Segments` (``z``: the points, in cluster order)."""
     m = idx.shape[0]
     if m == 0:
         return Segments.empty()
     # a break after return i: a gap of more than max_gap_beams beams or a jump (the points are finite)
     breaks = ((idx[1:] - idx[:-1] > max_gap_beams + 1) | (np.abs(z[1:] - z[:-1]) > jump_distance)).nonzero()[0]
+    if breaks.shape[0] < 8:               # a few clusters: their bounds as lists at once
+        return _segments_few(idx, rv, z, breaks.tolist(), n, full_circle, jump_distance, max_gap_beams, min_points)
     bounds = np.empty(breaks.shape[0] + 2, np.intp)
     bounds[0], bounds[-1] = 0, m
     np.add(breaks, 1, out=bounds[1:-1])
     starts, ends = bounds[:-1], bounds[1:]           # ends exclusive
-    if full_circle and starts.shape[0] > 1:
-        gap = idx[0] + n - idx[-1] - 1
-        if gap <= max_gap_beams and abs(complex(z[0] - z[-1])) <= jump_distance:
+    if full_circle:
+        gap = idx.item(0) + n - idx.item(m - 1) - 1
+        if gap <= max_gap_beams and abs(z.item(0) - z.item(m - 1)) <= jump_distance:
             # the last cluster continues into the first: rotate the points so it comes first
             shift = int(starts[-1])
             count_last = m - shift
             z = np.concatenate((z[shift:], z[:shift]))
             rv, idx = np.concatenate((rv[shift:], rv[:shift])), np.concatenate((idx[shift:], idx[:shift]))
             starts = np.concatenate(([0], starts[1:-1] + count_last))
-            ends = np.concatenate((ends[:1] + count_last, ends[1:-1] + count_last))
+            ends = ends[:-1] + count_last
     count = ends - starts
     if min_points > 1 and np.minimum.reduce(count) < min_points:
         keep = count >= min_points
         starts, ends, count = starts[keep], ends[keep], count[keep]
         if starts.shape[0] == 0:
-            return Segments.empty(z.real, z.imag, rv)
+            return Segments.empty(z, rv)
     last = ends - 1
-    return Segments(np.abs(z[last] - z[starts]), count, idx[starts], idx[last], z.real, z.imag, rv, starts, ends)
+    return Segments(np.abs(z[last] - z[starts]).tolist(), count.tolist(), idx[starts].tolist(), idx[last].tolist(),
+                    z, rv, starts.tolist(), ends.tolist())
+
+
+def _segments_few(idx, rv, z, breaks, n, full_circle, jump_distance, max_gap_beams, min_points):
+    """:func:`segment_points` from the list of its ``breaks`` (a few)."""
+    m = idx.shape[0]
+    starts = [0]
+    starts += [b + 1 for b in breaks]
+    ends = starts[1:]                                   # ends exclusive
+    ends.append(m)
+    if full_circle and len(starts) > 1:
+        gap = idx.item(0) + n - idx.item(m - 1) - 1
+        if gap <= max_gap_beams and abs(z.item(0) - z.item(m - 1)) <= jump_distance:
+            # the last cluster continues into the first: rotate the points so it comes first
+            shift = starts[-1]
+            count_last = m - shift
+            z = np.concatenate((z[shift:], z[:shift]))
+            rv, idx = np.concatenate((rv[shift:], rv[:shift])), np.concatenate((idx[shift:], idx[:shift]))
+            ends = [e + count_last for e in ends[:-1]]
+            starts = [0] + [a + count_last for a in starts[1:-1]]
+    count = [e - a for a, e in zip(starts, ends)]
+    if min_points > 1 and min(count) < min_points:
+        keep = [q for q, c in enumerate(count) if c >= min_points]
+        if not keep:
+            return Segments.empty(z, rv)
+        starts, ends, count = [starts[q] for q in keep], [ends[q] for q in keep], [count[q] for q in keep]
+    zget, iget = z.item, idx.item
+    return Segments([abs(zget(e - 1) - zget(a)) for a, e in zip(starts, ends)], count,
+                    [iget(a) for a in starts], [iget(e - 1) for e in ends], z, rv, starts, ends)
 
 
 def segment_scan(ranges, angle_min, angle_increment, range_min, range_max, jump_distance=None,
