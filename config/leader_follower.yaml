@@ -26,7 +26,8 @@ gate:
 
 # Constant-velocity Kalman filter in the odometry frame (robust_tracker.perception.leader_tracker.LeaderTracker).
 tracker:
-  measurement_std: 0.10     # m, std of the centroid measurement (leg alternation, surface sampling, odometry)
+  measurement_std: 0.10     # m, std of the centroid measurement (leg alternation, surface sampling, odometry;
+                            #    a rigid leader placed from its outline: shape.rigid_measurement_std)
   accel_psd: 1.0            # m^2/s^3, white-acceleration density (~1 m/s^2 changes over ~1 s: walking, turning)
   initial_velocity_std: 0.7 # m/s, velocity uncertainty of a new track
   max_speed: 1.5            # m/s, fastest plausible leader (brisk walk; Pioneer 2DX tops at ~1.6 m/s)
@@ -80,6 +81,9 @@ shape:
   face_band: 0.04           # m, returns within this of the nearest return across a face of the rectangle
                             #    form that face (its position is their mean: the nearest return alone lies
                             #    ~2 noise std short)
+  rigid_measurement_std: 0.05  # m, std of a rigid leader's centre placed from its outline (the scenario suite
+                            #    measures 15-34 mm mean error), used for it instead of tracker.measurement_std
+                            #    (a person's legs alternate); cut views get cut_std_factor times this
 
 # Static-background map in the odometry frame: returns in cells (or next to cells) that have held
 # returns for min_time (decaying with time_constant) are walls/furniture and are removed before

@@ -79,6 +79,7 @@ class ShapeConfig:
     min_visible: float               # -
     max_visible: float               # -
     face_band: float                 # m
+    rigid_measurement_std: float     # m
 
 
 @dataclass(frozen=True)
@@ -206,7 +207,8 @@ def load_leader_follower_config(path=None, profile=None):
         max_turn=math.radians(num('shape.max_turn_deg', positive=True, maximum=90.0)),
         min_visible=num('shape.min_visible', positive=True, maximum=1.0),
         max_visible=num('shape.max_visible', minimum=1.0),
-        face_band=num('shape.face_band', positive=True))
+        face_band=num('shape.face_band', positive=True),
+        rigid_measurement_std=num('shape.rigid_measurement_std', positive=True))
     if shape.rigid_multi >= shape.person_share:
         raise ConfigError('%s: shape.rigid_multi must be < shape.person_share' % path)
     if tracker.occlusion_timeout > tracker.lost_timeout:

@@ -285,7 +285,8 @@ class LeaderShape:
             return self._person(view, sensor, predicted, std, cut)
         # the centre with the heading so far (its projection is the view's cached one), then the
         # heading from this view
-        rigid = self._rigid(view, sensor, predicted, std, cut)
+        rigid_std = self.shape.rigid_measurement_std     # the outline places a rigid body's centre
+        rigid = self._rigid(view, sensor, predicted, rigid_std, self.cfg.cut_std_factor * rigid_std)
         self._steer(view, velocity)
         if rigid is None or not self.rigid:        # not (yet) known to be rigid: the outline centre
             var = std * std if view.own_first and view.own_last else cut * cut
