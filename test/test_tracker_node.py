@@ -168,6 +168,13 @@ def line(timed=True, t0=100.0):
 def test_path_start_time():
     assert path_start_time(line(t0=100.0), now=90.0) == 100.0     # future: waits for it
     assert path_start_time(line(t0=100.0), now=120.0) == 120.0    # past: starts now
+    # a rolling replacement whose stamps span now is followed by them; one wholly past is not
+    rolling = line(t0=100.0)
+    assert rolling.t[-1] > 100.05
+    assert path_start_time(rolling, now=100.05, replacing=True) == 100.0
+    assert path_start_time(rolling, now=100.05) == 100.05
+    assert path_start_time(rolling, now=float(rolling.t[-1]) + 1.0, replacing=True) == float(rolling.t[-1]) + 1.0
+    assert path_start_time(rolling, now=90.0, replacing=True) == 100.0
     assert path_start_time(line(timed=False), now=7.0) == 7.0
 
 

@@ -43,7 +43,9 @@ Timing of a timed path: the trajectory starts when the node accepts it (the firs
 with the path and valid odometry, i.e. within T0 of its arrival when odometry is flowing). If
 the first pose stamp lies in the future the start waits until that stamp (the reference holds at
 the first point meanwhile); if it lies in the past (a latched path, a clock offset) the path is
-shifted to start now from its first point rather than jumping into the middle.
+shifted to start now from its first point rather than jumping into the middle, unless it replaces
+a path under way and its stamps span now (a rolling reference such as ``leader_reference``, which
+is then followed by its stamps: :func:`path_start_time`).
 
 Nothing is published on cmd_vel unless the node is active. Active, the robot is stopped (zero
 command) before a path and odometry have arrived, on stale odometry (``odom_timeout``), on non-finite odometry, after a rejected
@@ -102,14 +104,21 @@ STOP_STATES = ('not_configured', 'configure_failed', 'waiting_for_path', 'waitin
 # ---------------------------------------------------------------------------------------------
 # pure decisions (no ROS): unit-tested in test/test_tracker_node.py
 # ---------------------------------------------------------------------------------------------
-def path_start_time(trajectory, now):
+def path_start_time(trajectory, now, replacing=False):
     """Clock time [s] at which ``trajectory``'s first point becomes the reference.
 
     Timed: ``max(now, t[0])`` (a future first stamp delays the start, a past one is shifted to
-    now). Untimed: ``now``.
+    now), except for a path ``replacing`` one under way whose stamps span ``now``: that is a
+    rolling reference (``leader_reference``, re-published for every scan and stamped with the
+    scan's time) and is followed by its stamps, ``t[0]``; shifted to now, it would lag by its
+    latency (measured over DDS in the convoy: the second follower's spacing 1.163 m at most
+    against 1.14 m offline). Untimed: ``now``.
     """
     if trajectory.timed:
-        return max(float(now), float(trajectory.t[0]))
+        first, last = float(trajectory.t[0]), float(trajectory.t[-1])
+        if replacing and first <= now <= last:
+            return first
+        return max(float(now), first)
     return float(now)
 
 
@@ -720,7 +729,7 @@ class TrackerNode(LifecycleNode):
         pose = self._control_pose(now)
         if self._needs_reset:
             if self._start is None:
-                self._start = path_start_time(trajectory, now)
+                self._start = path_start_time(trajectory, now, replacing=self._bumpless)
             # keeps the time origin (start - t[0]) of a path already under way
             tracker.reset(trajectory, pose, self._start, keep_state=self._bumpless)
             self._needs_reset = self._bumpless = False
