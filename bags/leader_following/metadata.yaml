@@ -3,46 +3,23 @@ rosbag2_bagfile_information:
   compression_mode: ''
   custom_data: null
   duration:
-    nanoseconds: 28163170229
+    nanoseconds: 25329000619
   files:
   - duration:
-      nanoseconds: 28163170229
-    message_count: 2242
+      nanoseconds: 25329000619
+    message_count: 2123
     path: leader_following.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797301832401382155
-  message_count: 2242
+      nanoseconds_since_epoch: 1797321580729664150
+  message_count: 2123
   relative_file_paths:
   - leader_following.mcap
   ros_distro: rosbags
   starting_time:
-    nanoseconds_since_epoch: 1797301832401382155
+    nanoseconds_since_epoch: 1797321580729664150
   storage_identifier: mcap
   topics_with_message_count:
-  - message_count: 283
-    topic_metadata:
-      name: /cmd_vel
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 854775807
-          sec: 9223372036
-        depth: 0
-        durability: volatile
-        history: unknown
-        lifespan:
-          nsec: 854775807
-          sec: 9223372036
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 854775807
-          sec: 9223372036
-        reliability: reliable
-      serialization_format: cdr
-      type: geometry_msgs/msg/Twist
-      type_description_hash: 
-        RIHS01_9c45bf16fe0983d80e3cfe750d6835843d265a9a6c46bd2e609fcddde6fb8d2a
-  - message_count: 236
+  - message_count: 214
     topic_metadata:
       name: /leader_reference
       offered_qos_profiles:
@@ -65,7 +42,7 @@ rosbag2_bagfile_information:
       type: nav_msgs/msg/Path
       type_description_hash: 
         RIHS01_1957a5bb3cee5da65c4e52e52b65a93df227efce4c20f8458b36e73066ca334b
-  - message_count: 236
+  - message_count: 214
     topic_metadata:
       name: /leader_distance
       offered_qos_profiles:
@@ -88,7 +65,7 @@ rosbag2_bagfile_information:
       type: std_msgs/msg/Float64
       type_description_hash: 
         RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a
-  - message_count: 236
+  - message_count: 214
     topic_metadata:
       name: /leader_pose
       offered_qos_profiles:
@@ -111,7 +88,30 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/PointStamped
       type_description_hash: 
         RIHS01_4c0296af86e01e562e9e0405d138a01537247580076c58ea38d7923ac1045897
-  - message_count: 501
+  - message_count: 254
+    topic_metadata:
+      name: /cmd_vel
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: volatile
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
+      serialization_format: cdr
+      type: geometry_msgs/msg/Twist
+      type_description_hash: 
+        RIHS01_9c45bf16fe0983d80e3cfe750d6835843d265a9a6c46bd2e609fcddde6fb8d2a
+  - message_count: 491
     topic_metadata:
       name: /odom
       offered_qos_profiles:
@@ -134,7 +134,7 @@ rosbag2_bagfile_information:
       type: nav_msgs/msg/Odometry
       type_description_hash: 
         RIHS01_3cc97dc7fb7502f8714462c526d369e35b603cfc34d946e3f2eda2766dfec6e0
-  - message_count: 250
+  - message_count: 245
     topic_metadata:
       name: /scan
       offered_qos_profiles:
@@ -157,7 +157,7 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/LaserScan
       type_description_hash: 
         RIHS01_64c191398013af96509d518dac71d5164f9382553fce5c1f8cca5be7924bd828
-  - message_count: 500
+  - message_count: 491
     topic_metadata:
       name: /leader/odom
       offered_qos_profiles:
