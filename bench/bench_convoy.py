@@ -155,7 +155,10 @@ def main(argv=None):
     for k in range(1, len(names)):
         t, speed, accel = exact_follower_demand(truths[names[k - 1]], distance, delay + 5.0,
                                                 delay + reference[-1, 0] - reference[0, 0])
-        over = float(np.mean(np.abs(accel) > limit)) if accel.size else 0.0
+        if not accel.size:
+            print('  %s: the run is too short to tell' % names[k])
+            continue
+        over = float(np.mean(np.abs(accel) > limit))
         print('  %s: speed 5-95 %% %.2f..%.2f m/s, |acceleration| 95th percentile %.2f m/s^2, above the '
               'limit %.0f %% of the time' % (names[k], *np.percentile(speed, [5, 95]),
                                              np.percentile(np.abs(accel), 95), 100 * over))

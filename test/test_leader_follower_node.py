@@ -155,23 +155,24 @@ def test_check_parameters_gives_the_reason(changes, words):
     assert lfn.check_parameters(defaults(follow_distance=1.5, lost_timeout=3.0)) is None
 
 
-def test_euclidean_arc_gap_is_the_straight_line_distance_on_the_track():
+def test_euclidean_target_is_the_straight_line_distance_on_the_track():
+    """The arc gap of euclidean mode's target (point_at_distance, what distance_keeping_reference
+    starts from)."""
+    from robust_tracker.perception.config import DetectionInputError
+    from robust_tracker.perception.follow_reference import point_at_distance
     straight = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [2.1, 0.0]])
-    assert lfn.euclidean_arc_gap(straight, 1.0) == pytest.approx(1.0)
+    assert point_at_distance(straight, straight[-1], 1.0)[3] == pytest.approx(1.0)
     # an L: the leader at (1, 1), 1 m past a corner at (1, 0). 1 m in a straight line from it is
     # the corner itself (arc gap 1 m); 1.2 m is the first-leg point (x, 0) with
     # (1 - x)^2 + 1 = 1.44, i.e. an arc gap of 1 + (1 - x) m, more than the 1.2 m chord
     corner = np.array([[-2.0, 0.0], [1.0, 0.0], [1.0, 1.0]])
-    assert lfn.euclidean_arc_gap(corner, 1.0) == pytest.approx(1.0)
+    assert point_at_distance(corner, corner[-1], 1.0)[3] == pytest.approx(1.0)
     x = 1.0 - math.sqrt(1.2 ** 2 - 1.0)
-    gap = lfn.euclidean_arc_gap(corner, 1.2)
-    assert gap == pytest.approx(1.0 + (1.0 - x))
-    # a track shorter than the distance: all of it
-    assert lfn.euclidean_arc_gap(straight, 5.0) == pytest.approx(2.1)
-    # the follower's own place on the track
-    assert lfn.follower_arc_gap(corner, (0.0, 0.1)) == pytest.approx(2.0)
-    with pytest.raises(lfn.FollowerInputError):
-        lfn.euclidean_arc_gap(straight, float('nan'))
+    assert point_at_distance(corner, corner[-1], 1.2)[3] == pytest.approx(1.0 + (1.0 - x))
+    # a track shorter than the distance: no target (the reference then starts at its beginning)
+    assert point_at_distance(straight, straight[-1], 5.0) is None
+    with pytest.raises(DetectionInputError):
+        point_at_distance(straight, straight[-1], float('nan'))
 
 
 def test_scan_geometry_and_identity_switch():

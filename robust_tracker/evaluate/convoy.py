@@ -305,13 +305,10 @@ def exact_follower_demand(predecessor, distance, start, end, smoothing=0.5):
             t.append(track[k, 0])
             s.append(arc[k] - found[3])
     t, s = np.asarray(t), np.asarray(s)
-    if t.shape[0] < 5:
-        return t, np.zeros_like(t), np.zeros_like(t)
-    dt = float(np.median(np.diff(t)))
-    width = max(1, int(round(smoothing / dt)))
-    kernel = np.ones(width) / width
-    if t.shape[0] < 2 * width + 3:
+    width = max(1, int(round(smoothing / float(np.median(np.diff(t)))))) if t.shape[0] >= 2 else 1
+    if t.shape[0] < 2 * width + 3:                # too short for the two averages and gradients
         return t[:0], t[:0], t[:0]
+    kernel = np.ones(width) / width
     t1 = np.convolve(t, kernel, mode='valid')
     speed = np.gradient(np.convolve(s, kernel, mode='valid'), t1)
     t2 = np.convolve(t1, kernel, mode='valid')

@@ -163,6 +163,17 @@ def _point_at(points, arc, s):
     return points[j] + u * (points[j + 1] - points[j])
 
 
+def _poses_along(points, arc, s, smoothing):
+    """``(x, y, theta)`` of the polyline ``points`` (cumulative ``arc``) at the arc coordinates
+    ``s``; each heading is the direction of the chord between the points ``smoothing`` [m] behind
+    and ahead (centred: the tangent on a curve, where the raw crumb polyline kinks at every
+    crumb), which keeps the feed-forward turn rate w_r smooth."""
+    xy = np.array([_point_at(points, arc, si) for si in s])
+    chord = (np.array([_point_at(points, arc, si + smoothing) for si in s])
+             - np.array([_point_at(points, arc, si - smoothing) for si in s]))
+    return xy[:, 0], xy[:, 1], np.arctan2(chord[:, 1], chord[:, 0])
+
+
 def leader_track(crumbs, leader_xy):
     """The leader's track as an (n, 2) polyline ending at the leader, the way
     :class:`BreadcrumbReference` sees it: its ``crumbs`` (oldest first) extended by the leader
@@ -224,11 +235,7 @@ def timed_reference(track, arc_gap, speed, horizon, step=REFERENCE_STEP, heading
     s = np.minimum(start + speed * t, end)
     if s[-1] - start < STANDING_LENGTH:
         s = start + t / t[-1] * STANDING_LENGTH
-    xy = np.array([_point_at(pts, arc, si) for si in s])
-    chord = (np.array([_point_at(pts, arc, si + smoothing) for si in s])
-             - np.array([_point_at(pts, arc, si - smoothing) for si in s]))
-    theta = np.arctan2(chord[:, 1], chord[:, 0])
-    return t, xy[:, 0], xy[:, 1], theta
+    return (t,) + _poses_along(pts, arc, s, smoothing)
 
 
 def distance_keeping_reference(track, leader_xy, leader_velocity, distance, horizon,
@@ -242,10 +249,10 @@ def distance_keeping_reference(track, leader_xy, leader_velocity, distance, hori
     (:func:`track_curvature`), and the track is extended by the prediction; the point at the
     distance (:func:`~robust_tracker.perception.follow_reference.point_at_distance`) then moves
     along the track as the chord geometry says (slower than the leader as the leader turns into
-    a curve, faster out of it), never backwards. Fed the leader's own speed instead, a follower
-    on the figure-eight closed in to 0.90 m of 1.0 m (0.975 m on average); the straight-on
-    prediction (no curvature) gave the same. Returns ``(t, x, y, theta)`` as
-    :func:`timed_reference` does.
+    a curve, faster out of it), never backwards. On the figure-eight (``bench/bench_convoy.py``)
+    the convoy's first follower kept 0.94-1.06 m of 1.0 m; fed the leader's own speed along a
+    fixed arc it closed in to 0.80 m, and with the leader predicted straight on (no curvature)
+    to 0.90 m. Returns ``(t, x, y, theta)`` as :func:`timed_reference` does.
     """
     pts = np.asarray(track, dtype=float).reshape(-1, 2)
     lead = np.asarray(leader_xy, dtype=float).reshape(2)
@@ -286,11 +293,7 @@ def distance_keeping_reference(track, leader_xy, leader_velocity, distance, hori
         if s[-1] > arc[-1]:
             ext = np.vstack([ext, ext[-1] + STANDING_LENGTH * np.array([c, s_])])
             arc = _arc(ext)
-    xy = np.array([_point_at(ext, arc, si) for si in s])
-    chord = (np.array([_point_at(ext, arc, si + smoothing) for si in s])
-             - np.array([_point_at(ext, arc, si - smoothing) for si in s]))
-    theta = np.arctan2(chord[:, 1], chord[:, 0])
-    return t, xy[:, 0], xy[:, 1], theta
+    return (t,) + _poses_along(ext, arc, s, smoothing)
 
 
 def track_curvature(track, length):
@@ -308,41 +311,6 @@ def track_curvature(track, length):
     cross = ab[0] * bc[1] - ab[1] * bc[0]
     sides = math.hypot(*ab) * math.hypot(*bc) * math.hypot(*ca)
     return 0.0 if sides <= 0.0 else 2.0 * cross / sides
-
-
-def euclidean_arc_gap(track, distance):
-    """Arc length [m] from the end of ``track`` (the leader) back to its last point whose
-    straight-line distance to the end is ``distance`` (the paper's Fig. 13b distance), or the whole
-    track's length when no point of it is that far from the leader
-    (:func:`robust_tracker.perception.follow_reference.point_at_distance`)."""
-    pts = np.asarray(track, dtype=float).reshape(-1, 2)
-    distance = float(distance)
-    if not (math.isfinite(distance) and distance >= 0.0):
-        raise FollowerInputError('euclidean_arc_gap: distance must be finite and >= 0, got %r'
-                                 % distance)
-    if pts.shape[0] < 2 or distance == 0.0:
-        return 0.0
-    try:
-        found = point_at_distance(pts, pts[-1], distance)
-    except DetectionInputError as error:
-        raise FollowerInputError('euclidean_arc_gap: %s' % error) from None
-    return float(_arc(pts)[-1]) if found is None else found[3]
-
-
-def follower_arc_gap(track, follower_xy):
-    """Arc length [m] from the follower's nearest point on ``track`` to its end (the leader)."""
-    pts = np.asarray(track, dtype=float).reshape(-1, 2)
-    if pts.shape[0] < 2:
-        return 0.0
-    arc = _arc(pts)
-    f = np.asarray(follower_xy, dtype=float).reshape(2)
-    a, d = pts[:-1], np.diff(pts, axis=0)
-    length2 = np.einsum('ij,ij->i', d, d)
-    with np.errstate(invalid='ignore', divide='ignore'):
-        u = np.where(length2 > 0.0, np.einsum('ij,ij->i', f - a, d) / length2, 0.0)
-    u = np.clip(u, 0.0, 1.0)
-    j = int(np.argmin(np.hypot(*(a + u[:, None] * d - f).T)))
-    return float(arc[-1] - (arc[j] + u[j] * (arc[j + 1] - arc[j])))
 
 
 def scan_geometry(msg):

@@ -229,4 +229,3 @@ def point_at_distance(track, leader_xy, follow_distance):
     seg = np.hypot(*np.diff(pts[i:], axis=0).T)
     arc_gap = float((1.0 - u) * seg[0] + seg[1:].sum())
     return float(x), float(y), math.atan2(e[1], e[0]), arc_gap
-
