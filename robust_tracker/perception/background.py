@@ -116,24 +116,19 @@ class BackgroundMap:
         at least ``min_time`` seconds of (decayed) evidence at ``stamp``?"""
         flat = cells[2]
         threshold = self._threshold(stamp)
-        static = self.key[flat] >= threshold
+        key = self.key
+        if flat.shape[0] <= 128:            # a few points: the whole 3 x 3 block of each in one gather
+            return np.maximum.reduce(key[self._block + flat], axis=0) >= threshold
+        static = key[flat] >= threshold     # else the own cell first, the neighbours of the rest
         undecided = (~static).nonzero()[0]
         if undecided.shape[0]:
-            static[undecided] = np.maximum.reduce(self.key[self._around + flat[undecided]], axis=0) >= threshold
+            static[undecided] = np.maximum.reduce(key[self._around + flat[undecided]], axis=0) >= threshold
         return static
 
     def foreground(self, cells, stamp):
         """Indices of the points given by their cells (:meth:`cells`) that are not static at
-        ``stamp`` (see :meth:`static_cells`), increasing."""
-        flat = cells[2]
-        threshold = self._threshold(stamp)
-        key = self.key
-        if flat.shape[0] <= 128:            # a few points: the whole 3 x 3 block of each in one gather
-            return (np.maximum.reduce(key[self._block + flat], axis=0) < threshold).nonzero()[0]
-        undecided = (key[flat] < threshold).nonzero()[0]    # (keys are never NaN)
-        if undecided.shape[0]:
-            undecided = undecided[np.maximum.reduce(key[self._around + flat[undecided]], axis=0) < threshold]
-        return undecided
+        ``stamp`` (:meth:`static_cells`), increasing."""
+        return (~self.static_cells(cells, stamp)).nonzero()[0]
 
     def _mirror(self, cells):
         """Copy the keys of the cells on the torus's edge rows/columns to the border."""
@@ -183,14 +178,8 @@ class BackgroundMap:
         """Forget the evidence of the own cells of the points ``index`` (an index array) of the cells
         ``cells`` (:meth:`cells`) that are static at ``stamp`` (:meth:`static_cells`; they have been
         seen free)."""
-        i, j, flat = cells
-        flat = flat[index]
-        # (the points seen through are few: the whole 3 x 3 block of each in one gather)
-        static = np.maximum.reduce(self.key[self._block + flat], axis=0) >= self._threshold(stamp)
-        cleared = flat[static]
-        self.key[cleared] = -np.inf
-        if i is not None:
-            self._mirror((i[index][static], j[index][static], cleared))
+        seen = self.take(cells, index)
+        self.clear_cells(self.take(seen, self.static_cells(seen, stamp)))
 
     def clear_flat(self, flat):
         """Forget the evidence of the cells of flat indices ``flat`` (from :meth:`stale_static`)."""
