@@ -124,7 +124,7 @@ def _estimate_key(e):
     return (str(e.state), e.track_id, e.position, e.velocity,
             None if e.covariance is None else e.covariance.tolist(), e.range, e.bearing, e.detected, e.coasting,
             None if e.cluster is None else dataclasses.astuple(e.cluster), None if e.event is None else str(e.event),
-            e.width, e.length)
+            getattr(e, 'width', None), getattr(e, 'length', None))
 
 
 def _cpu_pass(module, config, mount, scans):
