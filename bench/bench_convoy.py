@@ -31,7 +31,8 @@ from robust_tracker.evaluate.convoy import (convoy_metrics, exact_follower_deman
                                             load_convoy_config)
 from robust_tracker.nodes.leader_follower_node import follow_trajectory  # noqa: E402
 from robust_tracker.perception.config import load_leader_follower_config  # noqa: E402
-from robust_tracker.perception.follow_reference import BreadcrumbReference  # noqa: E402
+from robust_tracker.perception.follow_reference import (BreadcrumbReference,  # noqa: E402
+                                                         LeaderSpeedTrend)
 from robust_tracker.perception.leader_tracker import LeaderTracker  # noqa: E402
 from robust_tracker.reference.trajectories import Trajectory, builtin_trajectory  # noqa: E402
 from robust_tracker.sim.laser import load_laser_config  # noqa: E402
@@ -69,6 +70,7 @@ def run_convoy(robots, seed, params, trajectory=None):
     trackers[0].reset(reference, world.odom_pose(0), delay)
     detectors = [None] + [LeaderTracker(config, laser_mount=laser.mount) for _ in names[1:]]
     crumbs = [None] + [BreadcrumbReference(config) for _ in names[1:]]
+    trends = [None] + [LeaderSpeedTrend(config) for _ in names[1:]]
     tracking = [True] + [False] * (robots - 1)
     commands = [(0.0, 0.0)] * robots
     truths = {name: [] for name in names}
@@ -85,13 +87,15 @@ def run_convoy(robots, seed, params, trajectory=None):
                                            laser.range_max, laser.angle_max)
             if not estimate.valid:
                 crumbs[i].reset()
+                trends[i].reset()
                 if tracking[i]:          # the empty path: tracker_node stops
                     tracking[i] = False
                     commands[i] = (0.0, 0.0)
                 continue
             estimates[names[i]].append((now,) + tuple(estimate.position))
             ref = crumbs[i].update(tuple(estimate.position), pose)
-            local = follow_trajectory(crumbs[i], ref, estimate, pose, config, params)
+            local = follow_trajectory(crumbs[i], ref, estimate, pose, config, params,
+                                      trends[i].update(now, estimate.velocity))
             timed = Trajectory(local.name, local.t + now, local.x, local.y, local.theta,
                                timed=True)
             trackers[i].reset(timed, pose, now, keep_state=tracking[i])

@@ -249,15 +249,7 @@ def test_convoy_never_locks_onto_the_wrong_robot(convoy_run):
         assert follower['spacing_min_m'] > 0.5, _describe(result)     # never ran into it
 
 
-SECOND_FOLLOWER_BAND = ('robot_2 keeps the band offline (python bench/bench_convoy.py --seeds 8: 8 of 8, '
-                        'spacing 0.90-1.14 m) but peaks at 1.154-1.163 m over DDS in three runs: holding '
-                        '1.0 m in a straight line on the figure-eight\'s 0.31 m lobes makes robot_1 swing '
-                        'between 0.09 and 0.55 m/s while robot_0 drives at constant speed, and robot_2 '
-                        'follows those swings through its own laser, prediction and 0.46 s lag')
-
-
-@pytest.mark.parametrize('index', [0, pytest.param(1, marks=pytest.mark.xfail(reason=SECOND_FOLLOWER_BAND,
-                                                                              strict=False))])
+@pytest.mark.parametrize('index', [0, 1])
 def test_each_follower_keeps_the_spacing_band_once_caught_up(convoy_run, index):
     result = convoy_run['result']
     follower = result['followers'][index]
@@ -265,12 +257,14 @@ def test_each_follower_keeps_the_spacing_band_once_caught_up(convoy_run, index):
     assert follower['max_spacing_error_m'] <= METRICS.band, _describe(result)
 
 
-@pytest.mark.xfail(reason='a follower that keeps a constant distance from what its own laser sees '
-                          'must, after the leader speeds up, drive faster than the leader for a while to '
-                          'win back the distance its lag lost; that overshoot reaches the next follower, '
-                          'so peak errors grow down the chain: ratio 1.12-1.17 on a straight line '
-                          '(bench_convoy.py --trajectory line_step), 1.8-2.5 on the figure-eight '
-                          'offline, 2.1-2.3 over DDS, where robot_1\'s geometric speed swings add to it',
+@pytest.mark.xfail(reason='constant spacing sensed from the predecessor alone cannot be string stable '
+                          '(Seiler, Pant and Hedrick, IEEE TAC 49(10), 2004: with the loop following '
+                          'ramps without error, the error transfer down the chain peaks above 1): each '
+                          'follower sees its predecessor speed up through its laser and velocity filter, '
+                          'later than it happens, and passes the lag on. Predicting the predecessor with '
+                          'its estimated acceleration (reference.acceleration_window) took the ratio from '
+                          '1.8-2.5 to 1.03-1.68 offline (bench_convoy.py --seeds 16) and to 1.4-1.7 over '
+                          'DDS; with its true speed and acceleration it is 0.97 on the figure-eight',
                    strict=False)
 def test_convoy_is_string_stable_after_the_speed_step(convoy_run):
     result = convoy_run['result']

@@ -73,7 +73,8 @@ from std_msgs.msg import Float64  # noqa: E402
 from ..config import ConfigError  # noqa: E402
 from ..sim.laser import load_laser_config  # noqa: E402
 from ..perception.config import DetectionInputError, load_leader_follower_config  # noqa: E402
-from ..perception.follow_reference import BreadcrumbReference, point_at_distance  # noqa: E402
+from ..perception.follow_reference import (BreadcrumbReference, LeaderSpeedTrend,  # noqa: E402
+                                           point_at_distance, predicted_travel)
 from ..perception.leader_tracker import LeaderTracker  # noqa: E402
 from .conversions import (pose_from_odometry, seconds_to_stamp, stamp_to_seconds,  # noqa: E402
                           trajectory_to_path)
@@ -198,12 +199,13 @@ def leader_track(crumbs, leader_xy):
 
 
 def timed_reference(track, arc_gap, speed, horizon, step=REFERENCE_STEP, heading=0.0,
-                    smoothing=0.2):
+                    smoothing=0.2, acceleration=0.0, max_speed=math.inf):
     """The follower's timed reference along the leader's ``track`` (from :func:`leader_track`).
 
     Starts at the reference point, ``arc_gap`` [m] of track behind its end (the leader), and
     advances along the track at ``speed`` [m/s] (the leader's: the point a fixed arc length
-    behind a leader moving at that speed moves along its track at the same speed), over
+    behind a leader moving at that speed moves along its track at the same speed), changing at
+    the leader's ``acceleration`` [m/s^2] within [0, ``max_speed``] (:func:`predicted_travel`), over
     ``horizon`` [s] in steps of ``step``, never beyond the leader. Returns ``(t, x, y, theta)``
     arrays with t from 0. Each heading is the direction of the chord between the track points
     ``smoothing`` [m] behind and ahead (centred, so it is the tangent on a curve; the raw crumb
@@ -232,20 +234,23 @@ def timed_reference(track, arc_gap, speed, horizon, step=REFERENCE_STEP, heading
     end = float(arc[-1])
     n = max(2, int(math.ceil(horizon / step - 1e-9)) + 1)
     t = np.arange(n) * (horizon / (n - 1))
-    s = np.minimum(start + speed * t, end)
+    s = np.minimum(start + predicted_travel(speed, acceleration, t, max_speed), end)
     if s[-1] - start < STANDING_LENGTH:
         s = start + t / t[-1] * STANDING_LENGTH
     return (t,) + _poses_along(pts, arc, s, smoothing)
 
 
 def distance_keeping_reference(track, leader_xy, leader_velocity, distance, horizon,
-                               step=REFERENCE_STEP, smoothing=0.2):
+                               step=REFERENCE_STEP, smoothing=0.2, acceleration=0.0,
+                               max_speed=math.inf):
     """The follower's timed reference in ``euclidean`` mode: at each time t of the horizon, the
     point of the leader's track at straight-line distance ``distance`` [m] (the paper's Fig. 13b)
     from where the leader will be at t.
 
-    The leader is predicted from ``leader_xy`` at its ``leader_velocity`` (vx, vy) [m/s] along
-    the arc of the track's curvature between the point at the distance and the leader
+    The leader is predicted from ``leader_xy`` at its ``leader_velocity`` (vx, vy) [m/s], its
+    speed changing at ``acceleration`` [m/s^2] within [0, ``max_speed``]
+    (:func:`~robust_tracker.perception.follow_reference.predicted_travel`), along the arc of the
+    track's curvature between the point at the distance and the leader
     (:func:`track_curvature`), and the track is extended by the prediction; the point at the
     distance (:func:`~robust_tracker.perception.follow_reference.point_at_distance`) then moves
     along the track as the chord geometry says (slower than the leader as the leader turns into
@@ -272,7 +277,7 @@ def distance_keeping_reference(track, leader_xy, leader_velocity, distance, hori
     n = max(2, int(math.ceil(horizon / step - 1e-9)) + 1)
     t = np.arange(n) * (horizon / (n - 1))
     speed, heading = math.hypot(vx, vy), math.atan2(vy, vx)
-    travelled = speed * t
+    travelled = predicted_travel(speed, acceleration, t, max_speed)
     if abs(curvature) * travelled[-1] > 1e-6:
         turn = curvature * travelled
         ahead = np.column_stack([np.sin(turn), 1.0 - np.cos(turn)]) / curvature
@@ -364,14 +369,17 @@ def reference_motion(ref, leader_speed, reference_config, min_leader_speed):
     return 0.0, float(ref.arc_gap)
 
 
-def follow_trajectory(breadcrumbs, ref, estimate, pose, config, params):
+def follow_trajectory(breadcrumbs, ref, estimate, pose, config, params, acceleration=0.0):
     """The follower's timed reference (t from 0) for one scan, as ``leader_reference`` carries it.
 
     ``breadcrumbs``: the :class:`BreadcrumbReference` just updated with the leader's position,
     ``ref`` its :class:`FollowReference`; ``estimate``: the valid LeaderEstimate; ``pose``: the
     follower's (x, y, theta); ``config``: the LeaderFollowerConfig; ``params``: the node's
-    ``min_leader_speed``, ``distance_mode`` and ``reference_horizon``. Speed and gap from
-    :func:`reference_motion`; in ``euclidean`` mode, while the leader moves, the reference keeps
+    ``min_leader_speed``, ``distance_mode`` and ``reference_horizon``; ``acceleration``: the
+    leader's along its track [m/s^2]
+    (:class:`~robust_tracker.perception.follow_reference.LeaderSpeedTrend`), with which a moving
+    leader is predicted over the horizon. Speed and gap from :func:`reference_motion`; in
+    ``euclidean`` mode, while the leader moves, the reference keeps
     ``follow_distance`` in a straight line from the leader's predicted positions
     (:func:`distance_keeping_reference`, Fig. 13b), starting behind a follower that is too near
     (the tracker eases off) and ahead of one that lags. The offline convoy bench runs the same
@@ -384,10 +392,13 @@ def follow_trajectory(breadcrumbs, ref, estimate, pose, config, params):
     if params['distance_mode'] == 'euclidean' and speed > 0.0:
         t, x, y, theta = distance_keeping_reference(
             track, leader_xy, estimate.velocity, breadcrumbs.config.follow_distance,
-            params['reference_horizon'], smoothing=config.reference.crumb_spacing)
+            params['reference_horizon'], smoothing=config.reference.crumb_spacing,
+            acceleration=acceleration, max_speed=config.tracker.max_speed)
         return Trajectory('leader_reference', t, x, y, theta, timed=True)
     t, x, y, theta = timed_reference(track, gap, speed, params['reference_horizon'],
-                                     heading=ref.heading, smoothing=config.reference.crumb_spacing)
+                                     heading=ref.heading, smoothing=config.reference.crumb_spacing,
+                                     acceleration=acceleration if speed > 0.0 else 0.0,
+                                     max_speed=config.tracker.max_speed)
     return Trajectory('leader_reference', t, x, y, theta, timed=True)
 
 
@@ -590,6 +601,7 @@ class LeaderFollowerNode(Node):
             # keeps the leader's track: the reference just moves along it
             self._config = config
             self._reference.config = config.reference
+            self._speed_trend.config = config.reference
         else:
             self._install((config, mount))
             self.get_logger().info('configuration reloaded: tracking restarted')
@@ -602,6 +614,7 @@ class LeaderFollowerNode(Node):
         self._mount = mount
         self._tracker = LeaderTracker(config, laser_mount=mount)
         self._reference = BreadcrumbReference(config)
+        self._speed_trend = LeaderSpeedTrend(config)
         self._holding = None
         self._previous = None
 
@@ -654,6 +667,7 @@ class LeaderFollowerNode(Node):
                                       % (last - stamp))
             self._tracker.reset()
             self._reference.reset()
+            self._speed_trend.reset()
             self._last_scan_stamp = None
         try:
             estimate = self._tracker.update(stamp, pose, msg.ranges, msg.angle_min,
@@ -682,6 +696,7 @@ class LeaderFollowerNode(Node):
         self._previous = estimate if estimate.valid else None
         if not estimate.valid:
             self._reference.reset()
+            self._speed_trend.reset()
             self._stop('leader %s: publishing an empty path (stop)' % estimate.state.value)
             return
         self._follow(stamp, pose, estimate)
@@ -690,6 +705,7 @@ class LeaderFollowerNode(Node):
     def _follow(self, stamp, pose, estimate):
         lx, ly = estimate.position
         ref = self._reference.update((lx, ly), pose)
+        acceleration = self._speed_trend.update(stamp, estimate.velocity)
         header_frame = self._odom_frame or 'odom'
         point = PointStamped()
         point.header.stamp = seconds_to_stamp(stamp)
@@ -707,7 +723,7 @@ class LeaderFollowerNode(Node):
                 and stamp - self._last_publish < 1.0 / rate - 1e-6:
             return
         trajectory = follow_trajectory(self._reference, ref, estimate, pose, self._config,
-                                       self._params)
+                                       self._params, acceleration)
         self._path_pub.publish(trajectory_to_path(trajectory, header_frame, stamp))
         self._last_publish = stamp
         if not self._following:
@@ -778,6 +794,7 @@ class LeaderFollowerNode(Node):
         if silent > self._config.tracker.lost_timeout:
             self._tracker.reset()
             self._reference.reset()
+            self._speed_trend.reset()
             self._stop('no usable scan for %.2f s > lost_timeout %g s: publishing an empty path '
                        '(stop)' % (silent, self._config.tracker.lost_timeout))
 

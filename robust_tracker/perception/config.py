@@ -104,6 +104,9 @@ class ReferenceConfig:
     min_separation: float            # m
     resume_distance: float           # m
     max_crumbs: int                  # crumbs
+    acceleration_window: float       # s
+    max_acceleration: float          # m/s^2
+    acceleration_settle: float       # s
 
 
 @dataclass(frozen=True)
@@ -231,7 +234,10 @@ def load_leader_follower_config(path=None, profile=None):
         crumb_spacing=num('reference.crumb_spacing', positive=True),
         min_separation=num('reference.min_separation', minimum=0.0),
         resume_distance=num('reference.resume_distance', minimum=0.0),
-        max_crumbs=integer('reference.max_crumbs', 2))
+        max_crumbs=integer('reference.max_crumbs', 2),
+        acceleration_window=num('reference.acceleration_window', minimum=0.0),
+        max_acceleration=num('reference.max_acceleration', minimum=0.0),
+        acceleration_settle=num('reference.acceleration_settle', minimum=0.0))
     if reference.crumb_spacing >= reference.follow_distance:
         raise ConfigError('%s: reference.crumb_spacing must be < reference.follow_distance' % path)
     return LeaderFollowerConfig(

@@ -229,3 +229,83 @@ def point_at_distance(track, leader_xy, follow_distance):
     seg = np.hypot(*np.diff(pts[i:], axis=0).T)
     arc_gap = float((1.0 - u) * seg[0] + seg[1:].sum())
     return float(x), float(y), math.atan2(e[1], e[0]), arc_gap
+
+
+class LeaderSpeedTrend:
+    """The leader's acceleration along its track [m/s^2]: the least-squares slope of its estimated
+    speed (``|velocity|`` of each valid LeaderEstimate) over the last ``acceleration_window`` s,
+    within +-``max_acceleration`` (what the follower's base can follow; a walking person's
+    estimated speed is noisy: on the Neato person_follower bag the unbounded slope over 0.5 s is
+    1.5 m/s^2 or more in a tenth of the scans). For the first ``acceleration_settle`` s of a
+    track it is 0: the velocity estimate of a leader acquired on the move is still settling
+    (it overshoots a steady 0.3 m/s by 0.03 m/s), and extrapolating that would be the filter's
+    trend, not the leader's.
+
+    The timed reference predicts the leader over its horizon with it (:func:`predicted_travel`).
+    Predicted at constant speed, a leader that speeds up is only ever seen at its latest speed, so
+    a follower whose base lags takes each new speed late and falls behind for as long as the
+    leader accelerates; in a convoy that lag is what the next follower sees. An empty or zero
+    window gives 0 (constant speed). Reset it whenever the leader's track is reset.
+    """
+
+    def __init__(self, config=None):
+        if config is None:
+            config = load_leader_follower_config().reference
+        elif isinstance(config, LeaderFollowerConfig):
+            config = config.reference
+        if not isinstance(config, ReferenceConfig):
+            raise DetectionInputError('config must be a ReferenceConfig or LeaderFollowerConfig, got %r'
+                                      % (type(config).__name__,))
+        self.config = config
+        self.reset()
+
+    def reset(self):
+        """Forget the speeds seen (the leader was lost, or tracking restarted)."""
+        self._stamps, self._speeds = [], []
+        self._first = None            # stamp of the first speed since the reset
+
+    def update(self, stamp, velocity):
+        """Add the leader's estimated ``velocity`` (vx, vy) [m/s] at ``stamp`` [s]; return the
+        acceleration [m/s^2] (0 until three speeds lie in the window and the history is
+        ``acceleration_settle`` s old). A stamp earlier than the newest one restarts the history."""
+        stamp = float(stamp)
+        speed = math.hypot(float(velocity[0]), float(velocity[1]))
+        if not (math.isfinite(stamp) and math.isfinite(speed)):
+            raise DetectionInputError('LeaderSpeedTrend.update: stamp and velocity must be finite')
+        if self._stamps and stamp < self._stamps[-1]:
+            self.reset()
+        self._stamps.append(stamp)
+        self._speeds.append(speed)
+        if self._first is None:
+            self._first = stamp
+        start = stamp - self.config.acceleration_window - 1e-9
+        while self._stamps[0] < start:
+            del self._stamps[0], self._speeds[0]
+        n = len(self._stamps)
+        if n < 3 or stamp - self._first < self.config.acceleration_settle:
+            return 0.0
+        mean_t = sum(self._stamps) / n
+        mean_v = sum(self._speeds) / n
+        spread = sum((t - mean_t) ** 2 for t in self._stamps)
+        if spread <= 0.0:
+            return 0.0
+        slope = sum((t - mean_t) * (v - mean_v) for t, v in zip(self._stamps, self._speeds)) / spread
+        bound = self.config.max_acceleration
+        return min(max(slope, -bound), bound)
+
+
+def predicted_travel(speed, acceleration, t, max_speed):
+    """Arc length [m] a leader covers by each time ``t`` [s] (array, from 0) starting at ``speed``
+    [m/s] with constant ``acceleration`` [m/s^2], its speed held within [0, ``max_speed``] once it
+    reaches either bound: the integral of ``clip(speed + acceleration * t, 0, max_speed)``."""
+    t = np.asarray(t, dtype=float)
+    speed = min(max(float(speed), 0.0), float(max_speed))
+    acceleration = float(acceleration)
+    if acceleration == 0.0:
+        return speed * t
+    if acceleration > 0.0 and not math.isfinite(float(max_speed)):
+        return speed * t + 0.5 * acceleration * t * t
+    bound = float(max_speed) if acceleration > 0.0 else 0.0
+    reach = (bound - speed) / acceleration          # >= 0: when the speed reaches its bound
+    ramp = np.minimum(t, reach)
+    return speed * ramp + 0.5 * acceleration * ramp * ramp + bound * (t - ramp)
