@@ -10,6 +10,19 @@ from .config import (DetectionInputError, LeaderFollowerConfig, ReferenceConfig,
                      check_pose, load_leader_follower_config)
 
 
+def reference_config(config=None):
+    """The ``reference:`` section from ``config`` (a ReferenceConfig, a LeaderFollowerConfig, or
+    ``None``: the packaged file's)."""
+    if config is None:
+        return load_leader_follower_config().reference
+    if isinstance(config, LeaderFollowerConfig):
+        return config.reference
+    if not isinstance(config, ReferenceConfig):
+        raise DetectionInputError('config must be a ReferenceConfig or LeaderFollowerConfig, got %r'
+                                  % (type(config).__name__,))
+    return config
+
+
 @dataclass(frozen=True)
 class FollowReference:
     """Reference for the follower at one instant (odometry frame).
@@ -54,14 +67,7 @@ class BreadcrumbReference:
     """
 
     def __init__(self, config=None):
-        if config is None:
-            config = load_leader_follower_config().reference
-        elif isinstance(config, LeaderFollowerConfig):
-            config = config.reference
-        if not isinstance(config, ReferenceConfig):
-            raise DetectionInputError('config must be a ReferenceConfig or LeaderFollowerConfig, got %r'
-                                      % (type(config).__name__,))
-        self.config = config
+        self.config = reference_config(config)
         self.reset()
 
     def reset(self):
@@ -249,14 +255,7 @@ class LeaderSpeedTrend:
     """
 
     def __init__(self, config=None):
-        if config is None:
-            config = load_leader_follower_config().reference
-        elif isinstance(config, LeaderFollowerConfig):
-            config = config.reference
-        if not isinstance(config, ReferenceConfig):
-            raise DetectionInputError('config must be a ReferenceConfig or LeaderFollowerConfig, got %r'
-                                      % (type(config).__name__,))
-        self.config = config
+        self.config = reference_config(config)
         self.reset()
 
     def reset(self):
