@@ -174,65 +174,41 @@ def segment_points(idx, rv, z, n, full_circle, jump_distance, max_gap_beams, min
     points ``z`` (complex, x + i y) of ``n`` beams (``full_circle``: beam ``n - 1`` neighbours beam 0).
     Consecutive returns join when at most ``max_gap_beams`` beams lie between them and they are at
     most ``jump_distance`` apart; clusters of fewer than ``min_points`` returns are dropped. Returns
-    :class:`Segments` (``z``: the points, in cluster order)."""
+    :class:`Segments` (``z``: the points, in cluster order). The cluster bounds are lists (a scan
+    has a few dozen breaks at most)."""
     m = idx.shape[0]
     if m == 0:
         return Segments.empty()
     # a break after return i: a gap of more than max_gap_beams beams or a jump (the points are finite)
     breaks = ((idx[1:] - idx[:-1] > max_gap_beams + 1) | (np.abs(z[1:] - z[:-1]) > jump_distance)).nonzero()[0]
-    if breaks.shape[0] < 8:               # a few clusters: their bounds as lists at once
-        return _segments_few(idx, rv, z, breaks.tolist(), n, full_circle, jump_distance, max_gap_beams, min_points)
-    bounds = np.empty(breaks.shape[0] + 2, np.intp)
-    bounds[0], bounds[-1] = 0, m
-    np.add(breaks, 1, out=bounds[1:-1])
-    starts, ends = bounds[:-1], bounds[1:]           # ends exclusive
-    if full_circle:
+    # each cluster as (first return, last return), the one across the seam of a closed scan first
+    lasts = breaks.tolist()
+    lasts.append(m - 1)
+    firsts = [0]
+    firsts += [e + 1 for e in lasts[:-1]]
+    if full_circle and len(lasts) > 1:
         gap = idx.item(0) + n - idx.item(m - 1) - 1
         if gap <= max_gap_beams and abs(z.item(0) - z.item(m - 1)) <= jump_distance:
             # the last cluster continues into the first: rotate the points so it comes first
-            shift = int(starts[-1])
+            shift = firsts[-1]
             count_last = m - shift
             z = np.concatenate((z[shift:], z[:shift]))
             rv, idx = np.concatenate((rv[shift:], rv[:shift])), np.concatenate((idx[shift:], idx[:shift]))
-            starts = np.concatenate(([0], starts[1:-1] + count_last))
-            ends = ends[:-1] + count_last
-    count = ends - starts
-    if min_points > 1 and np.minimum.reduce(count) < min_points:
-        keep = count >= min_points
-        starts, ends, count = starts[keep], ends[keep], count[keep]
-        if starts.shape[0] == 0:
-            return Segments.empty(z, rv)
-    last = ends - 1
-    return Segments(np.abs(z[last] - z[starts]).tolist(), count.tolist(), idx[starts].tolist(), idx[last].tolist(),
-                    z, rv, starts.tolist(), ends.tolist())
-
-
-def _segments_few(idx, rv, z, breaks, n, full_circle, jump_distance, max_gap_beams, min_points):
-    """:func:`segment_points` from the list of its ``breaks`` (a few)."""
-    m = idx.shape[0]
-    starts = [0]
-    starts += [b + 1 for b in breaks]
-    ends = starts[1:]                                   # ends exclusive
-    ends.append(m)
-    if full_circle and len(starts) > 1:
-        gap = idx.item(0) + n - idx.item(m - 1) - 1
-        if gap <= max_gap_beams and abs(z.item(0) - z.item(m - 1)) <= jump_distance:
-            # the last cluster continues into the first: rotate the points so it comes first
-            shift = starts[-1]
-            count_last = m - shift
-            z = np.concatenate((z[shift:], z[:shift]))
-            rv, idx = np.concatenate((rv[shift:], rv[:shift])), np.concatenate((idx[shift:], idx[:shift]))
-            ends = [e + count_last for e in ends[:-1]]
-            starts = [0] + [a + count_last for a in starts[1:-1]]
-    count = [e - a for a, e in zip(starts, ends)]
-    if min_points > 1 and min(count) < min_points:
-        keep = [q for q, c in enumerate(count) if c >= min_points]
-        if not keep:
-            return Segments.empty(z, rv)
-        starts, ends, count = [starts[q] for q in keep], [ends[q] for q in keep], [count[q] for q in keep]
+            lasts = [e + count_last for e in lasts[:-1]]
+            firsts = [0] + [a + count_last for a in firsts[1:-1]]
+    starts, ends, count = [], [], []
+    for a, e in zip(firsts, lasts):
+        if e - a >= min_points - 1:
+            starts.append(a)
+            ends.append(e + 1)                          # ends exclusive
+            count.append(e + 1 - a)
+    if not starts:
+        return Segments.empty(z, rv)
     zget, iget = z.item, idx.item
-    return Segments([abs(zget(e - 1) - zget(a)) for a, e in zip(starts, ends)], count,
-                    [iget(a) for a in starts], [iget(e - 1) for e in ends], z, rv, starts, ends)
+    chords = [zget(e - 1) - zget(a) for a, e in zip(starts, ends)]
+    # (numpy's abs and Python's differ in the last bit: a scan with 8 breaks or more takes numpy's)
+    width = np.abs(chords).tolist() if breaks.shape[0] >= 8 else [abs(c) for c in chords]
+    return Segments(width, count, [iget(a) for a in starts], [iget(e - 1) for e in ends], z, rv, starts, ends)
 
 
 def segment_scan(ranges, angle_min, angle_increment, range_min, range_max, jump_distance=None,
