@@ -175,11 +175,17 @@ class BackgroundMap:
         self._mirror(cells)
 
     def clear_static(self, cells, index, stamp):
-        """Forget the evidence of the own cells of the points ``index`` (an index array) of the cells
-        ``cells`` (:meth:`cells`) that are static at ``stamp`` (:meth:`static_cells`; they have been
-        seen free)."""
+        """Forget the evidence of the own cells of the points ``index`` (an index array or mask) of
+        the cells ``cells`` (:meth:`cells`) that are static at ``stamp`` (:meth:`static_cells`; they
+        have been seen free)."""
         seen = self.take(cells, index)
-        self.clear_cells(self.take(seen, self.static_cells(seen, stamp)))
+        if seen[2].shape[0] == 0:
+            return
+        static = self.static_cells(seen, stamp)
+        if seen[0] is None:                 # no point on the torus's edge (no border to mirror to)
+            self.key[seen[2][static]] = -np.inf
+        else:
+            self.clear_cells(self.take(seen, static))
 
     def clear_flat(self, flat):
         """Forget the evidence of the cells of flat indices ``flat`` (from :meth:`stale_static`)."""

@@ -572,9 +572,7 @@ class LeaderTracker:
         if inside is not None:
             seen &= inside
         if n_prev:
-            seen_prev = seen[:n_prev].nonzero()[0]
-            if seen_prev.shape[0]:
-                background.clear_static(prev[1], seen_prev, stamp)     # what masks
+            background.clear_static(prev[1], seen[:n_prev], stamp)     # what masks
         if stale.shape[0]:
             background.clear_flat(stale[seen[n_prev:]])
 
