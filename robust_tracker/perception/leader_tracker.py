@@ -190,7 +190,7 @@ class LeaderTracker:
         self.laser_mount = (mx, my, myaw)
         self.last_event = None
         self._track_count = 0
-        self._trig = None
+        self._trig = self._turned = None
         self._ext = None          # scratch: the ranges wrapped by one beam (_clear_seen_through)
         self.reset()
 
@@ -356,15 +356,21 @@ class LeaderTracker:
         yaw = eth + myaw
         return math.cos(yaw), math.sin(yaw), ex + c * mx - s * my, ey + s * mx + c * my
 
-    def _beams(self, n_beams, angle_min, angle_increment):
-        """Cached beam table of the scan geometry: ``(n, full_circle, cos + i sin)`` of the beams
-        used (:func:`.segmentation.beam_layout`)."""
+    def _beams(self, n_beams, angle_min, angle_increment, c, s):
+        """Cached beam table of the scan geometry: ``(n, full_circle, directions)`` of the beams used
+        (:func:`.segmentation.beam_layout`), their directions ``cos + i sin`` turned by the sensor's
+        heading ``(c, s)`` (cosine, sine) in the odom frame; the turned table is kept for the last
+        heading (a sensor that stands still reuses it; the signs tell -0.0 from 0.0)."""
         key = (n_beams, angle_min, angle_increment)
         if self._trig is None or self._trig[0] != key:
             n, full = beam_layout(n_beams, angle_increment)
             ang = angle_min + np.arange(n) * angle_increment
             self._trig = (key, n, full, np.cos(ang) + 1j * np.sin(ang))
-        return self._trig[1:]
+            self._turned = None
+        heading = (c, s, math.copysign(1.0, c), math.copysign(1.0, s))
+        if self._turned is None or self._turned[0] != heading:
+            self._turned = (heading, self._trig[3] * complex(c, s))
+        return self._trig[1], self._trig[2], self._turned[1]
 
     def _measurements(self, r, angle_min, angle_increment, range_min, range_max, ego, stamp):
         """Foreground measurements of one scan.
@@ -377,15 +383,14 @@ class LeaderTracker:
         their map cells, ``valid_idx`` their beam indices.
         """
         seg_cfg = self.config.segmentation
-        n, full, unit = self._beams(r.shape[0], angle_min, angle_increment)
+        c, s, tx, ty = self._to_odom(ego)
+        self._tf = (c, s, tx, ty)
+        n, full, unit_odom = self._beams(r.shape[0], angle_min, angle_increment, c, s)   # odom directions
         if r.shape[0] != n:
             r = r[:n]
         idx = ((r >= range_min) & (r <= range_max)).nonzero()[0]     # NaN compares False
         rv = r[idx]
         # points as complex numbers x + i y in the odom frame
-        c, s, tx, ty = self._to_odom(ego)
-        self._tf = (c, s, tx, ty)
-        unit_odom = unit * complex(c, s)           # the beams' directions in the odom frame
         zo = unit_odom[idx]
         zo *= rv
         zo += complex(tx, ty)
@@ -561,13 +566,13 @@ class LeaderTracker:
         ext = self._ext
         if ext is None or ext.shape[0] != n + 2:
             ext = self._ext = np.empty(n + 2)
-        ext[1:-1] = r                                              # the ranges, wrapped by one beam
+        # the ranges less clear_margin, wrapped by one beam (subtracting before the minimum gives the
+        # same floats: rounding is monotonic)
+        np.subtract(r, self.config.background.clear_margin, out=ext[1:-1])
         ext[0], ext[-1] = ext[n], ext[1]
-        reach = np.fmin(ext[:-2], ext[1:-1])                      # NaN (nothing seen) is passed over
-        np.fmin(reach, ext[2:], out=reach)
-        free = reach[b]
-        free -= self.config.background.clear_margin                # > the point's range: seen through
-        seen = free <= np.abs(w)
+        free = np.fmin(ext[:-2], ext[1:-1])                       # NaN (nothing seen) is passed over
+        np.fmin(free, ext[2:], out=free)
+        seen = free[b] <= np.abs(w)                                # free > the point's range: seen through
         np.logical_not(seen, out=seen)                             # (NaN: three beams that see nothing)
         if inside is not None:
             seen &= inside
