@@ -216,7 +216,9 @@ class BackgroundMap:
         stale = register[(hit < before) & (hit >= since)]
         if stale.shape[0]:
             stale = stale[self.key[stale] >= threshold]
-        return stale, self._hit[stale]
+            if stale.shape[0]:
+                return stale, self._hit[stale]
+        return stale, self._hit[:0]
 
     def clear(self, xy):
         """Forget the evidence of the cells of the points ``xy`` (they have been seen free)."""
@@ -234,21 +236,19 @@ class BackgroundMap:
             self._hit[flat] = points
             self._hit_time[flat] = stamp
         # ln(exp(k - t / tau) + seconds) + t / tau
-        old = self.key[flat]
-        new = np.logaddexp(old, stamp / self.cfg.time_constant + math.log(seconds))
+        new = self.key[flat]
+        np.logaddexp(new, stamp / self.cfg.time_constant + math.log(seconds), out=new)
         self.key[flat] = new
-        threshold = self._threshold(stamp)
-        crossed = ((new >= threshold) & (old < threshold)).nonzero()[0]
-        if crossed.shape[0]:
-            fresh = flat[crossed]
-            fresh = fresh[~self._registered[fresh]]
-            if fresh.shape[0]:
-                # each cell once (a cell hit by several returns appears several times)
-                order = np.arange(fresh.shape[0])
-                self._slot[fresh] = order
-                fresh = fresh[self._slot[fresh] == order]
-                self._registered[fresh] = True
-                self._register = np.concatenate((self._register, fresh))
+        # the cells that have just become static: those static now and not in the register (a cell
+        # outside it holds a key below the threshold of some earlier time, and the threshold grows)
+        fresh = flat[np.greater(new >= self._threshold(stamp), self._registered[flat])]
+        if fresh.shape[0]:
+            # each cell once (a cell hit by several returns appears several times)
+            order = np.arange(fresh.shape[0])
+            self._slot[fresh] = order
+            fresh = fresh[self._slot[fresh] == order]
+            self._registered[fresh] = True
+            self._register = np.concatenate((self._register, fresh))
         if cells[0] is not None:
             self._mirror(cells)
 
