@@ -644,9 +644,10 @@ class LeaderTracker:
                 window = 1.001 * limit + 1e-9
                 lo = bisect_left(xs, px - window)
                 hi = bisect_right(xs, px + window, lo)
+                if lo == hi:
+                    continue
                 base = a * nm
-                for q in range(lo, hi):
-                    mx, my, b = by_x[q]
+                for mx, my, b in by_x[lo:hi]:
                     dx, dy = mx - px, my - py
                     d2 = dx * dx + dy * dy
                     if d2 <= limit2:
@@ -808,7 +809,9 @@ class LeaderTracker:
                 self._objects.append(obj)
             # the object observed (as _observe, inline: there is one per measurement)
             obj.x, obj.y = x, y
-            obj.span = max(obj.span, math.hypot(x - obj.x0, y - obj.y0))
+            d = math.hypot(x - obj.x0, y - obj.y0)
+            if d > obj.span:
+                obj.span = d
             obj.stamp = stamp
             obj.hits += 1
             hist = obj.history

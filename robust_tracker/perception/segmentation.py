@@ -196,19 +196,21 @@ def segment_points(idx, rv, z, n, full_circle, jump_distance, max_gap_beams, min
             rv, idx = np.concatenate((rv[shift:], rv[:shift])), np.concatenate((idx[shift:], idx[:shift]))
             lasts = [e + count_last for e in lasts[:-1]]
             firsts = [0] + [a + count_last for a in firsts[1:-1]]
-    starts, ends, count = [], [], []
+    starts, ends, count, first, last, chords = [], [], [], [], [], []
+    zget, iget = z.item, idx.item
     for a, e in zip(firsts, lasts):
         if e - a >= min_points - 1:
             starts.append(a)
             ends.append(e + 1)                          # ends exclusive
             count.append(e + 1 - a)
+            first.append(iget(a))
+            last.append(iget(e))
+            chords.append(zget(e) - zget(a))
     if not starts:
         return Segments.empty(z, rv)
-    zget, iget = z.item, idx.item
-    chords = [zget(e - 1) - zget(a) for a, e in zip(starts, ends)]
     # (numpy's abs and Python's differ in the last bit: a scan with 8 breaks or more takes numpy's)
     width = np.abs(chords).tolist() if breaks.shape[0] >= 8 else [abs(c) for c in chords]
-    return Segments(width, count, [iget(a) for a in starts], [iget(e - 1) for e in ends], z, rv, starts, ends)
+    return Segments(width, count, first, last, z, rv, starts, ends)
 
 
 def segment_scan(ranges, angle_min, angle_increment, range_min, range_max, jump_distance=None,
