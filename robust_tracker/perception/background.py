@@ -111,24 +111,31 @@ class BackgroundMap:
     def _threshold(self, stamp):
         return self._log_min_time + stamp / self.cfg.time_constant
 
+    def _static_key(self, flat, threshold):
+        """Per point of the flat cell indices ``flat``: a key that is at least ``threshold`` exactly
+        when the point's cell or a neighbouring one holds a key that high (the maximum over the
+        3 x 3 block; where the own cell decides, its own key)."""
+        key = self.key
+        if flat.shape[0] <= 128:            # a few points: the whole 3 x 3 block of each in one gather
+            return np.maximum.reduce(key[self._block + flat], axis=0)
+        keys = key[flat]                    # else the own cell first, the neighbours of the rest
+        undecided = (keys < threshold).nonzero()[0]
+        if undecided.shape[0]:
+            keys[undecided] = np.maximum.reduce(key[self._around + flat[undecided]], axis=0)
+        return keys
+
     def static_cells(self, cells, stamp):
         """Per point given by its cells (:meth:`cells`): does its cell or a neighbouring one hold
         at least ``min_time`` seconds of (decayed) evidence at ``stamp``?"""
-        flat = cells[2]
         threshold = self._threshold(stamp)
-        key = self.key
-        if flat.shape[0] <= 128:            # a few points: the whole 3 x 3 block of each in one gather
-            return np.maximum.reduce(key[self._block + flat], axis=0) >= threshold
-        static = key[flat] >= threshold     # else the own cell first, the neighbours of the rest
-        undecided = (~static).nonzero()[0]
-        if undecided.shape[0]:
-            static[undecided] = np.maximum.reduce(key[self._around + flat[undecided]], axis=0) >= threshold
-        return static
+        return self._static_key(cells[2], threshold) >= threshold
 
     def foreground(self, cells, stamp):
         """Indices of the points given by their cells (:meth:`cells`) that are not static at
-        ``stamp`` (:meth:`static_cells`), increasing."""
-        return (~self.static_cells(cells, stamp)).nonzero()[0]
+        ``stamp`` (:meth:`static_cells`), increasing (keys are never NaN: below the threshold is
+        not static)."""
+        threshold = self._threshold(stamp)
+        return (self._static_key(cells[2], threshold) < threshold).nonzero()[0]
 
     def _mirror(self, cells):
         """Copy the keys of the cells on the torus's edge rows/columns to the border."""
