@@ -619,7 +619,7 @@ def test_background_static_test_is_its_cell_or_a_neighbour(config):
 
 
 def test_nearest_range_is_the_smallest_3_return_mean():
-    """LeaderTracker._near_range: per cluster the minimum of the 3-return running mean (computed as
+    """LeaderTracker._near_range: per cluster (of those asked for) the minimum of the 3-return running mean (computed as
     (r[i] + r[i+1]) + r[i+2], times 1/3), the plain minimum for fewer than 3 returns; the same
     floats as the direct definition, for one cluster or many, short ones included."""
     from robust_tracker.perception.segmentation import Segments
@@ -629,12 +629,12 @@ def test_nearest_range_is_the_smallest_3_return_mean():
         rv = rng.uniform(0.2, 6.0, sum(sizes))
         ends = np.cumsum(sizes).tolist()
         starts = [0] + ends[:-1]
-        seg = Segments.empty(rv=rv)
+        seg = Segments([0.0] * len(sizes), sizes, starts, ends, np.zeros(rv.shape[0], complex), rv, starts, ends)
         expected = []
         for a, e in zip(starts, ends):
             r = rv[a:e]
             expected.append(float(np.min(r)) if e - a < 3 else float(np.min((r[:-2] + r[1:-1] + r[2:]) * (1.0 / 3.0))))
-        assert LeaderTracker._near_range(seg, None, starts, ends) == expected
+        assert LeaderTracker._near_range(seg, list(range(len(sizes)))) == expected
 
 
 def test_cluster_in_the_sensor_frame():

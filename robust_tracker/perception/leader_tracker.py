@@ -420,14 +420,13 @@ class LeaderTracker:
         radius2 = tcfg.group_radius ** 2
         small_width = tcfg.group_max_width
         inf = math.inf
-        third = 1.0 / 3.0
-        rget, zget, uget, vget = r.item, seg.z.item, unit_odom.item, seg.rv.item
+        rget, zget, uget = r.item, seg.z.item, unit_odom.item
         t = complex(tx, ty)
-        rr = seg.rv
-        if rr.shape[0] >= 3:
-            sums = rr[:-2] + rr[1:-1]                     # window sums of 3 returns
-            sums += rr[2:]
-            sums = sums.tolist()
+        klist = [k for k, w in enumerate(seg.width) if min_width <= w <= max_width]
+        nk = len(klist)
+        if nk == 0:
+            return meas, points, idx
+        nears = self._near_range(seg, klist)
 
         def continues(e, inner, nb, rn):
             """Does the return ``rn`` of beam ``nb``, beside the cluster end at return ``e`` (``inner``:
@@ -440,26 +439,16 @@ class LeaderTracker:
             return q.real > 0.0 and abs(q.imag) <= tol * max(abs(step), 1e-9)
 
         # the candidates: clusters of plausible width (the cluster lists are short). Per candidate:
-        # its nearest range ``near``, of the 3-return running mean where it has >= 3 returns (the
-        # minimum of raw noisy returns lies about 2 noise std short of the surface; the minimum of
-        # the window sums times 1/3 is the minimum of the means: rounding is monotonic); the odom
-        # centre of its outline (near + extent / 2 along the ray through the chord's middle; the
-        # chord between the end returns falls short of the object's extent by 0..2 beam spacings, as
-        # the edges lie between beams, one spacing on average); its own ends. A cluster end is the
-        # object's own edge unless the neighbouring beam lies outside the field of view, sees
-        # something nearer than edge_margin farther (an occluder), the end is near range_max, or the
-        # neighbour's return continues the cluster's surface (``continues``).
-        klist, nears, cand = [], [], []
-        for k, (a0, a1, first, last, width) in enumerate(zip(seg.starts, seg.ends, seg.first, seg.last, seg.width)):
-            if not min_width <= width <= max_width:
-                continue
-            klist.append(k)
-            if a1 - a0 >= 3:
-                near = min(sums[a0:a1 - 2]) * third
-            else:                                         # 2 returns (min_points >= 2) or 1
-                near = min(vget(a0), vget(a1 - 1))
-            nears.append(near)
-            a1 -= 1
+        # the odom centre of its outline (its nearest range + extent / 2 along the ray through the
+        # chord's middle; the chord between the end returns falls short of the object's extent by
+        # 0..2 beam spacings, as the edges lie between beams, one spacing on average); its own
+        # ends. A cluster end is the object's own edge unless the neighbouring beam lies outside the
+        # field of view, sees something nearer than edge_margin farther (an occluder), the end is
+        # near range_max, or the neighbour's return continues the cluster's surface (``continues``).
+        cand = []
+        starts, ends, firsts, lasts, widths = seg.starts, seg.ends, seg.first, seg.last, seg.width
+        for k, near in zip(klist, nears):
+            a0, a1, first, last, width = starts[k], ends[k] - 1, firsts[k], lasts[k], widths[k]
             nb = first - 1
             if nb < 0 and not full:
                 own_l = False
@@ -484,9 +473,6 @@ class LeaderTracker:
             extent = width + mid * angle_increment
             centre = t + chord * ((near + 0.5 * extent) / mid)
             cand.append((centre.real, centre.imag, own_l, own_r, extent, width <= small_width))
-        nk = len(klist)
-        if nk == 0:
-            return meas, points, idx
         # leg-sized candidates within group_radius of a group's first member join it (a person's legs)
         g = 0
         for j in range(1, nk + 1):
@@ -518,6 +504,30 @@ class LeaderTracker:
                          cg[2] and cand[j - 1][3], legs, klist[g], (seg, klist[g:j]), cg[5], shape, subs))
             g = j
         return meas, points, idx
+
+    @staticmethod
+    def _near_range(seg, ks):
+        """Nearest range of the clusters ``ks`` (a list) of ``seg``, of the 3-return running mean
+        where a cluster has >= 3 returns: the minimum of raw noisy returns lies about 2 noise std
+        short of the surface. (The minimum of the window sums times 1/3 is the minimum of the means:
+        rounding is monotonic.)"""
+        rr = seg.rv
+        starts, ends = seg.starts, seg.ends
+        if rr.shape[0] < 3:
+            return [min(rr[starts[k]:ends[k]].tolist()) for k in ks]
+        sums = rr[:-2] + rr[1:-1]                # window sums of 3 returns
+        sums += rr[2:]
+        sums = sums.tolist()
+        third = 1.0 / 3.0
+        rget = rr.item
+        near = []
+        for k in ks:
+            a, e = starts[k], ends[k]
+            if e - a >= 3:
+                near.append(min(sums[a:e - 2]) * third)
+            else:                                # 2 returns (min_points >= 2) or 1
+                near.append(min(rget(a), rget(e - 1)))
+        return near
 
     def _clear_seen_through(self, r, n, full, angle_min, angle_increment, c, s, tx, ty, stamp):
         """Forget the map evidence that this scan sees through: the beam towards a point and both
