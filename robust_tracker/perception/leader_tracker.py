@@ -241,24 +241,17 @@ class LeaderTracker:
         x = self._x
         x[0] += move * x[2]
         x[1] += move * x[3]
-        P = self._P
-        P0, P1, P2, P3 = P
+        (p00, p01, p02, p03), (p10, p11, p12, p13), (p20, p21, p22, p23), (p30, p31, p32, p33) = self._P
         # F P: rows 0, 1 += move * rows 2, 3
-        P0[:] = [P0[0] + move * P2[0], P0[1] + move * P2[1], P0[2] + move * P2[2], P0[3] + move * P2[3]]
-        P1[:] = [P1[0] + move * P3[0], P1[1] + move * P3[1], P1[2] + move * P3[2], P1[3] + move * P3[3]]
-        for row in P:                         # (F P) F^T: columns 0, 1 += move * columns 2, 3
-            row[0] += move * row[2]
-            row[1] += move * row[3]
+        p00, p01, p02, p03 = p00 + move * p20, p01 + move * p21, p02 + move * p22, p03 + move * p23
+        p10, p11, p12, p13 = p10 + move * p30, p11 + move * p31, p12 + move * p32, p13 + move * p33
         q = cfg.accel_psd
         q11, q12, q22 = q * dt ** 3 / 3.0, q * dt ** 2 / 2.0, q * dt
-        P0[0] += q11
-        P1[1] += q11
-        P2[2] += q22
-        P3[3] += q22
-        P0[2] += q12
-        P2[0] += q12
-        P1[3] += q12
-        P3[1] += q12
+        # (F P) F^T: columns 0, 1 += move * columns 2, 3; then the process noise
+        self._P = [[p00 + move * p02 + q11, p01 + move * p03, p02 + q12, p03],
+                   [p10 + move * p12, p11 + move * p13 + q11, p12, p13 + q12],
+                   [p20 + move * p22 + q12, p21 + move * p23, p22 + q22, p23],
+                   [p30 + move * p32, p31 + move * p33 + q12, p32, p33 + q22]]
         if move < dt:
             x[2] = x[3] = 0.0
 
@@ -276,13 +269,12 @@ class LeaderTracker:
         i00, i01, i11 = s11 / det, -s01 / det, s00 / det
         nu0, nu1 = z[0] - x[0], z[1] - x[1]
         (a0, a1, a2, a3), (b0, b1, b2, b3) = P[0], P[1]   # H P: the first two rows
-        for i in range(4):
-            row = P[i]
-            k0 = row[0] * i00 + row[1] * i01
-            k1 = row[0] * i01 + row[1] * i11
+        for i, (r0, r1, r2, r3) in enumerate(P):
+            k0 = r0 * i00 + r1 * i01                       # the gain's row i
+            k1 = r0 * i01 + r1 * i11
             x[i] += k0 * nu0 + k1 * nu1
-            P[i] = [row[0] - (k0 * a0 + k1 * b0), row[1] - (k0 * a1 + k1 * b1), row[2] - (k0 * a2 + k1 * b2),
-                    row[3] - (k0 * a3 + k1 * b3)]
+            P[i] = [r0 - (k0 * a0 + k1 * b0), r1 - (k0 * a1 + k1 * b1), r2 - (k0 * a2 + k1 * b2),
+                    r3 - (k0 * a3 + k1 * b3)]
         speed = math.hypot(x[2], x[3])
         if speed > cfg.max_speed:
             x[2] *= cfg.max_speed / speed
