@@ -270,9 +270,10 @@ def check_pose(pose, what='pose', allow_xy=False):
     else:
         raise DetectionInputError('%s must be (x, y, theta)%s, got %r'
                                   % (what, ' or (x, y)' if allow_xy else '', pose))
-    if not all(map(math.isfinite, values)):
+    x, y, theta = values
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(theta)):
         raise DetectionInputError('%s must be finite, got %r' % (what, pose))
-    return values[0], values[1], (heading if allow_xy else values[2])
+    return x, y, (heading if allow_xy else theta)
 
 
 def check_point(point, what):
