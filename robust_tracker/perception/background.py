@@ -47,7 +47,6 @@ class BackgroundMap:
         self._register = np.zeros(0, np.intp)         # flat indices of cells that became static
         self._registered = np.zeros(self._stride * self._stride, bool)   # ... as a membership table
         self._prune_at = 256                          # register size at which cells no longer static leave
-        self._slot = np.zeros(self._stride * self._stride, np.intp)      # scratch: duplicate removal
         rows = np.arange(self._stride * self._stride) // self._stride
         cols = np.arange(self._stride * self._stride) % self._stride
         self._on_edge = (rows == 1) | (rows == n) | (cols == 1) | (cols == n)   # the torus's edge cells
@@ -250,12 +249,10 @@ class BackgroundMap:
         # outside it holds a key below the threshold of some earlier time, and the threshold grows)
         fresh = flat[np.greater(new >= self._threshold(stamp), self._registered[flat])]
         if fresh.shape[0]:
-            # each cell once (a cell hit by several returns appears several times)
-            order = np.arange(fresh.shape[0])
-            self._slot[fresh] = order
-            fresh = fresh[self._slot[fresh] == order]
+            # each cell once (a cell hit by several returns appears several times; a few cells: as a list)
+            fresh = list(dict.fromkeys(fresh.tolist()))
             self._registered[fresh] = True
-            self._register = np.concatenate((self._register, fresh))
+            self._register = np.concatenate((self._register, np.array(fresh, np.intp)))
         if cells[0] is not None:
             self._mirror(cells)
 
