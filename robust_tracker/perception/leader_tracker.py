@@ -640,14 +640,15 @@ class LeaderTracker:
             xs = [m[0] for m in by_x]
             for a, o in enumerate(objects):
                 age = stamp - o.stamp
-                px, py = o.x + o.vx * age, o.y + o.vy * age
                 limit = max_speed * age + reach
-                limit2 = limit * limit
                 window = 1.001 * limit + 1e-9
+                px = o.x + o.vx * age
                 lo = bisect_left(xs, px - window)
                 hi = bisect_right(xs, px + window, lo)
                 if lo == hi:
                     continue
+                py = o.y + o.vy * age
+                limit2 = limit * limit
                 base = a * nm
                 for mx, my, b in by_x[lo:hi]:
                     dx, dy = mx - px, my - py
