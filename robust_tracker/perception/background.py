@@ -130,11 +130,10 @@ class BackgroundMap:
         return self._static_key(cells[2], threshold) >= threshold
 
     def foreground(self, cells, stamp):
-        """Indices of the points given by their cells (:meth:`cells`) that are not static at
-        ``stamp`` (:meth:`static_cells`), increasing (keys are never NaN: below the threshold is
-        not static)."""
+        """Per point given by its cells (:meth:`cells`): is it not static at ``stamp``
+        (:meth:`static_cells`; keys are never NaN: below the threshold is not static)?"""
         threshold = self._threshold(stamp)
-        return (self._static_key(cells[2], threshold) < threshold).nonzero()[0]
+        return self._static_key(cells[2], threshold) < threshold
 
     def _mirror(self, cells):
         """Copy the keys of the cells on the torus's edge rows/columns to the border."""
