@@ -245,7 +245,8 @@ class BackgroundMap:
         np.logaddexp(new, stamp / self.cfg.time_constant + math.log(seconds), out=new)
         self.key[flat] = new
         # the cells that have just become static: those static now and not in the register (a cell
-        # outside it holds a key below the threshold of some earlier time, and the threshold grows)
+        # outside it holds a key below the threshold of some earlier time, and the threshold grows
+        # with the stamps, which never decrease: LeaderTracker.update refuses an earlier one)
         fresh = flat[np.greater(new >= self._threshold(stamp), self._registered[flat])]
         if fresh.shape[0]:
             # each cell once (a cell hit by several returns appears several times; a few cells: as a list)
