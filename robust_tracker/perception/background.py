@@ -47,7 +47,6 @@ class BackgroundMap:
         self._register = np.zeros(0, np.intp)         # flat indices of cells that became static
         self._registered = np.zeros(self._stride * self._stride, bool)   # ... as a membership table
         self._prune_at = 256                          # register size at which cells no longer static leave
-        self._slot = np.zeros(self._stride * self._stride, np.intp)      # scratch: duplicate removal
         rows = np.arange(self._stride * self._stride) // self._stride
         cols = np.arange(self._stride * self._stride) % self._stride
         self._on_edge = (rows == 1) | (rows == n) | (cols == 1) | (cols == n)   # the torus's edge cells
@@ -111,24 +110,30 @@ class BackgroundMap:
     def _threshold(self, stamp):
         return self._log_min_time + stamp / self.cfg.time_constant
 
+    def _static_key(self, flat, threshold):
+        """Per point of the flat cell indices ``flat``: a key that is at least ``threshold`` exactly
+        when the point's cell or a neighbouring one holds a key that high (the maximum over the
+        3 x 3 block; where the own cell decides, its own key)."""
+        key = self.key
+        if flat.shape[0] <= 128:            # a few points: the whole 3 x 3 block of each in one gather
+            return np.maximum.reduce(key[self._block + flat], axis=0)
+        keys = key[flat]                    # else the own cell first, the neighbours of the rest
+        undecided = (keys < threshold).nonzero()[0]
+        if undecided.shape[0]:
+            keys[undecided] = np.maximum.reduce(key[self._around + flat[undecided]], axis=0)
+        return keys
+
     def static_cells(self, cells, stamp):
         """Per point given by its cells (:meth:`cells`): does its cell or a neighbouring one hold
         at least ``min_time`` seconds of (decayed) evidence at ``stamp``?"""
-        flat = cells[2]
         threshold = self._threshold(stamp)
-        key = self.key
-        if flat.shape[0] <= 128:            # a few points: the whole 3 x 3 block of each in one gather
-            return np.maximum.reduce(key[self._block + flat], axis=0) >= threshold
-        static = key[flat] >= threshold     # else the own cell first, the neighbours of the rest
-        undecided = (~static).nonzero()[0]
-        if undecided.shape[0]:
-            static[undecided] = np.maximum.reduce(key[self._around + flat[undecided]], axis=0) >= threshold
-        return static
+        return self._static_key(cells[2], threshold) >= threshold
 
     def foreground(self, cells, stamp):
-        """Indices of the points given by their cells (:meth:`cells`) that are not static at
-        ``stamp`` (:meth:`static_cells`), increasing."""
-        return (~self.static_cells(cells, stamp)).nonzero()[0]
+        """Per point given by its cells (:meth:`cells`): is it not static at ``stamp``
+        (:meth:`static_cells`; keys are never NaN: below the threshold is not static)?"""
+        threshold = self._threshold(stamp)
+        return self._static_key(cells[2], threshold) < threshold
 
     def _mirror(self, cells):
         """Copy the keys of the cells on the torus's edge rows/columns to the border."""
@@ -175,11 +180,17 @@ class BackgroundMap:
         self._mirror(cells)
 
     def clear_static(self, cells, index, stamp):
-        """Forget the evidence of the own cells of the points ``index`` (an index array) of the cells
-        ``cells`` (:meth:`cells`) that are static at ``stamp`` (:meth:`static_cells`; they have been
-        seen free)."""
+        """Forget the evidence of the own cells of the points ``index`` (an index array or mask) of
+        the cells ``cells`` (:meth:`cells`) that are static at ``stamp`` (:meth:`static_cells`; they
+        have been seen free)."""
         seen = self.take(cells, index)
-        self.clear_cells(self.take(seen, self.static_cells(seen, stamp)))
+        if seen[2].shape[0] == 0:
+            return
+        static = self.static_cells(seen, stamp)
+        if seen[0] is None:                 # no point on the torus's edge (no border to mirror to)
+            self.key[seen[2][static]] = -np.inf
+        else:
+            self.clear_cells(self.take(seen, static))
 
     def clear_flat(self, flat):
         """Forget the evidence of the cells of flat indices ``flat`` (from :meth:`stale_static`)."""
@@ -210,7 +221,9 @@ class BackgroundMap:
         stale = register[(hit < before) & (hit >= since)]
         if stale.shape[0]:
             stale = stale[self.key[stale] >= threshold]
-        return stale, self._hit[stale]
+            if stale.shape[0]:
+                return stale, self._hit[stale]
+        return stale, self._hit[:0]
 
     def clear(self, xy):
         """Forget the evidence of the cells of the points ``xy`` (they have been seen free)."""
@@ -228,21 +241,18 @@ class BackgroundMap:
             self._hit[flat] = points
             self._hit_time[flat] = stamp
         # ln(exp(k - t / tau) + seconds) + t / tau
-        old = self.key[flat]
-        new = np.logaddexp(old, stamp / self.cfg.time_constant + math.log(seconds))
+        new = self.key[flat]
+        np.logaddexp(new, stamp / self.cfg.time_constant + math.log(seconds), out=new)
         self.key[flat] = new
-        threshold = self._threshold(stamp)
-        crossed = ((new >= threshold) & (old < threshold)).nonzero()[0]
-        if crossed.shape[0]:
-            fresh = flat[crossed]
-            fresh = fresh[~self._registered[fresh]]
-            if fresh.shape[0]:
-                # each cell once (a cell hit by several returns appears several times)
-                order = np.arange(fresh.shape[0])
-                self._slot[fresh] = order
-                fresh = fresh[self._slot[fresh] == order]
-                self._registered[fresh] = True
-                self._register = np.concatenate((self._register, fresh))
+        # the cells that have just become static: those static now and not in the register (a cell
+        # outside it holds a key below the threshold of some earlier time, and the threshold grows
+        # with the stamps, which never decrease: LeaderTracker.update refuses an earlier one)
+        fresh = flat[np.greater(new >= self._threshold(stamp), self._registered[flat])]
+        if fresh.shape[0]:
+            # each cell once (a cell hit by several returns appears several times; a few cells: as a list)
+            fresh = list(dict.fromkeys(fresh.tolist()))
+            self._registered[fresh] = True
+            self._register = np.concatenate((self._register, np.array(fresh, np.intp)))
         if cells[0] is not None:
             self._mirror(cells)
 

@@ -190,7 +190,7 @@ class LeaderTracker:
         self.laser_mount = (mx, my, myaw)
         self.last_event = None
         self._track_count = 0
-        self._trig = None
+        self._trig = self._turned = None
         self._ext = None          # scratch: the ranges wrapped by one beam (_clear_seen_through)
         self.reset()
 
@@ -241,24 +241,17 @@ class LeaderTracker:
         x = self._x
         x[0] += move * x[2]
         x[1] += move * x[3]
-        P = self._P
-        P0, P1, P2, P3 = P
+        (p00, p01, p02, p03), (p10, p11, p12, p13), (p20, p21, p22, p23), (p30, p31, p32, p33) = self._P
         # F P: rows 0, 1 += move * rows 2, 3
-        P0[:] = [P0[0] + move * P2[0], P0[1] + move * P2[1], P0[2] + move * P2[2], P0[3] + move * P2[3]]
-        P1[:] = [P1[0] + move * P3[0], P1[1] + move * P3[1], P1[2] + move * P3[2], P1[3] + move * P3[3]]
-        for row in P:                         # (F P) F^T: columns 0, 1 += move * columns 2, 3
-            row[0] += move * row[2]
-            row[1] += move * row[3]
+        p00, p01, p02, p03 = p00 + move * p20, p01 + move * p21, p02 + move * p22, p03 + move * p23
+        p10, p11, p12, p13 = p10 + move * p30, p11 + move * p31, p12 + move * p32, p13 + move * p33
         q = cfg.accel_psd
         q11, q12, q22 = q * dt ** 3 / 3.0, q * dt ** 2 / 2.0, q * dt
-        P0[0] += q11
-        P1[1] += q11
-        P2[2] += q22
-        P3[3] += q22
-        P0[2] += q12
-        P2[0] += q12
-        P1[3] += q12
-        P3[1] += q12
+        # (F P) F^T: columns 0, 1 += move * columns 2, 3; then the process noise
+        self._P = [[p00 + move * p02 + q11, p01 + move * p03, p02 + q12, p03],
+                   [p10 + move * p12, p11 + move * p13 + q11, p12, p13 + q12],
+                   [p20 + move * p22 + q12, p21 + move * p23, p22 + q22, p23],
+                   [p30 + move * p32, p31 + move * p33 + q12, p32, p33 + q22]]
         if move < dt:
             x[2] = x[3] = 0.0
 
@@ -276,13 +269,12 @@ class LeaderTracker:
         i00, i01, i11 = s11 / det, -s01 / det, s00 / det
         nu0, nu1 = z[0] - x[0], z[1] - x[1]
         (a0, a1, a2, a3), (b0, b1, b2, b3) = P[0], P[1]   # H P: the first two rows
-        for i in range(4):
-            row = P[i]
-            k0 = row[0] * i00 + row[1] * i01
-            k1 = row[0] * i01 + row[1] * i11
+        for i, (r0, r1, r2, r3) in enumerate(P):
+            k0 = r0 * i00 + r1 * i01                       # the gain's row i
+            k1 = r0 * i01 + r1 * i11
             x[i] += k0 * nu0 + k1 * nu1
-            P[i] = [row[0] - (k0 * a0 + k1 * b0), row[1] - (k0 * a1 + k1 * b1), row[2] - (k0 * a2 + k1 * b2),
-                    row[3] - (k0 * a3 + k1 * b3)]
+            P[i] = [r0 - (k0 * a0 + k1 * b0), r1 - (k0 * a1 + k1 * b1), r2 - (k0 * a2 + k1 * b2),
+                    r3 - (k0 * a3 + k1 * b3)]
         speed = math.hypot(x[2], x[3])
         if speed > cfg.max_speed:
             x[2] *= cfg.max_speed / speed
@@ -356,15 +348,21 @@ class LeaderTracker:
         yaw = eth + myaw
         return math.cos(yaw), math.sin(yaw), ex + c * mx - s * my, ey + s * mx + c * my
 
-    def _beams(self, n_beams, angle_min, angle_increment):
-        """Cached beam table of the scan geometry: ``(n, full_circle, cos + i sin)`` of the beams
-        used (:func:`.segmentation.beam_layout`)."""
+    def _beams(self, n_beams, angle_min, angle_increment, c, s):
+        """Cached beam table of the scan geometry: ``(n, full_circle, directions)`` of the beams used
+        (:func:`.segmentation.beam_layout`), their directions ``cos + i sin`` turned by the sensor's
+        heading ``(c, s)`` (cosine, sine) in the odom frame; the turned table is kept for the last
+        heading (a sensor that stands still reuses it; the signs tell -0.0 from 0.0)."""
         key = (n_beams, angle_min, angle_increment)
         if self._trig is None or self._trig[0] != key:
             n, full = beam_layout(n_beams, angle_increment)
             ang = angle_min + np.arange(n) * angle_increment
             self._trig = (key, n, full, np.cos(ang) + 1j * np.sin(ang))
-        return self._trig[1:]
+            self._turned = None
+        heading = (c, s, math.copysign(1.0, c), math.copysign(1.0, s))
+        if self._turned is None or self._turned[0] != heading:
+            self._turned = (heading, self._trig[3] * complex(c, s))
+        return self._trig[1], self._trig[2], self._turned[1]
 
     def _measurements(self, r, angle_min, angle_increment, range_min, range_max, ego, stamp):
         """Foreground measurements of one scan.
@@ -377,15 +375,14 @@ class LeaderTracker:
         their map cells, ``valid_idx`` their beam indices.
         """
         seg_cfg = self.config.segmentation
-        n, full, unit = self._beams(r.shape[0], angle_min, angle_increment)
+        c, s, tx, ty = self._to_odom(ego)
+        self._tf = (c, s, tx, ty)
+        n, full, unit_odom = self._beams(r.shape[0], angle_min, angle_increment, c, s)   # odom directions
         if r.shape[0] != n:
             r = r[:n]
         idx = ((r >= range_min) & (r <= range_max)).nonzero()[0]     # NaN compares False
         rv = r[idx]
         # points as complex numbers x + i y in the odom frame
-        c, s, tx, ty = self._to_odom(ego)
-        self._tf = (c, s, tx, ty)
-        unit_odom = unit * complex(c, s)           # the beams' directions in the odom frame
         zo = unit_odom[idx]
         zo *= rv
         zo += complex(tx, ty)
@@ -404,23 +401,12 @@ class LeaderTracker:
         meas = []
         if not len(seg):
             return meas, points, idx
-        # candidates of plausible width; the cluster arrays are short: read as lists
         gate = self.config.gate
-        widths = seg.width
         min_width, max_width = gate.min_width, gate.max_width
-        klist = [q for q, w in enumerate(widths) if min_width <= w <= max_width]
-        nk = len(klist)
-        if nk == 0:
-            return meas, points, idx
-        starts, ends, firsts, lasts = seg.starts, seg.ends, seg.first, seg.last
-        if nk < len(widths):
-            starts, ends, firsts, lasts, widths = ([v[q] for q in klist]
-                                                   for v in (starts, ends, firsts, lasts, widths))
         tcfg = self.config.tracker
         margin = seg_cfg.edge_margin
         tol = seg_cfg.continuation_tolerance
         far_limit = range_max - margin
-        nears = self._near_range(seg, klist, starts, ends)
         ex, ey, eth = ego
         ce, se = math.cos(eth), math.sin(eth)
         radius2 = tcfg.group_radius ** 2
@@ -428,6 +414,11 @@ class LeaderTracker:
         inf = math.inf
         rget, zget, uget = r.item, seg.z.item, unit_odom.item
         t = complex(tx, ty)
+        klist = [k for k, w in enumerate(seg.width) if min_width <= w <= max_width]
+        nk = len(klist)
+        if nk == 0:
+            return meas, points, idx
+        nears = self._near_range(seg, klist)
 
         def continues(e, inner, nb, rn):
             """Does the return ``rn`` of beam ``nb``, beside the cluster end at return ``e`` (``inner``:
@@ -439,15 +430,17 @@ class LeaderTracker:
             q = (t + rn * uget(nb) - p) * step.conjugate()
             return q.real > 0.0 and abs(q.imag) <= tol * max(abs(step), 1e-9)
 
-        # per candidate: odom centre of its outline (min range + extent / 2 along the ray through the
+        # the candidates: clusters of plausible width (the cluster lists are short). Per candidate:
+        # the odom centre of its outline (its nearest range + extent / 2 along the ray through the
         # chord's middle; the chord between the end returns falls short of the object's extent by
-        # 0..2 beam spacings, as the edges lie between beams, one spacing on average), own ends.
-        # A cluster end is the object's own edge unless the neighbouring beam lies outside the field
-        # of view, sees something nearer than edge_margin farther (an occluder), the end is near
-        # range_max, or the neighbour's return continues the cluster's surface (``continues``).
+        # 0..2 beam spacings, as the edges lie between beams, one spacing on average); its own
+        # ends. A cluster end is the object's own edge unless the neighbouring beam lies outside the
+        # field of view, sees something nearer than edge_margin farther (an occluder), the end is
+        # near range_max, or the neighbour's return continues the cluster's surface (``continues``).
         cand = []
-        for a0, a1, first, last, width, near in zip(starts, ends, firsts, lasts, widths, nears):
-            a1 -= 1
+        starts, ends, firsts, lasts, widths = seg.starts, seg.ends, seg.first, seg.last, seg.width
+        for k, near in zip(klist, nears):
+            a0, a1, first, last, width = starts[k], ends[k] - 1, firsts[k], lasts[k], widths[k]
             nb = first - 1
             if nb < 0 and not full:
                 own_l = False
@@ -505,21 +498,23 @@ class LeaderTracker:
         return meas, points, idx
 
     @staticmethod
-    def _near_range(seg, k, starts, ends):
-        """Nearest range of clusters ``k`` (``starts``/``ends``: their return slices, lists), of the
-        3-return running mean where a cluster has >= 3 returns: the minimum of raw noisy returns lies
-        about 2 noise std short of the surface. (The minimum of the window sums times 1/3 is the
-        minimum of the means: rounding is monotonic.)"""
+    def _near_range(seg, ks):
+        """Nearest range of the clusters ``ks`` (a list) of ``seg``, of the 3-return running mean
+        where a cluster has >= 3 returns: the minimum of raw noisy returns lies about 2 noise std
+        short of the surface. (The minimum of the window sums times 1/3 is the minimum of the means:
+        rounding is monotonic.)"""
         rr = seg.rv
+        starts, ends = seg.starts, seg.ends
         if rr.shape[0] < 3:
-            return [min(rr[a:e].tolist()) for a, e in zip(starts, ends)]
+            return [min(rr[starts[k]:ends[k]].tolist()) for k in ks]
         sums = rr[:-2] + rr[1:-1]                # window sums of 3 returns
         sums += rr[2:]
         sums = sums.tolist()
         third = 1.0 / 3.0
         rget = rr.item
         near = []
-        for a, e in zip(starts, ends):
+        for k in ks:
+            a, e = starts[k], ends[k]
             if e - a >= 3:
                 near.append(min(sums[a:e - 2]) * third)
             else:                                # 2 returns (min_points >= 2) or 1
@@ -561,20 +556,18 @@ class LeaderTracker:
         ext = self._ext
         if ext is None or ext.shape[0] != n + 2:
             ext = self._ext = np.empty(n + 2)
-        ext[1:-1] = r                                              # the ranges, wrapped by one beam
+        # the ranges less clear_margin, wrapped by one beam (subtracting before the minimum gives the
+        # same floats: rounding is monotonic)
+        np.subtract(r, self.config.background.clear_margin, out=ext[1:-1])
         ext[0], ext[-1] = ext[n], ext[1]
-        reach = np.fmin(ext[:-2], ext[1:-1])                      # NaN (nothing seen) is passed over
-        np.fmin(reach, ext[2:], out=reach)
-        free = reach[b]
-        free -= self.config.background.clear_margin                # > the point's range: seen through
-        seen = free <= np.abs(w)
+        free = np.fmin(ext[:-2], ext[1:-1])                       # NaN (nothing seen) is passed over
+        np.fmin(free, ext[2:], out=free)
+        seen = free[b] <= np.abs(w)                                # free > the point's range: seen through
         np.logical_not(seen, out=seen)                             # (NaN: three beams that see nothing)
         if inside is not None:
             seen &= inside
         if n_prev:
-            seen_prev = seen[:n_prev].nonzero()[0]
-            if seen_prev.shape[0]:
-                background.clear_static(prev[1], seen_prev, stamp)     # what masks
+            background.clear_static(prev[1], seen[:n_prev], stamp)     # what masks
         if stale.shape[0]:
             background.clear_flat(stale[seen[n_prev:]])
 
@@ -647,15 +640,17 @@ class LeaderTracker:
             xs = [m[0] for m in by_x]
             for a, o in enumerate(objects):
                 age = stamp - o.stamp
-                px, py = o.x + o.vx * age, o.y + o.vy * age
                 limit = max_speed * age + reach
-                limit2 = limit * limit
                 window = 1.001 * limit + 1e-9
+                px = o.x + o.vx * age
                 lo = bisect_left(xs, px - window)
                 hi = bisect_right(xs, px + window, lo)
+                if lo == hi:
+                    continue
+                py = o.y + o.vy * age
+                limit2 = limit * limit
                 base = a * nm
-                for q in range(lo, hi):
-                    mx, my, b = by_x[q]
+                for mx, my, b in by_x[lo:hi]:
                     dx, dy = mx - px, my - py
                     d2 = dx * dx + dy * dy
                     if d2 <= limit2:
@@ -817,7 +812,9 @@ class LeaderTracker:
                 self._objects.append(obj)
             # the object observed (as _observe, inline: there is one per measurement)
             obj.x, obj.y = x, y
-            obj.span = max(obj.span, math.hypot(x - obj.x0, y - obj.y0))
+            d = math.hypot(x - obj.x0, y - obj.y0)
+            if d > obj.span:
+                obj.span = d
             obj.stamp = stamp
             obj.hits += 1
             hist = obj.history
