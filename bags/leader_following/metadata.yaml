@@ -3,23 +3,23 @@ rosbag2_bagfile_information:
   compression_mode: ''
   custom_data: null
   duration:
-    nanoseconds: 25329000619
+    nanoseconds: 27846726327
   files:
   - duration:
-      nanoseconds: 25329000619
-    message_count: 2123
+      nanoseconds: 27846726327
+    message_count: 2206
     path: leader_following.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797321580729664150
-  message_count: 2123
+      nanoseconds_since_epoch: 1797940291399222218
+  message_count: 2206
   relative_file_paths:
   - leader_following.mcap
   ros_distro: rosbags
   starting_time:
-    nanoseconds_since_epoch: 1797321580729664150
+    nanoseconds_since_epoch: 1797940291399222218
   storage_identifier: mcap
   topics_with_message_count:
-  - message_count: 214
+  - message_count: 233
     topic_metadata:
       name: /leader_reference
       offered_qos_profiles:
@@ -42,7 +42,7 @@ rosbag2_bagfile_information:
       type: nav_msgs/msg/Path
       type_description_hash: 
         RIHS01_1957a5bb3cee5da65c4e52e52b65a93df227efce4c20f8458b36e73066ca334b
-  - message_count: 214
+  - message_count: 233
     topic_metadata:
       name: /leader_distance
       offered_qos_profiles:
@@ -65,7 +65,7 @@ rosbag2_bagfile_information:
       type: std_msgs/msg/Float64
       type_description_hash: 
         RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a
-  - message_count: 214
+  - message_count: 233
     topic_metadata:
       name: /leader_pose
       offered_qos_profiles:
@@ -88,7 +88,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/PointStamped
       type_description_hash: 
         RIHS01_4c0296af86e01e562e9e0405d138a01537247580076c58ea38d7923ac1045897
-  - message_count: 254
+  - message_count: 279
     topic_metadata:
       name: /cmd_vel
       offered_qos_profiles:
@@ -111,7 +111,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/Twist
       type_description_hash: 
         RIHS01_9c45bf16fe0983d80e3cfe750d6835843d265a9a6c46bd2e609fcddde6fb8d2a
-  - message_count: 491
+  - message_count: 492
     topic_metadata:
       name: /odom
       offered_qos_profiles:
