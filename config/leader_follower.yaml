@@ -113,14 +113,17 @@ reference:
                             #    follow_distance ahead (hysteresis: a stopped leader's jitter causes no creep)
   max_crumbs: 4000          # -, oldest crumbs are dropped beyond this (bounded memory)
   acceleration_window: 0.5  # s, the leader's acceleration along its track is the least-squares slope of its
-                            #    estimated speed over this window; the timed reference predicts the leader
-                            #    with it (0: at constant speed). Predicted at constant speed, a leader that
-                            #    speeds up is followed one base lag late all the while: in the convoy the
-                            #    second follower's spacing peaked at 1.13-1.14 m instead of 1.08-1.10 m
+                            #    estimated speed over this window (fewer than three speeds in it give 0);
+                            #    the timed reference predicts the leader with it (0: at constant speed).
+                            #    Predicted at constant speed, a leader that speeds up is followed one base
+                            #    lag late all the while: bench_convoy's robot_2 peaked at 1.13-1.15 m
+                            #    instead of 1.08-1.10 m. 0.25 s (three scans at 10 Hz) follows the convoy
+                            #    closer still but makes a steady leader's 2 s reference path 0.07 m/s fast
   max_acceleration: 0.3     # m/s^2, ... bounded by this (the follower's base, robot.yaml
                             #    max_linear_acceleration: it cannot follow a faster change; a walking
-                            #    person's estimated speed is noisy, its unbounded slope >= 1.5 m/s^2
-                            #    in a tenth of the Neato person_follower bag's scans)
+                            #    person's estimated speed is noisy: over 0.5 s of the Neato
+                            #    person_follower bag's 5 Hz scans the unbounded slope is >= 1.5 m/s^2
+                            #    in a tenth of them)
   acceleration_settle: 2.0  # s, ... and 0 for this long after the leader is (re)acquired: the velocity
                             #    estimate of a leader acquired on the move is still settling (0.295..0.331
                             #    m/s for a steady 0.3 m/s); extrapolated, the reference ran at 0.18-0.24 m/s

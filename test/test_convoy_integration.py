@@ -263,8 +263,9 @@ def test_each_follower_keeps_the_spacing_band_once_caught_up(convoy_run, index):
                           'follower sees its predecessor speed up through its laser and velocity filter, '
                           'later than it happens, and passes the lag on. Predicting the predecessor with '
                           'its estimated acceleration (reference.acceleration_window) took the ratio from '
-                          '1.8-2.5 to 1.03-1.68 offline (bench_convoy.py --seeds 16) and to 1.4-1.7 over '
-                          'DDS; with its true speed and acceleration it is 0.97 on the figure-eight',
+                          '1.8-2.5 to 0.93-1.52 offline (bench_convoy.py --seeds 24; 3.81 in the one run '
+                          'where the crossing hid robot_1 as it sped up) and to 1.4-1.7 over DDS; with '
+                          'its true speed and acceleration it is 0.97 on the figure-eight',
                    strict=False)
 def test_convoy_is_string_stable_after_the_speed_step(convoy_run):
     result = convoy_run['result']

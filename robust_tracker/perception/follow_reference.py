@@ -242,7 +242,8 @@ class LeaderSpeedTrend:
     speed (``|velocity|`` of each valid LeaderEstimate) over the last ``acceleration_window`` s,
     within +-``max_acceleration`` (what the follower's base can follow; a walking person's
     estimated speed is noisy: on the Neato person_follower bag the unbounded slope over 0.5 s is
-    1.5 m/s^2 or more in a tenth of the scans). For the first ``acceleration_settle`` s of a
+    1.5 m/s^2 or more in a tenth of the scans). Fewer than three speeds in the window (a laser
+    slower than the window allows) give 0. For the first ``acceleration_settle`` s of a
     track it is 0: the velocity estimate of a leader acquired on the move is still settling
     (it overshoots a steady 0.3 m/s by 0.03 m/s), and extrapolating that would be the filter's
     trend, not the leader's.
