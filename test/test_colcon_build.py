@@ -6,6 +6,8 @@ import sys
 
 import pytest
 
+from design_compare import assert_same_design
+
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
@@ -54,5 +56,5 @@ def test_installed_design_controller_runs_from_the_install_space(colcon_install,
          '--output', str(output)], capture_output=True, text=True, timeout=120, env=env,
         cwd=tmp_path)
     assert completed.returncode == 0, completed.stderr
-    with open(os.path.join(REPO, 'config', 'controller.yaml'), 'rb') as handle:
-        assert output.read_bytes() == handle.read()
+    with open(os.path.join(REPO, 'config', 'controller.yaml')) as handle:
+        assert_same_design(handle.read(), output.read_text())

@@ -15,6 +15,8 @@ from robust_tracker.design.output import controller_yaml_text
 from robust_tracker.config import config_path
 from robust_tracker.design.model import controllability_matrix, linearize
 
+from design_compare import assert_same_design
+
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
@@ -173,13 +175,15 @@ def test_malformed_yaml_exits_2(tmp_path):
 
 
 def test_committed_controller_equals_a_fresh_run_and_runs_are_byte_identical(tmp_path):
+    """Two runs on one machine give the same bytes; the committed file agrees with them but for
+    LAPACK's last digits, which differ between machines (design_compare)."""
     first, second = tmp_path / 'a.yaml', tmp_path / 'b.yaml'
     for output in (first, second):
         assert design_main(['--quiet', '--output', str(output)]) == 0
     assert first.read_bytes() == second.read_bytes()
-    with open(config_path('controller.yaml'), 'rb') as handle:
-        assert handle.read() == first.read_bytes(), (
-            'config/controller.yaml is stale: rerun design_controller')
+    with open(config_path('controller.yaml')) as handle:
+        assert_same_design(handle.read(), first.read_text(),
+                           what='config/controller.yaml is stale (rerun design_controller)')
 
 
 def test_controller_yaml_is_a_ros2_parameter_file(default_result):

@@ -8,6 +8,8 @@ from robust_tracker.config import config_path
 from robust_tracker.control.controller_file import load_controller
 from robust_tracker.sim.robot import load_robot_limits
 
+from design_compare import assert_same_design
+
 LAGAWARE = config_path('design_lagaware.yaml')
 
 
@@ -25,8 +27,8 @@ def test_time_constant_is_the_robots():
 def test_committed_file_equals_a_fresh_run(tmp_path):
     output = tmp_path / 'controller_lagaware.yaml'
     assert design_main(['--quiet', '--config', LAGAWARE, '--output', str(output)]) == 0
-    with open(config_path('controller_lagaware.yaml'), 'rb') as handle:
-        assert handle.read() == output.read_bytes(), 'controller_lagaware.yaml is stale'
+    with open(config_path('controller_lagaware.yaml')) as handle:
+        assert_same_design(handle.read(), output.read_text(), what='controller_lagaware.yaml is stale')
 
 
 def test_assumptions_gamma_and_reduction(result):

@@ -17,6 +17,8 @@ from robust_tracker.evaluate.closed_loop import run_closed_loop, run_metrics
 from robust_tracker.reference.trajectories import builtin_trajectory
 from robust_tracker.sim.robot import load_robot_limits
 
+from design_compare import assert_same_design
+
 ROBUST = config_path('design_robust.yaml')
 FAST = config_path('design_robust_fast.yaml')
 LIMITS = load_robot_limits()
@@ -34,8 +36,8 @@ def test_committed_files_equal_a_fresh_run(tmp_path, design_file, controller_fil
     output = tmp_path / controller_file
     assert design_main(['--quiet', '--config', config_path(design_file),
                         '--output', str(output)]) == 0
-    with open(config_path(controller_file), 'rb') as handle:
-        assert handle.read() == output.read_bytes(), '%s is stale' % controller_file
+    with open(config_path(controller_file)) as handle:
+        assert_same_design(handle.read(), output.read_text(), what='%s is stale' % controller_file)
 
 
 @pytest.mark.parametrize('order', [1, 2, 3])
