@@ -37,16 +37,24 @@ def markov_parameters(controller):
     return np.array(out)
 
 
+CONTROLLER_KEYS = ('A', 'B', 'C', 'D', 'states', 'inputs', 'outputs', 'sample_time')
+
+
+def assert_same_controller(expected, actual, rtol=RTOL, where='controller'):
+    """Two ``controller:`` mappings have the same size, sample time and input-output behaviour."""
+    for key in ('states', 'inputs', 'outputs', 'sample_time'):
+        assert expected[key] == actual[key], '%s.%s' % (where, key)
+    want, got = markov_parameters(expected), markov_parameters(actual)
+    np.testing.assert_allclose(got, want, rtol=rtol, atol=rtol * np.abs(want).max(),
+                               err_msg='%s: input-output behaviour differs' % where)
+
+
 def _compare(expected, actual, where, rtol):
     if isinstance(expected, dict):
         assert isinstance(actual, dict) and sorted(expected) == sorted(actual), where
         if {'A', 'B', 'C', 'D', 'states'} <= set(expected):
-            for key in ('states', 'inputs', 'outputs', 'sample_time'):
-                assert expected[key] == actual[key], '%s.%s' % (where, key)
-            want, got = markov_parameters(expected), markov_parameters(actual)
-            np.testing.assert_allclose(got, want, rtol=rtol, atol=rtol * np.abs(want).max(),
-                                       err_msg='%s: input-output behaviour differs' % where)
-            rest = set(expected) - {'A', 'B', 'C', 'D', 'states', 'inputs', 'outputs', 'sample_time'}
+            assert_same_controller(expected, actual, rtol, where)
+            rest = set(expected) - set(CONTROLLER_KEYS)
         else:
             rest = set(expected)
         for key in sorted(rest):

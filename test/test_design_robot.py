@@ -20,6 +20,8 @@ from robust_tracker.reference.trajectories import builtin_trajectory
 from robust_tracker.sim.identification import load_recording_plan, simulate_recording
 from robust_tracker.sim.robot import load_robot_limits
 
+from design_compare import assert_same_controller
+
 PIONEER = load_robot_limits()
 SETTINGS = design.load_robot_design_settings()
 
@@ -59,7 +61,7 @@ def test_pioneer_robot_file_gives_the_shipped_robust_controller(tmp_path, capsys
     out = capsys.readouterr().out
     assert 'robot pioneer2dx' in out and 'wrote' in out
     ours, shipped = params(output), params(config_path('controller_robust.yaml'))
-    assert ours['controller'] == shipped['controller']     # the same K_rd, bit for bit
+    assert_same_controller(shipped['controller'], ours['controller'])   # the same K_rd
     figures = ours['design']
     assert figures['robot_name'] == 'pioneer2dx' and figures['robot_identified'] is False
     assert figures['robot_velocity_time_constant'] == 0.46

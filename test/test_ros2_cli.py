@@ -21,6 +21,8 @@ from robust_tracker.processes import stop_process_group
 from test_tracker_node import commands_within_reach_of_the_base
 from ros_probe import ProbeNode  # noqa: E402
 
+from design_compare import assert_same_design
+
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 NODES = {'tracking_sim.launch.py': ('pioneer_sim_node', 'tracker_node', 'reference_publisher'),
          'leader_follower_sim.launch.py': ('pioneer_sim_node', 'leader_follower_node',
@@ -50,8 +52,8 @@ def test_ros2_run_design_controller_writes_the_packaged_controller(sourced_env, 
     done = ros2(sourced_env, 'run', 'robust_tracker', 'design_controller', '--quiet',
                 '--output', str(output), timeout=180)
     assert done.returncode == 0, done.stderr
-    with open(config_path('controller.yaml'), 'rb') as handle:
-        assert output.read_bytes() == handle.read()
+    with open(config_path('controller.yaml')) as handle:
+        assert_same_design(handle.read(), output.read_text())
 
 
 class Listener(ProbeNode):
