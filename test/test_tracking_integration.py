@@ -18,8 +18,11 @@ from robust_tracker.nodes.conversions import pose_from_odometry, stamp_to_second
 from robust_tracker.reference.trajectories import builtin_trajectory  # noqa: E402
 
 TRAJECTORY = 'abrupt'   # the paper's path; starts on it, so no start transient for timing to amplify
-START_DELAY = 2.0       # s from publication to the first pose: longer than the tracker's preview
-#                         horizon, so it sees the start coming exactly as the evaluator's lead
+START_DELAY = 5.0       # s from publication to the first pose: longer than the tracker's preview
+#                         horizon, so it sees the start coming exactly as the evaluator's lead, and
+#                         than a new publisher's discovery on a loaded machine (with 2 s a fresh
+#                         clone's run measured RMS 0.32 m against 0.03 m: a ~1.5 s along-track lag,
+#                         as when the path arrives after its first stamp and is shifted to now)
 
 
 @pytest.fixture(scope='module')
