@@ -63,7 +63,7 @@ def _compare(expected, actual, where, rtol):
         assert isinstance(actual, list) and len(expected) == len(actual), where
         for k, (x, y) in enumerate(zip(expected, actual)):
             _compare(x, y, '%s[%d]' % (where, k), rtol)
-    elif isinstance(expected, float) and not isinstance(expected, bool):
+    elif isinstance(expected, float):
         assert isinstance(actual, (int, float)), where
         np.testing.assert_allclose(actual, expected, rtol=rtol, atol=1e-12, err_msg=where)
     else:

@@ -242,8 +242,8 @@ class LeaderSpeedTrend:
     speed (``|velocity|`` of each valid LeaderEstimate) over the last ``acceleration_window`` s,
     within +-``max_acceleration`` (what the follower's base can follow; a walking person's
     estimated speed is noisy: on the Neato person_follower bag the unbounded slope over 0.5 s is
-    1.5 m/s^2 or more in a tenth of the scans). Fewer than three speeds in the window (a laser
-    slower than the window allows) give 0. For the first ``acceleration_settle`` s of a
+    1.5 m/s^2 or more in a tenth of the scans). Fewer than three speeds in the window (a zero
+    window, or a laser slower than the window allows) give 0: constant speed. For the first ``acceleration_settle`` s of a
     track it is 0: the velocity estimate of a leader acquired on the move is still settling
     (it overshoots a steady 0.3 m/s by 0.03 m/s), and extrapolating that would be the filter's
     trend, not the leader's.
@@ -251,8 +251,8 @@ class LeaderSpeedTrend:
     The timed reference predicts the leader over its horizon with it (:func:`predicted_travel`).
     Predicted at constant speed, a leader that speeds up is only ever seen at its latest speed, so
     a follower whose base lags takes each new speed late and falls behind for as long as the
-    leader accelerates; in a convoy that lag is what the next follower sees. An empty or zero
-    window gives 0 (constant speed). Reset it whenever the leader's track is reset.
+    leader accelerates; in a convoy that lag is what the next follower sees. Reset it whenever
+    the leader's track is reset.
     """
 
     def __init__(self, config=None):
