@@ -49,6 +49,10 @@ tracker:
   static_demote_time: 3.0   # s, a leader track that sits on an object never seen moving for this long
                             #    (a box, a pillar, a wall piece it slid onto) is LOST; a leader that stops
                             #    keeps its track: it is the object that was seen moving before it stopped
+  switch_demote_time: 1.0   # s, ... and a track that moved off its object onto another never seen moving
+                            #    (the leader hidden, a box face beside it taking the gate) is LOST after this
+                            #    unless that object moves (for a single-body leader, shape.rigid_multi: a
+                            #    person's legs are objects of their own that take turns standing still)
   reacquire_radius: 1.0     # m, after LOST, a mover this close to the last leader position is taken
   reacquire_window: 5.0     # s,   first (nearest to it) for this long; then the nearest to the robot
   velocity_gate: 0.6        # m/s, an established mover (not part of the leader within acquire_window) whose
@@ -102,6 +106,22 @@ background:
   clear_window: 0.5         # s, ... and so is a static cell whose last return is at most this old (an object
                             #    that stood still and left slowly: a robot waiting at the start of a convoy
                             #    whose back face recedes 1-2 cm per scan at first)
+
+# Motion told by free space (robust_tracker.perception.free_space): an object moves when its returns lie
+# where an earlier scan's beams saw through (it entered free space), or its earlier returns are seen through
+# now (it left them), the beam and both neighbours reaching background.clear_margin beyond the point. A wall
+# fragment sliding with the robot's view, or a box's face coming into view, is never seen through.
+free_space:
+  min_share: 0.5            # -, share of an object's returns (entered) or of an earlier view's (left) that
+                            #    must be seen through
+  scans: 4                  # scans, the earlier scans of the last tracker.acquire_window compared (spread
+                            #    over it; bounds the cost)
+  hit_tolerance: 0.10       # m, a beam that ended this close to a point hit it
+  static_time: 1.0          # s, a measurement most of whose returns were hit by earlier scans, by returns not
+                            #    the leader's, and never seen through since, lies on static structure: the
+                            #    leader never takes it (a box corner beside its path). For a leader that is not
+                            #    a single body (shape.rigid_multi) the hits must be this old: a person's other
+                            #    leg stands still for a step (0.3-0.6 s; once 1.1 s in the Neato person bag)
 
 # Breadcrumb reference: the point follow_distance (arc length) behind the leader along its own track.
 reference:

@@ -1,7 +1,8 @@
 """Offline leader-detection replay: check a detector setting on your own recording.
 
     python -m robust_tracker.bags.leader_replay --bag BAG --scan-topic /scan --pose-topic /odom \\
-        [--laser-offset X,Y,YAW] [--config YAML] [--profile NAME] --output estimates.csv
+        [--laser-offset X,Y,YAW] [--config YAML] [--profile NAME] --output estimates.csv \\
+        [--truth-topic /ground_truth/NAME ...] [--json]
 
 (issue 11 asked for ``python -m robust_tracker.leader_detection --bag BAG --scan-topic T --pose-topic T
 [--laser-offset X,Y,YAW] [--config YAML] --output estimates.csv``: these are its options; the command
@@ -19,18 +20,31 @@ learnt over the track, the length equal to the width until a side has been seen)
 frame -> scan frame) unless ``--laser-offset`` gives it (x [m], y [m], yaw [rad] in the robot's
 base frame). Bad input (no such bag, missing topic, wrong type, unreadable config) exits with
 status 2 and a one-line error. At the end one summary line goes to stderr.
+
+With ``--truth-topic`` (repeated for each vehicle that may be the leader; ``PoseStamped`` or
+``Odometry`` in the pose topic's frame) the replay is scored against that ground truth
+(:func:`robust_tracker.evaluate.leader_truth.score_leader`): each row gains ``truth`` (the target
+the lock is on, ``other`` for something else, empty when not locked), ``truth_distance`` (m to the
+nearest target) and ``static`` (1 when a lock on something else sits on static structure), and the
+figures are printed on stdout: scans locked on the truth (within 0.3 m), locked on something else
+and of those on static structure, time to acquire after a target first moves in the gate, the share
+held, mean / p95 / max error while locked, id switches; ``--json`` prints them as one JSON object.
+A truth topic that is missing, empty, of another type or in another frame exits with status 2.
 """
 import argparse
 import csv
+import json
 import math
 import sys
 
 from ..config import ConfigError
 from ..perception.config import DetectionInputError, load_leader_follower_config
+from ..evaluate.leader_truth import OTHER, TruthTrack, scan_points, score_leader
 from ..perception.leader_tracker import LeaderState, LeaderTracker
-from .scan_replay import read_scan_bag
+from .scan_replay import read_scan_bag, read_truth_topics
 
 CSV_HEADER = ('stamp', 'state', 'track_id', 'x', 'y', 'vx', 'vy', 'width', 'length')
+TRUTH_HEADER = ('truth', 'truth_distance', 'static')
 
 
 def parse_offset(text):
@@ -59,30 +73,53 @@ def estimate_row(estimate):
             _fmt(x), _fmt(y), _fmt(vx), _fmt(vy), _fmt(estimate.width), _fmt(estimate.length)]
 
 
+def sensor_pose(ego, mount):
+    """The laser's pose (x, y, yaw) in the pose frame, the robot at ``ego`` and the laser mounted at ``mount``."""
+    c, s = math.cos(ego[2]), math.sin(ego[2])
+    return (ego[0] + c * mount[0] - s * mount[1], ego[1] + s * mount[0] + c * mount[1], ego[2] + mount[2])
+
+
 def replay(bag, scan_topic, pose_topic, output, laser_offset=None, config_file=None, profile=None,
-           scan_latency=0.0):
-    """Replay ``bag`` into ``output`` (a path); returns a summary dict (scans, locked, tracks, frame)."""
+           scan_latency=0.0, truth_topics=()):
+    """Replay ``bag`` into ``output`` (a path); returns a summary dict (scans, locked, tracks, frame,
+    laser offset; with ``truth_topics`` also ``truth``: the :class:`.evaluate.leader_truth.TruthScore`)."""
     config = load_leader_follower_config(config_file, profile=profile)
     records, mount, frame = read_scan_bag(bag, scan_topic, pose_topic, scan_latency)
+    truths = [TruthTrack(topic, rows[:, 0] + scan_latency, rows[:, 1:3])
+              for topic, rows in read_truth_topics(bag, truth_topics, frame)] if truth_topics else []
     if laser_offset is None:
         if mount is None:
             raise DetectionInputError('%s: /tf_static has no transform from the pose frame to the scan frame; '
                                       'pass --laser-offset X,Y,YAW' % (bag,))
         laser_offset = mount
     tracker = LeaderTracker(config, laser_mount=laser_offset)
+    estimates = [tracker.update(*record.tracker_args()) for record in records]
+    score = None
+    if truths:
+        sensors = [sensor_pose(r.ego_pose, laser_offset) for r in records]
+        points = [scan_points(r.ranges, r.angle_min, r.angle_increment, r.range_min, r.range_max, sensor)
+                  for r, sensor in zip(records, sensors)]
+        scans = [(sensor, r.ranges, r.angle_min, r.angle_increment, r.range_min, r.range_max)
+                 for r, sensor in zip(records, sensors)]
+        score = score_leader([r.stamp for r in records], [r.ego_pose for r in records], estimates, points, truths,
+                             config.gate, config.segmentation.min_points, scans)
     locked, tracks = 0, set()
     with open(output, 'w', newline='', encoding='utf-8') as handle:
         writer = csv.writer(handle)
-        writer.writerow(CSV_HEADER)
-        for record in records:
-            estimate = tracker.update(*record.tracker_args())
-            writer.writerow(estimate_row(estimate))
+        writer.writerow(CSV_HEADER + (TRUTH_HEADER if score else ()))
+        for i, estimate in enumerate(estimates):
+            row = estimate_row(estimate)
+            if score:
+                target, distance, static, _ = score.rows[i]
+                row += ['' if target is None else ('other' if target == OTHER else target), _fmt(distance),
+                        '' if static is None else str(int(static))]
+            writer.writerow(row)
             if estimate.state == LeaderState.TRACKING and estimate.detected:
                 locked += 1
             if estimate.track_id:
                 tracks.add(estimate.track_id)
     return {'scans': len(records), 'locked': locked, 'tracks': len(tracks), 'frame': frame,
-            'laser_offset': tuple(laser_offset)}
+            'laser_offset': tuple(laser_offset), 'truth': score}
 
 
 def main(argv=None):
@@ -101,14 +138,29 @@ def main(argv=None):
     parser.add_argument('--scan-latency', type=float, default=0.0,
                         help='s the scan stamps lag the measurement (pose looked up at stamp - latency)')
     parser.add_argument('--output', required=True, help='CSV file to write')
+    parser.add_argument('--truth-topic', action='append', default=[], metavar='TOPIC',
+                        help='ground-truth pose topic of a vehicle that may be the leader (PoseStamped or Odometry '
+                             "in the pose topic's frame); repeat for each; scores the replay against them")
+    parser.add_argument('--json', action='store_true',
+                        help='print the ground-truth figures as one JSON object (needs --truth-topic)')
     args = parser.parse_args(argv)
     try:
+        if args.json and not args.truth_topic:
+            raise DetectionInputError('--json prints the ground-truth figures: give at least one --truth-topic')
+        if not math.isfinite(args.scan_latency):
+            raise DetectionInputError('--scan-latency must be a finite number of seconds, got %r' % args.scan_latency)
         offset = None if args.laser_offset is None else parse_offset(args.laser_offset)
         summary = replay(args.bag, args.scan_topic, args.pose_topic, args.output, offset, args.config,
-                         args.profile, args.scan_latency)
+                         args.profile, args.scan_latency, tuple(args.truth_topic))
     except (DetectionInputError, ConfigError, OSError) as error:
         print('leader_replay: error: %s' % (str(error).splitlines()[0] if str(error) else error), file=sys.stderr)
         return 2
+    score = summary['truth']
+    if score is not None:
+        if args.json:
+            print(json.dumps(dict(score.summary(), bag=args.bag, truth_topics=args.truth_topic)))
+        else:
+            print('leader_replay: %s' % score.line())
     print('leader_replay: %d scans, %d locked (%.3f), %d track(s), frame %r, laser offset (%.3f, %.3f, %.3f) -> %s'
           % (summary['scans'], summary['locked'], summary['locked'] / max(summary['scans'], 1), summary['tracks'],
              summary['frame'], *summary['laser_offset'], args.output), file=sys.stderr)

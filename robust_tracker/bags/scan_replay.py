@@ -148,6 +148,45 @@ def read_scan_bag(bag_path, scan_topic='/scan', odom_topic='/odom', scan_latency
     return records, mount, pose_frame
 
 
+def read_truth_topics(bag_path, topics, frame):
+    """Ground-truth poses of a bag: for each of ``topics`` (``geometry_msgs/PoseStamped`` or
+    ``nav_msgs/Odometry``, e.g. ``/ground_truth/robot_1``) its (stamp, x, y) rows sorted by stamp,
+    as ``[(topic, array (n, 3))]``. The poses must be in ``frame`` (the pose topic's). Raises
+    :class:`DetectionInputError` with a one-line reason for a missing topic, a wrong type, a topic
+    without messages, non-finite poses or another frame."""
+    from .storage import BagError, BagReader
+
+    rows = {topic: [] for topic in topics}
+    try:
+        with BagReader(bag_path) as reader:
+            available = reader.topics
+            for topic in topics:
+                if topic not in available:
+                    raise DetectionInputError('%s: no truth topic %s (topics: %s)'
+                                              % (bag_path, topic, ', '.join(sorted(available)) or 'none'))
+                if available[topic].msgtype not in POSE_TYPES:
+                    raise DetectionInputError('%s: %s is %s, a truth topic must be %s'
+                                              % (bag_path, topic, available[topic].msgtype, ' or '.join(POSE_TYPES)))
+            for topic, _, msg in reader.decoded(list(topics)):
+                stamp, x, y, _, msg_frame, _ = _pose_of(msg, available[topic].msgtype)
+                if msg_frame != frame:
+                    raise DetectionInputError('%s: %s is in frame %r, the pose topic in %r: the truth must be in the '
+                                              "pose topic's frame" % (bag_path, topic, msg_frame, frame))
+                if not all(math.isfinite(v) for v in (stamp, x, y)):
+                    raise DetectionInputError('%s: %s has a non-finite pose at t=%r' % (bag_path, topic, stamp))
+                rows[topic].append((stamp, x, y))
+    except BagError as error:
+        raise DetectionInputError(str(error)) from None
+    out = []
+    for topic in topics:
+        if not rows[topic]:
+            raise DetectionInputError('%s: no messages on truth topic %s' % (bag_path, topic))
+        table = np.array(sorted(rows[topic]))
+        keep = np.concatenate([[True], np.diff(table[:, 0]) > 0.0])     # one pose per stamp
+        out.append((topic, table[keep]))
+    return out
+
+
 def replay_bag(bag_path, config=None, scan_topic='/scan', odom_topic='/odom', laser_mount=None,
                scan_latency=0.0):
     """Run :class:`LeaderTracker` over the scans of a rosbag2 folder (see :func:`read_scan_bag`).

@@ -53,6 +53,7 @@ class TrackerConfig:
     lost_timeout: float              # s
     object_timeout: float            # s
     static_demote_time: float        # s
+    switch_demote_time: float        # s
     reacquire_radius: float          # m
     reacquire_window: float          # s
     distinct_distance: float         # m
@@ -96,6 +97,16 @@ class BackgroundConfig:
 
 
 @dataclass(frozen=True)
+class FreeSpaceConfig:
+    """Motion told by free space, :mod:`.free_space` (section ``free_space:``)."""
+
+    min_share: float                 # -
+    scans: int                       # scans
+    hit_tolerance: float             # m
+    static_time: float               # s
+
+
+@dataclass(frozen=True)
 class ReferenceConfig:
     """Breadcrumb reference (section ``reference:``)."""
 
@@ -118,6 +129,7 @@ class LeaderFollowerConfig:
     tracker: TrackerConfig
     shape: ShapeConfig
     background: BackgroundConfig
+    free_space: FreeSpaceConfig
     reference: ReferenceConfig
     leader_length: float             # m, leader footprint along its heading (Pioneer 2DX)
     leader_width: float              # m, across
@@ -148,7 +160,7 @@ def load_leader_follower_config(path=None, profile=None):
                                   % (path, profile, section, ', '.join(sorted(unknown))))
             merged[section].update(overrides)
         data = merged
-    for name in ('segmentation', 'gate', 'tracker', 'shape', 'background', 'reference', 'leader'):
+    for name in ('segmentation', 'gate', 'tracker', 'shape', 'background', 'free_space', 'reference', 'leader'):
         require_section(data, name, path)
 
     def num(key, **kw):
@@ -190,6 +202,7 @@ def load_leader_follower_config(path=None, profile=None):
         lost_timeout=num('tracker.lost_timeout', positive=True),
         object_timeout=num('tracker.object_timeout', positive=True),
         static_demote_time=num('tracker.static_demote_time', positive=True),
+        switch_demote_time=num('tracker.switch_demote_time', positive=True),
         reacquire_radius=num('tracker.reacquire_radius', minimum=0.0),
         reacquire_window=num('tracker.reacquire_window', minimum=0.0),
         distinct_distance=num('tracker.distinct_distance', positive=True),
@@ -229,6 +242,11 @@ def load_leader_follower_config(path=None, profile=None):
     if background.cell_size * background.grid_cells < 4.0 * tracker.track_max_range:
         raise ConfigError('%s: background grid (cell_size * grid_cells) must span >= 4 * tracker.track_max_range'
                           % path)
+    free_space = FreeSpaceConfig(
+        min_share=num('free_space.min_share', positive=True, maximum=1.0),
+        scans=integer('free_space.scans', 1),
+        hit_tolerance=num('free_space.hit_tolerance', positive=True),
+        static_time=num('free_space.static_time', positive=True))
     reference = ReferenceConfig(
         follow_distance=num('reference.follow_distance', positive=True),
         crumb_spacing=num('reference.crumb_spacing', positive=True),
@@ -242,7 +260,7 @@ def load_leader_follower_config(path=None, profile=None):
         raise ConfigError('%s: reference.crumb_spacing must be < reference.follow_distance' % path)
     return LeaderFollowerConfig(
         segmentation=segmentation, gate=gate, tracker=tracker, shape=shape, background=background,
-        reference=reference,
+        free_space=free_space, reference=reference,
         leader_length=num('leader.footprint_length', positive=True),
         leader_width=num('leader.footprint_width', positive=True))
 

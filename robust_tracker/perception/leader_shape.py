@@ -96,6 +96,13 @@ class LeaderShape:
         return n >= self.shape.min_samples and self._multi_count >= self.shape.person_share * n
 
     @property
+    def single_body(self):
+        """Hardly ever a group of clusters: at most ``rigid_multi`` of at least ``min_samples``
+        recent detections (a robot, a car; a person's legs are groups in a fifth or more)."""
+        n = len(self._multi)
+        return n >= self.shape.min_samples and self._multi_count <= self.shape.rigid_multi * n
+
+    @property
     def rigid(self):
         """A rigid leader: hardly ever a group of clusters (at most ``rigid_multi`` of the recent
         detections), and the widths of its views from behind (or ahead) agree

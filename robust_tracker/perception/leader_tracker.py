@@ -14,6 +14,7 @@ from typing import Optional
 import numpy as np
 
 from .background import BackgroundMap
+from .free_space import ScanMemory, free_ranges
 from .config import (DetectionInputError, LeaderFollowerConfig, check_pose, finite_number,
                      load_leader_follower_config)
 from .leader_shape import LeaderShape, LeaderView, view_points
@@ -61,7 +62,8 @@ class LeaderEstimate:
     change that happened at this scan, if any; ``width``/``length``: size of the leader's outline
     across/along its heading [m] learnt over the track (:meth:`.leader_shape.LeaderShape.size`:
     the median extent of the uncut views that show it; the length equals the width until a side
-    has been seen; ``None`` before an uncut view).
+    has been seen; ``None`` before an uncut view); ``identity``: why the object under the track
+    changed at this scan (a possible identity switch, for a log line), if it did.
     """
 
     stamp: float
@@ -78,6 +80,7 @@ class LeaderEstimate:
     event: Optional[StateChange] = None
     width: Optional[float] = None
     length: Optional[float] = None
+    identity: Optional[str] = None
 
     @property
     def valid(self):
@@ -91,7 +94,7 @@ class _Object:
     edges (see :meth:`LeaderTracker._measurements`), the last ``acquire_window`` seconds."""
 
     __slots__ = ('x', 'y', 'vx', 'vy', 'stamp', 'first_seen', 'hits', 'history', 'moving', 'moved',
-                 'leader_part', 'apart', 'judged', 'x0', 'y0', 'span')
+                 'leader_part', 'apart', 'judged', 'x0', 'y0', 'span', 'views')
 
     def __init__(self, stamp, x, y):
         self.x, self.y, self.vx, self.vy = x, y, 0.0, 0.0
@@ -99,6 +102,7 @@ class _Object:
         self.stamp = self.first_seen = stamp
         self.hits = 0
         self.history = []
+        self.views = []          # (t, odom points as complex) of every scan it was measured in, acquire_window
         self.moving = False      # significant motion over the current window (see LeaderTracker._judge)
         self.moved = False       # ... whenever it was judged during its life
         self.judged = -math.inf  # stamp of the last judgement
@@ -191,7 +195,7 @@ class LeaderTracker:
         self.last_event = None
         self._track_count = 0
         self._trig = self._turned = None
-        self._ext = None          # scratch: the ranges wrapped by one beam (_clear_seen_through)
+        self._ext = None          # scratch: the ranges wrapped by one beam (free_space.free_ranges)
         self.reset()
 
     # -- state --------------------------------------------------------------------------------
@@ -209,9 +213,13 @@ class LeaderTracker:
         self._lost_at = None      # (stamp, x, y) of the last LOST
         self._shape = None        # the leader's outline (LeaderShape)
         self._background = BackgroundMap(self.config.background)
+        self._memory = ScanMemory(self.config.tracker.acquire_window, self.config.free_space.hit_tolerance)
+        self._scan_now = None     # this scan as ScanMemory remembers scans
         self._prev_points, self._prev_stamp = None, -math.inf   # the last scan's learnt returns
         self._centred = False
         self._leader_obj = None   # the leader's _Object
+        self._owner = None        # the object (among all objects) the leader's measurement belongs to
+        self._switched = -math.inf  # when the track last moved onto another object than its own
         self.last_event = None
 
     @property
@@ -295,6 +303,7 @@ class LeaderTracker:
         self._last_seen = stamp
         obj.leader_part = stamp
         self._leader_obj = obj
+        self._owner = None
         self._shape = LeaderShape(cfg, self.config.shape, self.config.gate.max_width,
                                   heading=math.atan2(vy, vx) if math.hypot(vx, vy) > 0.0 else None)
 
@@ -392,7 +401,12 @@ class LeaderTracker:
             self._centred = True
         cells = background.point_cells(zo, (tx, ty), range_max)
         points = (zo, cells)
-        self._clear_seen_through(r, n, full, angle_min, angle_increment, c, s, tx, ty, stamp)
+        ext = self._ext
+        if ext is None or ext.shape[0] != n + 2:
+            ext = self._ext = np.empty(n + 2)
+        free = free_ranges(r, self.config.background.clear_margin, range_min, range_max, ext)
+        self._scan_now = (stamp, self._tf, r, free, angle_min, angle_increment, full, None)
+        self._clear_seen_through(stamp)
         fg = background.foreground(cells, stamp)
         # clustered in the odom frame (distances do not depend on the frame): the clusters' points
         # are then the odom points every later stage needs
@@ -521,11 +535,11 @@ class LeaderTracker:
                 near.append(min(rget(a), rget(e - 1)))
         return near
 
-    def _clear_seen_through(self, r, n, full, angle_min, angle_increment, c, s, tx, ty, stamp):
+    def _clear_seen_through(self, stamp):
         """Forget the map evidence that this scan sees through: the beam towards a point and both
-        its neighbours reach ``background.clear_margin`` farther (or see nothing), so the object
-        there has left. The points: the previous scan's learnt returns (a person who stood still
-        and walks away), and the last return of each static cell not hit since, within
+        its neighbours reach ``background.clear_margin`` farther (:func:`.free_space.free_ranges`),
+        so the object there has left. The points: the previous scan's learnt returns (a person who
+        stood still and walks away), and the last return of each static cell not hit since, within
         ``background.clear_window`` (a robot that waited at the start and drove off slowly: its
         evidence would otherwise hide whatever passes there later, the next robot of a convoy)."""
         background = self._background
@@ -536,36 +550,12 @@ class LeaderTracker:
         if n_prev + stale.shape[0] == 0:
             return
         if n_prev == 0:
-            w = z_stale - complex(tx, ty)
+            z = z_stale
         elif stale.shape[0] == 0:
-            w = prev[0] - complex(tx, ty)
+            z = prev[0]
         else:
-            w = np.concatenate([prev[0], z_stale])
-            w -= complex(tx, ty)
-        # odom -> sensor frame, turned by -angle_min: the bearing from the first beam
-        w *= complex(c, -s) * complex(math.cos(angle_min), -math.sin(angle_min))
-        b = np.arctan2(w.imag, w.real)
-        b *= 1.0 / angle_increment
-        b = np.rint(b, out=b).astype(np.intp)
-        if full:
-            inside = None      # -n <= b < n: a negative index counts from the end, as the beam does
-        else:
-            b[b < 0] += int(round(_TWO_PI / angle_increment))
-            inside = (b >= 1) & (b <= n - 2)
-            np.clip(b, 1, n - 2, out=b)
-        ext = self._ext
-        if ext is None or ext.shape[0] != n + 2:
-            ext = self._ext = np.empty(n + 2)
-        # the ranges less clear_margin, wrapped by one beam (subtracting before the minimum gives the
-        # same floats: rounding is monotonic)
-        np.subtract(r, self.config.background.clear_margin, out=ext[1:-1])
-        ext[0], ext[-1] = ext[n], ext[1]
-        free = np.fmin(ext[:-2], ext[1:-1])                       # NaN (nothing seen) is passed over
-        np.fmin(free, ext[2:], out=free)
-        seen = free[b] <= np.abs(w)                                # free > the point's range: seen through
-        np.logical_not(seen, out=seen)                             # (NaN: three beams that see nothing)
-        if inside is not None:
-            seen &= inside
+            z = np.concatenate([prev[0], z_stale])
+        seen = ScanMemory.look(self._scan_now, z)[0]
         if n_prev:
             background.clear_static(prev[1], seen[:n_prev], stamp)     # what masks
         if stale.shape[0]:
@@ -712,7 +702,7 @@ class LeaderTracker:
             return (math.hypot(m[0] - o.x - o.vx * age, m[1] - o.y - o.vy * age)
                     < math.hypot(m[0] - kf_x, m[1] - kf_y))
 
-        candidates = [(d2, b) for d2, b in gated if not other(b)]
+        candidates = [(d2, b) for d2, b in gated if not other(b) and not self._on_static(meas[b], stamp)]
         if not candidates:
             return [], None
         shape = self._shape
@@ -822,10 +812,11 @@ class LeaderTracker:
                 hist.append((stamp, x, y))
             while hist and stamp - hist[0][0] > window:
                 hist.pop(0)
-        owner = None
+            self._add_view(obj, stamp, m)
+        owner = identity = None
         if group:
             self._observe(self._leader_obj, stamp, leader_m)
-            owner = assigned.get(group[0])
+            owner, identity = self._follow_owner([assigned[b] for b in group if b in assigned], stamp)
             for b in group:
                 if b in assigned:
                     assigned[b].leader_part = stamp
@@ -852,11 +843,16 @@ class LeaderTracker:
                 self._last_seen = stamp
                 if not owner.moved:
                     self._judge(owner, stamp)      # keeps ``moved`` up to date while it is the leader's
-                if (stamp - owner.first_seen >= cfg.static_demote_time and not owner.moved
-                        and owner.span <= cfg.association_distance):
-                    event = self._lose(stamp, 'the track sits on an object never seen moving for %.1f s '
-                                       '(static structure)' % (stamp - owner.first_seen))
-                    chosen = None
+                if not owner.moved and owner.span <= cfg.association_distance:
+                    if stamp - owner.first_seen >= cfg.static_demote_time:
+                        event = self._lose(stamp, 'the track sits on an object never seen moving for %.1f s '
+                                           '(static structure)' % (stamp - owner.first_seen))
+                        chosen = None
+                    elif (stamp - self._switched >= cfg.switch_demote_time and self._shape.single_body
+                          and self._switched >= owner.first_seen - cfg.object_timeout):
+                        event = self._lose(stamp, 'the track moved onto an object never seen moving %.1f s ago '
+                                           '(static structure)' % (stamp - self._switched))
+                        chosen = None
             elif self._state == LeaderState.TRACKING:
                 event = self._event(stamp, LeaderState.OCCLUDED, 'no cluster within the association gate')
             elif unseen > cfg.lost_timeout:
@@ -884,9 +880,33 @@ class LeaderTracker:
                 detected=chosen is not None,
                 coasting=stamp - self._last_seen >= cfg.occlusion_timeout,
                 cluster=None if chosen is None else chosen[7][0].cluster(chosen[6], self._tf),
-                event=event,
+                event=event, identity=identity,
                 width=width, length=length)
         return LeaderEstimate(stamp=stamp, state=self._state, track_id=0, event=event)
+
+    def _follow_owner(self, owners, stamp):
+        """Keep track of the object under the track: the one the leader's measurement belongs to
+        among all objects (``owners``: those of its clusters, a person's legs). Returns ``(owner,
+        why it is another object than before or None)``: a possible identity switch. The owner
+        stays while it is one of ``owners``. A new object after the previous one was forgotten
+        (unseen for ``tracker.object_timeout``: the leader re-found after an occlusion) continues
+        it: it takes over whether it was seen moving, so a leader that stopped and was hidden for
+        a while keeps its track; a previous object still alive would have taken the measurement
+        if it were its own."""
+        previous = self._owner
+        if previous is not None and any(o is previous for o in owners):
+            return previous, None
+        owner = self._owner = owners[0]
+        if previous is None:            # the first since the acquisition (the acquired object is the
+            owner.moved = owner.moved or self._leader_obj.moved    # leader's own, kept apart)
+            return owner, None
+        if owner.first_seen == stamp and stamp - previous.stamp > self.config.tracker.object_timeout:
+            owner.moved = owner.moved or previous.moved
+            return owner, None
+        self._switched = stamp
+        return owner, ('the track moved from an object at (%.2f, %.2f)%s onto %s at (%.2f, %.2f)'
+                       % (previous.x, previous.y, ' seen moving' if previous.moved else '',
+                          'one seen moving' if owner.moved else 'one never seen moving', owner.x, owner.y))
 
     def _observe(self, obj, stamp, m):
         """Update an object with its measurement of this scan."""
@@ -900,6 +920,79 @@ class LeaderTracker:
             hist.append((stamp, m[0], m[1]))
         while hist and stamp - hist[0][0] > cfg.acquire_window:
             hist.pop(0)
+        self._add_view(obj, stamp, m)
+
+    def _add_view(self, obj, stamp, m):
+        """Remember the returns of ``obj``'s measurement ``m`` of this scan (the last ``acquire_window``)."""
+        views = obj.views
+        if views and views[-1][0] == stamp:
+            return
+        views.append((stamp, view_points(*m[7])[1]))
+        window = self.config.tracker.acquire_window
+        while stamp - views[0][0] > window:
+            views.pop(0)
+
+    def _free_space_motion(self, obj, stamp, velocity):
+        """Is ``obj``, whose positions fit ``velocity``, seen moving by free space (:mod:`.free_space`)?
+
+        Compared with the scans (and its own views) at least as old as a mover at that velocity
+        needs to get ``2 * background.clear_margin`` away (younger ones cannot tell): True when
+        its returns of this scan lie where such an earlier scan's beams saw through (it entered
+        free space), or the returns of such an earlier view of it are seen through by this scan
+        (it left them): at least ``free_space.min_share`` of those the beams saw, and at least
+        ``segmentation.min_points``. False when the beams saw at least ``segmentation.min_points``
+        of those places and never through (a wall fragment sliding with the robot's view, a box
+        face coming into view); None when they saw too few of them (no returns around: an open
+        space, or dropouts).
+        """
+        views = obj.views
+        if not views or views[-1][0] != stamp:
+            return None
+        cfg = self.config.free_space
+        need = self.config.segmentation.min_points
+        min_age = 2.0 * self.config.background.clear_margin / max(math.hypot(*velocity), 1e-9)
+        z = views[-1][1]
+        informed = False
+        if z.shape[0] >= need and min_age <= self._memory.window:
+            free, _, observed = self._memory.evidence(z, stamp, min_age, cfg.scans)
+            seen = np.count_nonzero(observed)
+            if seen >= need and np.count_nonzero(free) >= max(need, cfg.min_share * seen):
+                return True
+            informed = seen >= need
+        old = [v for v in views[:-1] if stamp - v[0] >= min_age]
+        if len(old) > cfg.scans:
+            step = (len(old) - 1) / (cfg.scans - 1) if cfg.scans > 1 else 0.0
+            old = [old[int(round(k * step))] for k in range(cfg.scans)]
+        tol = cfg.hit_tolerance
+        for _, zv in old:
+            seen_free, dist, rb, seen, _ = ScanMemory.look(self._scan_now, zv)
+            observed = np.count_nonzero(seen_free | (seen & (rb <= dist + tol)))
+            if observed >= need and np.count_nonzero(seen_free) >= max(need, cfg.min_share * observed):
+                return True
+            informed = informed or observed >= need
+        return False if informed else None
+
+    def _on_static(self, m, stamp):
+        """Does measurement ``m`` lie on static structure by free space (:mod:`.free_space`)? At least
+        ``free_space.min_share`` of its returns were hit by an earlier scan (at least
+        ``free_space.static_time`` old unless the leader is a single body: a person's other leg
+        stands still while it steps) while the
+        leader was away from them (not its measurement's returns, and farther from its estimate than
+        its outline's half diagonal, a person's ``tracker.group_radius`` between the legs, plus
+        ``free_space.hit_tolerance``: something else was there then) and never seen through: they
+        were there before the leader came and have not moved. A leader that stops is never this:
+        its returns were hit only where it was."""
+        cfg = self.config.free_space
+        z = view_points(*m[7])[1]
+        if z.shape[0] < self.config.segmentation.min_points:
+            return False
+        width, length = self._shape.size()
+        if width is None:
+            width = length = self.config.gate.max_width
+        reach = self.config.tracker.group_radius if self._shape.is_person else 0.5 * math.hypot(width, length)
+        free, hit, _ = self._memory.evidence(z, stamp, 0.0, cfg.scans, reach + cfg.hit_tolerance)
+        since = 0.0 if self._shape.single_body else cfg.static_time
+        return np.count_nonzero((hit >= since) & (free == 0)) >= cfg.min_share * z.shape[0]
 
     def _judge(self, obj, stamp):
         """Does ``obj`` move now (:meth:`_significant_motion` over its history)? Sets its fitted
@@ -909,6 +1002,8 @@ class LeaderTracker:
             obj.judged = stamp
             hist = obj.history
             velocity = self._significant_motion(hist) if len(hist) >= 3 else None
+            if velocity is not None and self._free_space_motion(obj, stamp, velocity) is False:
+                velocity = None
             obj.moving = velocity is not None
             if velocity is not None:
                 obj.moved = True
@@ -933,7 +1028,7 @@ class LeaderTracker:
         event = self._event(stamp, LeaderState.LOST, reason)
         self._lost_at = (stamp, float(self._x[0]), float(self._x[1]))
         self._x = self._P = None
-        self._leader_obj = None
+        self._leader_obj = self._owner = None
         self._track_id = 0
         return event
 
@@ -995,11 +1090,19 @@ class LeaderTracker:
             if width is not None and points[0].shape[0]:
                 reach = 0.5 * math.hypot(width, length) + self.config.background.cell_size
                 keep = np.abs(points[0] - complex(self._x[0], self._x[1])) > reach
+        leader_beams = None
         if leader_m is not None and valid_idx.shape[0]:
             seg, ks = leader_m[7]
             if keep is None:
                 keep = np.ones(valid_idx.shape[0], bool)
             ends = [(seg.first[k], seg.last[k]) for k in ks]
+            leader_beams = np.zeros(self._scan_now[2].shape[0], bool)
+            for first, last in ends:
+                if first <= last:
+                    leader_beams[first:last + 1] = True
+                else:
+                    leader_beams[first:] = True
+                    leader_beams[:last + 1] = True
             bounds = valid_idx.searchsorted([v for first, last in ends for v in (first, last + 1)]).tolist()
             for q, (first, last) in enumerate(ends):
                 lo, hi = bounds[2 * q], bounds[2 * q + 1]
@@ -1013,3 +1116,5 @@ class LeaderTracker:
         self._background.add_cells(points[1], stamp, min(dt, self.config.background.max_scan_interval),
                                    points[0])
         self._prev_points, self._prev_stamp = points, stamp
+        leader = None if self._x is None else (self._x[0], self._x[1], leader_beams)
+        self._memory.add(*self._scan_now[:7], leader)
