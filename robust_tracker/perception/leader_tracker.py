@@ -102,7 +102,7 @@ class _Object:
         self.stamp = self.first_seen = stamp
         self.hits = 0
         self.history = []
-        self.views = []          # (t, odom points as complex) of every scan it was measured in, acquire_window
+        self.views = []          # (t, (segments, cluster indices)) of the scans it was measured in, acquire_window
         self.moving = False      # significant motion over the current window (see LeaderTracker._judge)
         self.moved = False       # ... whenever it was judged during its life
         self.judged = -math.inf  # stamp of the last judgement
@@ -205,7 +205,7 @@ class LeaderTracker:
         self._track_id = 0
         self._x = None            # [x, y, vx, vy] odom
         self._P = None
-        self._last_stamp = None
+        self._last_stamp = self._previous_stamp = None
         self._last_seen = None
         self._n_beams = None
         self._geometry = (None, None)   # (scan geometry arguments, validated) of the last scan
@@ -346,6 +346,7 @@ class LeaderTracker:
             self._geometry = (geometry, (angle_min, angle_increment, range_min, range_max))
         self._n_beams = r.shape[0]
         dt = 0.0 if self._last_stamp is None else stamp - self._last_stamp
+        self._previous_stamp = self._last_stamp
         self._last_stamp = stamp
         return self._step(stamp, dt, (ex, ey, eth), r, angle_min, angle_increment, range_min, range_max)
 
@@ -389,7 +390,8 @@ class LeaderTracker:
         n, full, unit_odom = self._beams(r.shape[0], angle_min, angle_increment, c, s)   # odom directions
         if r.shape[0] != n:
             r = r[:n]
-        idx = ((r >= range_min) & (r <= range_max)).nonzero()[0]     # NaN compares False
+        valid = (r >= range_min) & (r <= range_max)                 # NaN compares False
+        idx = valid.nonzero()[0]
         rv = r[idx]
         # points as complex numbers x + i y in the odom frame
         zo = unit_odom[idx]
@@ -404,7 +406,7 @@ class LeaderTracker:
         ext = self._ext
         if ext is None or ext.shape[0] != n + 2:
             ext = self._ext = np.empty(n + 2)
-        free = free_ranges(r, self.config.background.clear_margin, range_min, range_max, ext)
+        free = free_ranges(r, self.config.background.clear_margin, range_min, range_max, ext, valid)
         self._scan_now = (stamp, self._tf, r, free, angle_min, angle_increment, full, None)
         self._clear_seen_through(stamp)
         fg = background.foreground(cells, stamp)
@@ -555,7 +557,7 @@ class LeaderTracker:
             z = prev[0]
         else:
             z = np.concatenate([prev[0], z_stale])
-        seen = ScanMemory.look(self._scan_now, z)[0]
+        seen = ScanMemory.seen_through(self._scan_now, z)
         if n_prev:
             background.clear_static(prev[1], seen[:n_prev], stamp)     # what masks
         if stale.shape[0]:
@@ -702,7 +704,16 @@ class LeaderTracker:
             return (math.hypot(m[0] - o.x - o.vx * age, m[1] - o.y - o.vy * age)
                     < math.hypot(m[0] - kf_x, m[1] - kf_y))
 
-        candidates = [(d2, b) for d2, b in gated if not other(b) and not self._on_static(meas[b], stamp)]
+        # static structure (the free-space test costs a few dozen array operations): checked for each
+        # measurement but those of objects that were the leader's in the last scan, if it was seen
+        previous = self._previous_stamp if self._last_seen >= self._previous_stamp else math.inf
+
+        def leaders(b):
+            o = assigned.get(b)
+            return o is not None and o.leader_part >= previous
+
+        candidates = [(d2, b) for d2, b in gated if not other(b)
+                      and (leaders(b) or not self._on_static(meas[b], stamp))]
         if not candidates:
             return [], None
         shape = self._shape
@@ -927,9 +938,8 @@ class LeaderTracker:
         views = obj.views
         if views and views[-1][0] == stamp:
             return
-        views.append((stamp, view_points(*m[7])[1]))
-        window = self.config.tracker.acquire_window
-        while stamp - views[0][0] > window:
+        views.append((stamp, m[7]))                       # (segments, clusters): points when asked for
+        if stamp - views[0][0] > self.config.tracker.acquire_window:
             views.pop(0)
 
     def _free_space_motion(self, obj, stamp, velocity):
@@ -951,21 +961,23 @@ class LeaderTracker:
         cfg = self.config.free_space
         need = self.config.segmentation.min_points
         min_age = 2.0 * self.config.background.clear_margin / max(math.hypot(*velocity), 1e-9)
-        z = views[-1][1]
+        z = view_points(*views[-1][1])[1]
         informed = False
         if z.shape[0] >= need and min_age <= self._memory.window:
-            free, _, observed = self._memory.evidence(z, stamp, min_age, cfg.scans)
+            free, observed = self._memory.entered(z, stamp, min_age, cfg.scans)
             seen = np.count_nonzero(observed)
             if seen >= need and np.count_nonzero(free) >= max(need, cfg.min_share * seen):
                 return True
             informed = seen >= need
-        old = [v for v in views[:-1] if stamp - v[0] >= min_age]
+        window = self.config.tracker.acquire_window
+        old = [v for v in views[:-1] if window >= stamp - v[0] >= min_age]
         if len(old) > cfg.scans:
             step = (len(old) - 1) / (cfg.scans - 1) if cfg.scans > 1 else 0.0
             old = [old[int(round(k * step))] for k in range(cfg.scans)]
         tol = cfg.hit_tolerance
-        for _, zv in old:
-            seen_free, dist, rb, seen, _ = ScanMemory.look(self._scan_now, zv)
+        for _, view in old:
+            zv = view_points(*view)[1]
+            seen_free, dist, rb, seen = ScanMemory.look(self._scan_now, zv)
             observed = np.count_nonzero(seen_free | (seen & (rb <= dist + tol)))
             if observed >= need and np.count_nonzero(seen_free) >= max(need, cfg.min_share * observed):
                 return True
@@ -990,9 +1002,9 @@ class LeaderTracker:
         if width is None:
             width = length = self.config.gate.max_width
         reach = self.config.tracker.group_radius if self._shape.is_person else 0.5 * math.hypot(width, length)
-        free, hit, _ = self._memory.evidence(z, stamp, 0.0, cfg.scans, reach + cfg.hit_tolerance)
-        since = 0.0 if self._shape.single_body else cfg.static_time
-        return np.count_nonzero((hit >= since) & (free == 0)) >= cfg.min_share * z.shape[0]
+        static = self._memory.static(z, stamp, cfg.scans, reach + cfg.hit_tolerance,
+                                     0.0 if self._shape.single_body else cfg.static_time)
+        return np.count_nonzero(static) >= cfg.min_share * z.shape[0]
 
     def _judge(self, obj, stamp):
         """Does ``obj`` move now (:meth:`_significant_motion` over its history)? Sets its fitted
@@ -1096,13 +1108,7 @@ class LeaderTracker:
             if keep is None:
                 keep = np.ones(valid_idx.shape[0], bool)
             ends = [(seg.first[k], seg.last[k]) for k in ks]
-            leader_beams = np.zeros(self._scan_now[2].shape[0], bool)
-            for first, last in ends:
-                if first <= last:
-                    leader_beams[first:last + 1] = True
-                else:
-                    leader_beams[first:] = True
-                    leader_beams[:last + 1] = True
+            leader_beams = ends
             bounds = valid_idx.searchsorted([v for first, last in ends for v in (first, last + 1)]).tolist()
             for q, (first, last) in enumerate(ends):
                 lo, hi = bounds[2 * q], bounds[2 * q + 1]
