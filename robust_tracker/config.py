@@ -146,17 +146,23 @@ def require_list(mapping, key, path='<yaml>', length=None):
 class ControllerLimits:
     """What a loadable controller must satisfy (``config/controller_limits.yaml``)."""
 
-    def __init__(self, sample_time_min, sample_time_max, max_states):
+    def __init__(self, sample_time_min, sample_time_max, max_states, loop_gain_margin,
+                 loop_speed_points, loop_pade_order):
         self.sample_time_min = sample_time_min   # s
         self.sample_time_max = sample_time_max   # s
         self.max_states = max_states             # -
+        # the check of a controller file's loop with the robot (design.loop)
+        self.loop_gain_margin = loop_gain_margin     # -, V and W gains within x1/g .. xg
+        self.loop_speed_points = loop_speed_points   # -, speeds per declared range
+        self.loop_pade_order = loop_pade_order       # -, of the robot's command delay
 
 
 _CONTROLLER_LIMITS = None
 
 
 def load_controller_limits(path=None):
-    """``config/controller_limits.yaml``: the accepted sample-time range [s] and state count.
+    """``config/controller_limits.yaml``: the accepted sample-time range [s] and state count,
+    and what the check of a controller's loop with the robot asks (gain margin, grid).
 
     The package's file is read once and cached; an explicit ``path`` is always read.
     """
@@ -168,7 +174,12 @@ def load_controller_limits(path=None):
     limits = ControllerLimits(
         sample_time_min=require(section, 'sample_time_min', source, positive=True),
         sample_time_max=require(section, 'sample_time_max', source, positive=True),
-        max_states=require(section, 'max_states', source, kind=int, minimum=1))
+        max_states=require(section, 'max_states', source, kind=int, minimum=1),
+        loop_gain_margin=require(section, 'loop_gain_margin', source, minimum=1.0, maximum=10.0),
+        loop_speed_points=require(section, 'loop_speed_points', source, kind=int, minimum=2,
+                                  maximum=101),
+        loop_pade_order=require(section, 'loop_pade_order', source, kind=int, minimum=1,
+                                maximum=10))
     if not limits.sample_time_min <= limits.sample_time_max:
         raise ConfigError('%s: sample_time_min (%g s) must not exceed sample_time_max (%g s)' % (
             source, limits.sample_time_min, limits.sample_time_max))

@@ -23,7 +23,8 @@ ALLOWED = {
     'control': {'config', 'reference', 'sim'},
     'perception': {'config', 'reference'},
     'evaluate': {'config', 'reference', 'sim', 'control', 'perception'},
-    'nodes': {'config', 'reference', 'sim', 'control', 'perception'},
+    # tracker_node checks a controller file's sampled loop with design.loop (numpy only)
+    'nodes': {'config', 'design', 'reference', 'sim', 'control', 'perception'},
     'bags': {'config', 'reference', 'sim', 'control', 'perception', 'evaluate', 'nodes'},
     'processes': set(),
     'demo': {'config', 'design', 'reference', 'sim', 'control', 'perception', 'evaluate', 'nodes',

@@ -1,16 +1,21 @@
 """Fault injection on the controller file (issue 12, items 1, 3, 4): every field NaN, inf, a
 string or null, malformed and non-mapping YAML, absurd sample times. Each must be refused with
-one ControllerFileError line (never a TypeError / AttributeError / a controller holding NaN)."""
+one ControllerFileError line (never a TypeError / AttributeError / a controller holding NaN).
+And (issue 25) the loop check tracker_node applies: each kind of K_rd whose sampled loop with
+the robot's plant is unstable or without the gain margin is refused with one line."""
 import copy
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 import yaml
 
-from robust_tracker.config import config_path, load_controller_limits
-from robust_tracker.control.controller_file import (ControllerFileError, controller_from_parameters,
-                                                    load_controller)
+from robust_tracker.config import ConfigError, config_path, load_controller_limits
+from robust_tracker.control.controller_file import (ControllerFileError, ControllerSchedule,
+                                                    controller_from_parameters, load_controller)
+from robust_tracker.design.loop import check_controller_loop
+from robust_tracker.sim.robot import load_robot_limits
 
 SHIPPED = ('controller.yaml', 'controller_lagaware.yaml')
 
@@ -161,3 +166,101 @@ def test_refused_file_changes_nothing_already_loaded(tmp_path):
     _refused(_write(tmp_path, _with('controller.A[0]', float('nan'))))
     np.testing.assert_array_equal(good.a, before)
     np.testing.assert_array_equal(load_controller().a, before)
+
+
+# ---------------------------------------------------------------------------------------------
+# issue 25, item 1: the file's K_rd checked as a loop with the robot's plant, not as a matrix
+# ---------------------------------------------------------------------------------------------
+PIONEER = load_robot_limits()
+
+
+def _loop_refused(controller, match, lag=PIONEER.velocity_time_constant,
+                  delay=PIONEER.command_delay):
+    """check_controller_loop refuses ``controller`` with one line holding ``match``."""
+    with pytest.raises(ConfigError) as caught:
+        check_controller_loop(controller, lag, delay, 'k.yaml')
+    message = str(caught.value)
+    assert '\n' not in message and message.startswith('k.yaml: ') and match in message, message
+    return message
+
+
+def _params(name='controller_robust.yaml'):
+    return copy.deepcopy(_shipped(name)['/**']['ros__parameters'])
+
+
+@pytest.mark.parametrize('names', [['controller_lagaware.yaml'], ['controller_robust.yaml'],
+                                   ['controller_robust_fast.yaml'],
+                                   ['controller_robust.yaml', 'controller_robust_fast.yaml']])
+def test_shipped_lag_aware_controllers_pass_the_loop_check_with_the_pioneer(names):
+    controller = load_controller([config_path(name) for name in names] if len(names) > 1
+                                 else config_path(names[0]))
+    worst = check_controller_loop(controller, PIONEER.velocity_time_constant,
+                                  PIONEER.command_delay)
+    assert 0.9 < worst < 1.0
+
+
+@pytest.mark.parametrize('entry', range(6))
+def test_absurd_feedthrough_is_refused_as_an_unstable_loop(entry):
+    """The campaign's file: one D entry 1e6, every other field valid: it loads (A is stable)
+    and makes the robot chatter; the loop check refuses it."""
+    params = _params()
+    params['controller']['D'][entry] = 1e6
+    controller = controller_from_parameters(params, 'k.yaml')
+    _loop_refused(controller, 'is unstable: spectral radius')
+
+
+def test_sign_flipped_controller_is_refused_as_an_unstable_loop():
+    """Positive feedback (C and D negated): A alone is as stable as before."""
+    params = _params()
+    for key in ('C', 'D'):
+        params['controller'][key] = [-value for value in params['controller'][key]]
+    _loop_refused(controller_from_parameters(params, 'k.yaml'), 'is unstable')
+
+
+def test_stable_loop_without_the_gain_margin_is_refused():
+    """controller_lagaware stays stable up to x2.0 on both gains: scaled by 1.6 its nominal
+    loop is stable, but a gain error of x1.5 on top of that is not."""
+    params = _params('controller_lagaware.yaml')
+    for key in ('C', 'D'):
+        params['controller'][key] = [1.6 * value for value in params['controller'][key]]
+    controller = controller_from_parameters(params, 'k.yaml')
+    margin = load_controller_limits().loop_gain_margin
+    message = _loop_refused(controller, 'stable but without the gain margin x%g' % margin)
+    assert 'gain x%.3g' % margin in message
+
+
+def test_the_robot_files_plant_decides():
+    """The paper's K_rd (designed without a lag) passes with a base whose velocity lag is
+    0.05 s and is refused with the Pioneer's 0.46 s, unstable from 0.65 m/s of the 0.1-0.9 m/s
+    it declares; the lag-aware one is refused with the Neato's 0.39 s dead time."""
+    paper = load_controller(config_path('controller.yaml'))
+    assert check_controller_loop(paper, 0.05, 0.0) < 1.0
+    message = _loop_refused(paper, 'is unstable')
+    assert 'velocity lag 0.46 s' in message and 'V = 0.9 m/s' in message
+    assert '0.1-0.9 m/s' in message
+    _loop_refused(load_controller(config_path('controller_lagaware.yaml')), 'is unstable',
+                  lag=0.04, delay=0.39)
+
+
+def test_each_scheduled_controller_is_checked_over_its_own_speeds():
+    """The paper's K_rd keeps the margin with the Pioneer's lag up to 0.45 m/s: scheduled for
+    0.1-0.45 m/s (the fast robust design above) it passes; scheduled for 0.5-0.9 m/s it fails
+    there, even though the slow member passes over its own 0.1-0.5 m/s."""
+    paper = load_controller(config_path('controller.yaml'))
+    robust = load_controller(config_path('controller_robust.yaml'))
+    fast = load_controller(config_path('controller_robust_fast.yaml'))
+    low = ControllerSchedule((dataclasses.replace(paper, speed_range=(0.1, 0.45)),
+                              dataclasses.replace(fast, speed_range=(0.45, 0.9))))
+    assert check_controller_loop(low, 0.46, 0.0) < 1.0
+    high = ControllerSchedule((robust, dataclasses.replace(paper, speed_range=(0.5, 0.9))))
+    message = _loop_refused(high, 'declared speeds 0.5-0.9 m/s')
+    assert 'V = 0.9 m/s' in message
+
+
+def test_a_file_without_a_speed_range_is_refused_by_the_loop_check():
+    params = _params('controller.yaml')
+    del params['design']['robust_stability_velocity_range']
+    controller = controller_from_parameters(params, 'k.yaml')
+    assert controller.speed_range is None and controller.design_speed_range is None
+    with pytest.raises(ConfigError, match='declares no speed range'):
+        check_controller_loop(controller, 0.05, 0.0)

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import yaml
 
+from robust_tracker.design import loop
 from robust_tracker.design import synthesis as design
 from robust_tracker.design.cli import main as design_main
 from robust_tracker.design.output import controller_yaml_text
@@ -96,9 +97,8 @@ def test_reduced_discrete_controller_stable_over_the_whole_family(default_result
     assert np.max(np.abs(np.linalg.eigvals(a_d))) < 1.0
     lambdas = np.linspace(-1, 1, 201)
     for lam in lambdas:
-        plant_d = design.zoh_discretize(default_result.family.member(lam), 0.1)
-        loop = design.discrete_loop_matrix(plant_d, default_result.controller_d)
-        assert np.max(np.abs(np.linalg.eigvals(loop))) < 1.0, lam
+        plant_d = loop.zoh_discretize(default_result.family.member(lam), 0.1)
+        assert loop.spectral_radius(plant_d, default_result.controller_d) < 1.0, lam
 
 
 def test_without_extra_inputs_assumption4_fails_with_one_sentence(tmp_path):

@@ -2,6 +2,7 @@
 import numpy as np
 import pytest
 
+from robust_tracker.design import loop
 from robust_tracker.design import synthesis as design
 from robust_tracker.design.cli import main as design_main
 from robust_tracker.config import config_path
@@ -45,9 +46,8 @@ def test_robustly_stable_over_the_family_including_the_lag(result):
     family = result.family
     assert family.member(0.0)[0].shape == (5, 5)       # the lag is in every member
     for lam in np.linspace(-1, 1, 101):
-        plant_d = design.zoh_discretize(family.member(lam), 0.1)
-        loop = design.discrete_loop_matrix(plant_d, result.controller_d)
-        assert np.max(np.abs(np.linalg.eigvals(loop))) < 1.0, lam
+        plant_d = loop.zoh_discretize(family.member(lam), 0.1)
+        assert loop.spectral_radius(plant_d, result.controller_d) < 1.0, lam
 
 
 def test_committed_controller_loads():

@@ -130,8 +130,10 @@ def test_bad_controller_file_fails_configure_cleanly(start_tracker, tmp_path):
     h.spin_for(1.0)
     assert not h.cmds and cmd_publishers(h) == 0
     # a good file: taken, but autostart is off, so the node waits for configure
+    # (not the paper's controller.yaml: its loop with the Pioneer's 0.46 s lag is unstable
+    # above 0.6 m/s, and the node refuses it)
     [good] = call_set_parameters(h, [Parameter('controller_file', Parameter.Type.STRING,
-                                               config_path('controller.yaml'))])
+                                               config_path('controller_lagaware.yaml'))])
     assert good.successful, good.reason
     h.spin_for(0.5)
     assert life.state() == 'unconfigured' and not h.cmds

@@ -80,6 +80,52 @@ def test_controller_with_nan_heading_refused_and_running_controller_kept(start_t
     assert proc.poll() is None
 
 
+def _feedthrough_file(tmp_path):
+    """The default controller file (tracker.yaml's) with one feed-through gain 1e6 and every
+    other field valid: issue 25's file (A is stable; the loop with the robot is not)."""
+    import yaml
+    from robust_tracker.control.hinf import load_tracker_settings, resolve_controller_file
+    shipped = resolve_controller_file(load_tracker_settings())
+    with open(shipped) as handle:
+        data = yaml.safe_load(handle)
+    data['/**']['ros__parameters']['controller']['D'][0] = 1e6
+    bad = tmp_path / 'feedthrough.yaml'
+    bad.write_text(yaml.safe_dump(data))
+    return bad, shipped
+
+
+def test_controller_whose_loop_is_unstable_is_refused_at_configure_and_at_run_time(
+        start_tracker, tmp_path):
+    """Issue 25, item 1: configure with the file fails (one line, nothing on cmd_vel); at run
+    time ``controller_file`` is refused (successful=False, the reason) and the running
+    controller goes on, its speed never flipping sign."""
+    from rclpy.parameter import Parameter
+    bad, good = _feedthrough_file(tmp_path)
+    proc, h = start_tracker('-p', 'controller_file:=%s' % bad, ready='diagnostics')
+    h.simulate = True
+    h.publish_line()
+    h.spin_for(1.0)
+    assert not h.cmds, why(h, proc, 'an unconfigured node published on cmd_vel')
+    assert value_of(h.diagnostics[-1], 'state') == 'configure_failed'
+    assert 'unstable' in value_of(h.diagnostics[-1], 'stop reason')
+    [result] = call_set_parameters(h, [Parameter('controller_file', Parameter.Type.STRING, good)])
+    assert result.successful, result.reason
+    assert h.spin_until(h.moving, 5.0), why(h, proc, 'the good file did not bring the node up')
+    h.spin_for(1.0)
+    [result] = call_set_parameters(h, [Parameter('controller_file', Parameter.Type.STRING,
+                                                 str(bad))])
+    assert not result.successful
+    assert 'unstable' in result.reason and '\n' not in result.reason, result.reason
+    mark = time.monotonic()
+    h.spin_for(2.0)
+    speeds = [v for t, v, _, _ in h.cmds if t > mark]
+    assert len(speeds) > 10 and min(speeds) > 0.05, why(h, proc, 'the running controller '
+                                                        'was not kept: %s' % speeds)
+    text = output(proc)
+    failed = [line for line in text.splitlines() if 'configure failed' in line]
+    assert len(failed) == 1 and 'unstable' in failed[0] and 'Traceback' not in text, text
+
+
 # ---------------------------------------------------------------------------------------------
 # item 6: a zero quaternion in odometry
 # ---------------------------------------------------------------------------------------------

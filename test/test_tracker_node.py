@@ -541,7 +541,7 @@ def test_unreadable_controller_fails_configure_until_fixed_stamped(start_tracker
     assert 'not found' in value_of(status, 'stop reason')
     assert proc.poll() is None
     [result] = call_set_parameters(h, [Parameter('controller_file', Parameter.Type.STRING,
-                                                 config_path('controller.yaml'))])
+                                                 config_path('controller_lagaware.yaml'))])
     assert result.successful, result.reason
     assert h.spin_until(h.moving, 5.0), \
         why(h, proc, 'a valid controller_file did not bring the node up')

@@ -34,6 +34,9 @@ class DiscreteController:
     # [m/s] (low, high): the speeds over which the design checked the sampled loop against its
     # whole plant family (design.plant_family_velocity_range), None when it did not
     speed_range: tuple = None
+    # [m/s] (low, high): the speeds of the design's own family V0 +/- dV, eq. (22)
+    # (design.robust_stability_velocity_range), None when the file does not say
+    design_speed_range: tuple = None
 
     @property
     def states(self):
@@ -142,23 +145,24 @@ def controller_from_parameters(params, source='<parameters>'):
             source, radius))
     heading = _operating_heading(params, source)
     return DiscreteController(matrices['A'], matrices['B'], matrices['C'], matrices['D'],
-                              sample_time, heading, _speed_range(params, source))
+                              sample_time, heading, _speed_range(params, source),
+                              _speed_range(params, source, 'robust_stability_velocity_range'))
 
 
-def _speed_range(params, source):
-    """design.plant_family_velocity_range as (low, high) [m/s], or None when absent."""
+def _speed_range(params, source, key='plant_family_velocity_range'):
+    """design.<key> (a speed range) as (low, high) [m/s], or None when absent."""
     design = params.get('design')
-    if not isinstance(design, dict) or 'plant_family_velocity_range' not in design:
+    if not isinstance(design, dict) or key not in design:
         return None
-    values = design['plant_family_velocity_range']
+    values = design[key]
     try:
         low, high = (float(value) for value in values)
     except (TypeError, ValueError):
-        raise ControllerFileError('%s: design.plant_family_velocity_range must be two numbers '
-                                  '[m/s], got %r' % (source, values)) from None
+        raise ControllerFileError('%s: design.%s must be two numbers [m/s], got %r' % (
+            source, key, values)) from None
     if not (math.isfinite(low) and math.isfinite(high) and 0.0 <= low < high):
-        raise ControllerFileError('%s: design.plant_family_velocity_range must be finite with '
-                                  '0 <= low < high, got %r' % (source, values))
+        raise ControllerFileError('%s: design.%s must be finite with 0 <= low < high, got %r' % (
+            source, key, values))
     return low, high
 
 

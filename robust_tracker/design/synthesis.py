@@ -29,6 +29,7 @@ import control
 import numpy as np
 
 from ..config import ConfigError, config_path, load_yaml, require, require_list, require_section
+from .loop import spectral_radius, zoh_discretize
 from .model import (UncertaintyFamily, controllability_matrix, frequency_response,
                     multiplicative_bound)
 
@@ -539,24 +540,6 @@ def peak_gain(system, omegas, discrete_dt=None):
     return float(np.max(np.linalg.svd(response, compute_uv=False)[:, 0]))
 
 
-def zoh_discretize(system, sample_time):
-    """Zero-order-hold equivalent (Ad, Bd, Cd, Dd) of a continuous (A, B, C, D)."""
-    from scipy.linalg import expm
-    a, b, c, d = system
-    n, m = a.shape[0], b.shape[1]
-    block = np.zeros((n + m, n + m))
-    block[:n, :n], block[:n, n:] = a * sample_time, b * sample_time
-    exponential = expm(block)
-    return exponential[:n, :n], exponential[:n, n:], c.copy(), d.copy()
-
-
-def discrete_loop_matrix(plant_d, controller_d):
-    """State matrix of the sampled loop of Fig. 9 (e = r - y) for discrete plant and controller."""
-    a_g, b_g, c_g, _ = plant_d
-    a_k, b_k, c_k, d_k = controller_d
-    return np.block([[a_g - b_g @ d_k @ c_g, b_g @ c_k], [-b_k @ c_g, a_k]])
-
-
 def robust_stability(config, family, controller_d):
     """Spectral radius of the sampled loop for lambda on a grid over [-1, 1] (eq. 22).
 
@@ -564,10 +547,8 @@ def robust_stability(config, family, controller_d):
     Returns (lambdas, radii).
     """
     lambdas = np.linspace(-1.0, 1.0, config.lambda_points)
-    radii = np.array([
-        np.max(np.abs(np.linalg.eigvals(discrete_loop_matrix(
-            zoh_discretize(family.member(lam), config.sample_time), controller_d))))
-        for lam in lambdas])
+    radii = np.array([spectral_radius(zoh_discretize(family.member(lam), config.sample_time),
+                                      controller_d) for lam in lambdas])
     return lambdas, radii
 
 
@@ -590,8 +571,7 @@ def plant_family_stability(config, family, controller_d):
             if family.velocity_spread > 0 else 0.0
         plant = family.varied_member(lam, float(tau), float(delay), (float(k_v), float(k_w)),
                                      pade_order=spec['pade_order'])
-        loop = discrete_loop_matrix(zoh_discretize(plant, config.sample_time), controller_d)
-        radii.append(float(np.max(np.abs(np.linalg.eigvals(loop)))))
+        radii.append(spectral_radius(zoh_discretize(plant, config.sample_time), controller_d))
         members.append({'velocity': float(velocity), 'lag': float(tau), 'delay': float(delay),
                         'linear_gain': float(k_v), 'angular_gain': float(k_w)})
     return members, np.array(radii)
@@ -938,8 +918,7 @@ def member_stability(config, family, controller_d, member, pade_order):
     plant = family.varied_member(lam, float(member['lag']), float(member['delay']),
                                  (float(member['linear_gain']), float(member['angular_gain'])),
                                  pade_order=pade_order)
-    loop = discrete_loop_matrix(zoh_discretize(plant, config.sample_time), controller_d)
-    return float(np.max(np.abs(np.linalg.eigvals(loop))))
+    return spectral_radius(zoh_discretize(plant, config.sample_time), controller_d)
 
 
 def free_fit_members(config, robot):

@@ -32,7 +32,9 @@ Lifecycle (a managed node, rclpy.lifecycle; services /tracker_node/change_state,
 Parameters (declared with descriptions and ranges; see config/tracker_node.yaml):
   ``controller_file``, ``robot_file``, ``tracker_file`` (paths, default the packaged
   tracker.yaml's controller, pioneer2dx.yaml, tracker.yaml; an unusable file makes configure fail,
-  an unusable file set at run time is rejected with the reason, in every lifecycle state),
+  an unusable file set at run time is rejected with the reason, in every lifecycle state; a
+  controller whose sampled loop with the robot file's plant is unstable or lacks the gain margin
+  of config/controller_limits.yaml counts as unusable: ``design.loop.check_controller_loop``),
   ``feedforward`` (bool), ``odom_timeout`` (s, 0.01-10), ``use_stamped_cmd_vel`` (bool,
   read-only), ``cmd_vel_frame_id``, ``check_frame_id`` (bool), ``frame_id`` ('' = the odometry's
   frame), ``ignore_path_stamps`` (bool), ``shutdown_ack_timeout`` (s, 0-10), ``autostart`` (bool,
@@ -81,6 +83,7 @@ from rclpy.serialization import deserialize_message  # noqa: E402
 from ..config import ConfigError, config_path  # noqa: E402
 from ..control.controller_file import load_controller  # noqa: E402
 from ..control.hinf import HinfTracker, load_tracker_settings, resolve_controller_file  # noqa: E402
+from ..design.loop import check_controller_loop  # noqa: E402
 from ..sim.robot import load_robot_limits  # noqa: E402
 from .conversions import (PathArrays, odometry_problem, path_to_trajectory,  # noqa: E402
                           pose_from_odometry)
@@ -505,11 +508,15 @@ class TrackerNode(LifecycleNode):
 
     def _build(self, params):
         """(controller, limits, settings) from parameter values; raises ConfigError (with the
-        file and the reason) when one of the files is unusable."""
+        file and the reason) when one of the files is unusable, or when the controller's
+        sampled loop with the robot file's plant is not stable with the margin of
+        config/controller_limits.yaml (:func:`robust_tracker.design.loop.check_controller_loop`)."""
         settings = load_tracker_settings(params['tracker_file'], feedforward=params['feedforward'])
         controller_file = resolve_controller_file(settings, params['controller_file'])
         controller = load_controller(controller_file)
         limits = load_robot_limits(params['robot_file'])
+        check_controller_loop(controller, limits.velocity_time_constant, limits.command_delay,
+                              controller_file)
         try:
             tracker = HinfTracker(controller, limits, settings)
         except (ValueError, ArithmeticError, np.linalg.LinAlgError) as error:
