@@ -84,3 +84,43 @@ def test_bad_value_from_the_command_line_has_no_traceback(ros_env):
     assert result.returncode == 2
     assert result.stdout == ''
     assert result.stderr.strip() == 'evaluate: error: lag must be >= 0 s, got -1.0'
+
+
+# issue 25, item 2: a trajectory file the tracker would refuse as a path
+@pytest.mark.parametrize('cell, fragment', [
+    ('1e300', 'lies beyond max_path_coordinate = 100000 m'),
+    ('-100000.5', 'lies beyond max_path_coordinate = 100000 m'),
+    ('nan', "'nan' is not finite"), ('-inf', "'-inf' is not finite"),
+    ('1e400', "'1e400' is not finite")])          # a float beyond double's range is inf
+@pytest.mark.parametrize('column', ['x', 'y'])
+def test_trajectory_file_beyond_the_trackers_bound_or_not_finite_exits_2(tmp_path, capsys, cell,
+                                                                          fragment, column):
+    path = tmp_path / 'far.csv'
+    far = ('3,%s,0' if column == 'x' else '3,0,%s') % cell
+    path.write_text('t,x,y\n# a comment line\n0,0,0\n1,0.3,0\n%s\n4,1.2,0\n' % far)
+    code = main(['--controller', 'kanayama', '--trajectory-file', str(path), '--json'])
+    captured = capsys.readouterr()
+    assert code == 2 and captured.out == ''
+    lines = captured.err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith('evaluate: error: %s:5: ' % path), captured.err
+    assert fragment in lines[0], lines[0]
+
+
+def test_the_evaluators_bound_is_the_tracker_nodes(tmp_path, ros_env):
+    """The bound is tracker_node's max_path_coordinate (its default and its shipped parameter
+    file agree); at the bound the file is taken. Over the command line: one line, no numpy
+    overflow warnings."""
+    from robust_tracker.evaluate.closed_loop import tracker_max_path_coordinate
+    from robust_tracker.nodes.tracker_node import PARAMETERS
+    bound = tracker_max_path_coordinate()
+    assert bound == PARAMETERS['max_path_coordinate'][0] == 1e5
+    path = tmp_path / 'far.csv'
+    path.write_text('t,x,y\n0,%r,0\n50,%r,1\n' % (bound - 10.0, bound))
+    assert main(['--controller', 'kanayama', '--trajectory-file', str(path), '--json']) == 0
+    path.write_text('t,x,y\n0,0,0\n1,1e300,0\n2,2,0\n')
+    result = subprocess.run(
+        [sys.executable, '-m', 'robust_tracker.evaluate', '--trajectory-file', str(path)],
+        cwd=REPO, env=ros_env, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2 and result.stdout == ''
+    assert result.stderr.strip() == ('evaluate: error: %s:3: point at (1e+300, 0) lies beyond '
+                                     'max_path_coordinate = 100000 m' % path)

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..config import ConfigError
+from ..config import ConfigError, config_path, load_yaml, require, ros_parameters
 from ..control.hinf import make_hinf_tracker
 from ..control.kanayama import KanayamaController
 from ..control.mppi import MppiController
@@ -200,6 +200,14 @@ def limit_metrics(trajectory, limits, variation=None):
     return result, metrics
 
 
+def tracker_max_path_coordinate():
+    """tracker_node's ``max_path_coordinate`` [m] (config/tracker_node.yaml): the evaluator
+    refuses a trajectory file the tracker would refuse as a path."""
+    path = config_path('tracker_node.yaml')
+    return require(ros_parameters(load_yaml(path), path), 'max_path_coordinate', path,
+                   positive=True)
+
+
 def main(args=None):
     parser = _Parser(prog='python -m robust_tracker.evaluate', description=__doc__.splitlines()[0])
     parser.add_argument('--controller', choices=CONTROLLERS + ('limit',), default='hinf',
@@ -207,7 +215,9 @@ def main(args=None):
                              'controller: the best RMS any controller could reach here')
     source = parser.add_mutually_exclusive_group(required=True)
     source.add_argument('--trajectory', choices=BUILTIN_TRAJECTORIES)
-    source.add_argument('--trajectory-file', metavar='CSV', help='CSV with header t,x,y[,theta]')
+    source.add_argument('--trajectory-file', metavar='CSV',
+                        help="CSV with header t,x,y[,theta]; finite, within tracker_node's "
+                             'max_path_coordinate (config/tracker_node.yaml)')
     parser.add_argument('--robot', metavar='YAML', help='robot limits (default: Pioneer 2DX)')
     parser.add_argument('--seed', type=int, default=None,
                         help='seed for the odometry noise (turns it on) and for --slip')
@@ -242,7 +252,8 @@ def main(args=None):
                                    start_offset=options.start_offset)
         limits = load_robot_limits(options.robot)
         trajectory = (builtin_trajectory(options.trajectory) if options.trajectory
-                      else load_csv(options.trajectory_file))
+                      else load_csv(options.trajectory_file,
+                                    max_coordinate=tracker_max_path_coordinate()))
         noise = options.noise or options.seed is not None
         if options.controller == 'limit':
             if noise:

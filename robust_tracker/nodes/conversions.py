@@ -203,7 +203,7 @@ def path_to_trajectory(msg, name='path', ignore_stamps=False, max_coordinate=Non
     orientations, a coordinate farther than ``max_coordinate`` [m] from the origin (when given),
     a pose whose own ``header.frame_id`` differs from the path's, or bad stamps.
     """
-    from ..reference.trajectories import Trajectory, TrajectoryError
+    from ..reference.trajectories import Trajectory, TrajectoryError, check_max_coordinate
     arrays = msg if isinstance(msg, PathArrays) else PathArrays.from_message(msg)
     n = len(arrays)
     if not n:
@@ -216,11 +216,7 @@ def path_to_trajectory(msg, name='path', ignore_stamps=False, max_coordinate=Non
         raise TrajectoryError('path: pose %d holds NaN/inf (position %r, %r; orientation '
                               '%r, %r, %r, %r)' % ((i,) + tuple(float(v) for v in values[i])))
     if max_coordinate is not None:
-        far = np.flatnonzero(np.maximum(np.abs(xs), np.abs(ys)) > max_coordinate)
-        if far.size:
-            i = int(far[0])
-            raise TrajectoryError('path: pose %d at (%g, %g) lies beyond max_path_coordinate = '
-                                  '%g m' % (i, xs[i], ys[i], max_coordinate))
+        check_max_coordinate(xs, ys, max_coordinate, lambda i: 'path: pose %d' % i)
     default = np.all(q[:, :3] == 0.0, axis=1) & ((q[:, 3] == 0.0) | (q[:, 3] == 1.0))
     use_theta = not bool(np.all(default))
     if use_theta:

@@ -658,13 +658,27 @@ def builtin_trajectory(name, config_file=None):
     return _BUILDERS[name](section, period, path)
 
 
+def check_max_coordinate(xs, ys, max_coordinate, where):
+    """Raise :class:`TrajectoryError` for the first point farther than ``max_coordinate`` [m]
+    from the origin in x or y (tracker_node's ``max_path_coordinate``: beyond it no reference is
+    usable, and near 1e300 the squares in the arc lengths and projections overflow).
+    ``where(i)`` names point ``i`` in the message (e.g. ``'path: pose 5'``)."""
+    xs, ys = np.asarray(xs, dtype=np.float64), np.asarray(ys, dtype=np.float64)
+    far = np.flatnonzero(np.maximum(np.abs(xs), np.abs(ys)) > max_coordinate)
+    if far.size:
+        i = int(far[0])
+        raise TrajectoryError('%s at (%g, %g) lies beyond max_path_coordinate = %g m' % (
+            where(i), xs[i], ys[i], max_coordinate))
+
+
 # ---------------------------------------------------------------------------------------------
 # CSV
 # ---------------------------------------------------------------------------------------------
-def load_csv(path, name=None):
+def load_csv(path, name=None, max_coordinate=None):
     """Read a timed trajectory from a CSV file with header ``t,x,y`` or ``t,x,y,theta``
     (s, m, m, rad). Blank lines and lines starting with ``#`` are skipped. Any problem raises
-    :class:`TrajectoryError` naming the file and line."""
+    :class:`TrajectoryError` naming the file and line: a cell that is not a finite number, and,
+    with ``max_coordinate`` [m], a point beyond it (:func:`check_max_coordinate`)."""
     try:
         with open(path, 'r', encoding='utf-8-sig') as handle:
             lines = handle.read().splitlines()
@@ -702,6 +716,9 @@ def load_csv(path, name=None):
             columns[column].append(value)
     if len(rows) < 3:
         raise TrajectoryError('%s: needs at least 2 data rows, got %d' % (path, len(rows) - 1))
+    if max_coordinate is not None:
+        check_max_coordinate(columns[1], columns[2], max_coordinate,
+                             lambda i: '%s:%d: point' % (path, rows[i + 1][0]))
     if name is None:
         name = os.path.splitext(os.path.basename(str(path)))[0] or 'csv'
     theta = columns[3] if len(header) == 4 else None
