@@ -396,6 +396,54 @@ def test_error_exits(tmp_path, ros_env):
                            'OLD:=NEW')
 
 
+# issue 25: a numeric option that is NaN, inf, out of range or beyond the bag is one line and
+# exit 2 before anything starts (bag_play --start-offset nan was a ValueError from the player
+# thread; bag_record --duration inf an OverflowError traceback, 9e9 a recorder deaf to SIGINT)
+@pytest.mark.parametrize('tool, option, value, fragment', [
+    ('bag_play', '--start-offset', 'nan', 'must be a finite number'),
+    ('bag_play', '--start-offset', 'inf', 'must be a finite number'),
+    ('bag_play', '--start-offset', '-1', '>= 0 s'),
+    ('bag_play', '--start-offset', '5', 'beyond the end'),      # the sample bag lasts 2 s
+    ('bag_play', '--rate', 'inf', 'must be a finite number'),
+    ('bag_play', '--rate', '0', '> 0'),
+    ('bag_play', '--clock', 'nan', 'must be a finite number'),
+    ('bag_play', '--wait-for-subscribers', 'nan', 'must be a finite number'),
+    ('bag_play', '--wait-for-subscribers', '-1', '>= 0 s'),
+    ('bag_record', '--duration', 'inf', 'must be a finite number'),
+    ('bag_record', '--duration', '1e300', 'at most 1e+09 s'),
+    ('bag_record', '--progress-period', 'nan', 'must be a finite number'),
+    ('bag_record', '--progress-period', '-1', '>= 0 s'),
+    ('bag_record', '--poll-period', 'inf', 'must be a finite number'),
+    ('bag_report', '--goal-tolerance', 'nan', 'must be a finite number'),
+    ('bag_report', '--goal-tolerance', 'abc', 'must be a number')])
+def test_bad_numeric_options_are_one_line(tmp_path, capsys, tool, option, value, fragment):
+    from robust_tracker.bags import play, record, report
+    bag = tmp_path / 'bag'
+    if tool == 'bag_record':
+        code = _exit_code(record.main, ['bag_record', '-o', str(bag), '--topics', '/x', option,
+                                        value])
+    else:
+        write_sample_bag(bag)
+        if tool == 'bag_play':
+            code = _exit_code(play.main, ['bag_play', str(bag), option, value])
+        else:
+            code = _exit_code(lambda args: report.report(args)[0], [str(bag), option, value])
+    err = capsys.readouterr().err
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert code == 2 and len(lines) == 1, err
+    assert lines[0].startswith('%s: error: ' % tool) and fragment in lines[0], lines[0]
+    assert option in lines[0] and 'Traceback' not in err
+    if tool == 'bag_record':
+        assert not bag.exists()
+
+
+def _exit_code(function, args):
+    try:
+        return function(args)
+    except SystemExit as stop:       # argparse's own conversions exit through the parser
+        return stop.code
+
+
 def test_error_exits_unknown_types(ros_env, neato_bag):
     neato = neato_bag('drive_square')
     _assert_one_error_line(_run(_cli('bag_play', neato, '--topics', '/accel', '/bump'), ros_env),

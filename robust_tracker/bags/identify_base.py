@@ -41,7 +41,6 @@ that did not follow its commands) instead of writing a guess; a missing or corru
 unusable ``--config`` or ``--template``, an unwritable output likewise. Progress goes to stderr
 (``--quiet``: only errors).
 """
-import argparse
 import os
 import sys
 
@@ -54,6 +53,7 @@ from ..sim.identification import (IdentificationError, fitted_series, identify,
                                   velocities_from_poses)
 from ..sim.robot import load_odometry_noise, load_robot_limits
 from . import storage
+from .record import OneLineParser
 from .report import ODOMETRY, TWISTS, ReportError, _pick_topic
 
 PROG = 'identify_base'
@@ -217,15 +217,8 @@ def _write_text(path, text):
             os.unlink(temporary)
 
 
-class _Parser(argparse.ArgumentParser):
-    """argparse with its errors on one line (``identify_base: error: ...``) and exit code 2."""
-
-    def error(self, message):
-        self.exit(2, '%s: error: %s\n' % (PROG, message))
-
-
 def build_parser():
-    parser = _Parser(
+    parser = OneLineParser(
         prog=PROG, description='Identify a differential-drive base (velocity lag, delay, gain, '
         'observed limits) from a bag with cmd_vel and odometry; write a robot file.')
     parser.add_argument('bag', help='rosbag2 folder, .mcap/.db3 file or ROS 1 .bag')

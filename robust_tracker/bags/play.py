@@ -21,13 +21,13 @@ corrupted bag fails up front (``--no-verify`` skips that pass). An unfinished re
 warning line (:func:`robust_tracker.bags.storage.recover_bag`). Exit status 0 (also when stopped
 by SIGINT/SIGTERM), or 2 with one line on stderr for an unusable bag or option.
 """
-import argparse
 import sys
 import threading
 import time
 
 from . import storage
-from .record import python_message_class, quiet_signal_handlers, split_ros_args
+from .record import (OneLineParser, finite_number, python_message_class, quiet_signal_handlers,
+                     split_ros_args)
 
 PROG = 'bag_play'
 CLOCK_TOPIC = '/clock'
@@ -58,24 +58,24 @@ def parse_remaps(items):
 
 
 def build_parser():
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog=PROG, description='Replay a rosbag2 (or ROS 1) bag over ROS 2 with its original timing.')
     parser.add_argument('bag', help='rosbag2 folder, .mcap/.db3 file or ROS 1 .bag')
-    parser.add_argument('--rate', type=float, default=1.0, metavar='R',
+    parser.add_argument('--rate', type=finite_number, default=1.0, metavar='R',
                         help='playback speed factor (default 1.0)')
     parser.add_argument('--loop', action='store_true', help='replay until interrupted')
-    parser.add_argument('--start-offset', type=float, default=0.0, metavar='S',
+    parser.add_argument('--start-offset', type=finite_number, default=0.0, metavar='S',
                         help='skip the first S seconds of the bag')
     parser.add_argument('--topics', nargs='+', metavar='TOPIC', default=None,
                         help='replay only these topics (default: all)')
     parser.add_argument('--remap', nargs='+', action='extend', default=[], metavar='OLD:=NEW',
                         help='publish topic OLD as NEW')
-    parser.add_argument('--clock', nargs='?', type=float, const=40.0, default=None, metavar='HZ',
+    parser.add_argument('--clock', nargs='?', type=finite_number, const=40.0, default=None, metavar='HZ',
                         help='publish /clock with the bag time at HZ (default 40 when given)')
     parser.add_argument('--no-verify', action='store_true',
                         help='start without reading the whole bag first (a corrupted bag then '
                         'fails mid-play)')
-    parser.add_argument('--wait-for-subscribers', type=float, default=1.0, metavar='S',
+    parser.add_argument('--wait-for-subscribers', type=finite_number, default=1.0, metavar='S',
                         help='wait up to S seconds for subscribers to match before starting '
                         '(default 1.0; 0: start at once)')
     return parser
@@ -216,7 +216,7 @@ def _make_player_class():
                     wait = target - now
                     if clock_period is not None:
                         wait = min(wait, max(next_clock - now, 0.0))
-                    self._stop.wait(wait)
+                    self._stop.wait(min(wait, threading.TIMEOUT_MAX))   # a tiny --rate
                 if self._stop.is_set():
                     return
                 self.publishers_by_topic[topic].publish(data)
@@ -248,6 +248,8 @@ def main(args=None):
         return _fail('--start-offset must be >= 0 s')
     if options.clock is not None and not options.clock > 0:
         return _fail('--clock rate must be > 0 Hz')
+    if options.wait_for_subscribers < 0:
+        return _fail('--wait-for-subscribers must be >= 0 s (0: start at once)')
     try:
         remaps = parse_remaps(options.remap)
     except ValueError as error:
@@ -260,6 +262,9 @@ def main(args=None):
     if reader.recovered is not None:
         _warn(reader.recovered.describe())
     try:
+        if options.start_offset > reader.duration_s:
+            return _fail('--start-offset %g s lies beyond the end of %s (%.3f s long)' % (
+                options.start_offset, options.bag, reader.duration_s))
         selection = _Selection(reader, options.topics, remaps, options.clock)
         if not selection.entries:
             reasons = []

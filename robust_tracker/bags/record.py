@@ -26,6 +26,7 @@ line on stderr and no "wrote" line when writing failed (disk full, file-size lim
 import argparse
 import datetime
 import importlib
+import math
 import signal
 import sys
 import time
@@ -35,6 +36,29 @@ from . import storage
 PROG = 'bag_record'
 # Topics --all leaves out (every node has them; name them in --topics to record them).
 _ALL_EXCLUDED = ('/rosout', '/parameter_events')
+# The longest timer period the options take [s] (31.7 years). rcl adds a timer's period to the
+# clock's int64 nanoseconds since 1970 (1.8e18 now), so a period beyond ~7e9 s overflows: at
+# --duration 9e9 the recorder's executor no longer woke, and SIGINT went unheard.
+MAX_TIMER_PERIOD = 1e9
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """argparse with its errors on one line (``PROG: error: ...``, no usage) and exit code 2."""
+
+    def error(self, message):
+        self.exit(2, '%s: error: %s\n' % (self.prog, message))
+
+
+def finite_number(text):
+    """An argparse type: a finite float (NaN and inf are refused here, with the option's name,
+    before any range check could let them through or a timer or a clock choke on them)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError('must be a number, got %r' % text) from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError('must be a finite number, got %r' % text)
+    return value
 
 
 def python_message_class(msgtype):
@@ -99,7 +123,7 @@ def _warn(message):
 
 
 def build_parser():
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog=PROG, description='Record ROS 2 topics into a rosbag2 bag (mcap, version 9).')
     parser.add_argument('-o', '--output', metavar='DIR',
                         help='bag folder to create (default: rosbag2_YYYY_MM_DD-HH_MM_SS)')
@@ -108,11 +132,11 @@ def build_parser():
     parser.add_argument('--all', action='store_true',
                         help='record every topic with a publisher (except %s)'
                         % ', '.join(_ALL_EXCLUDED))
-    parser.add_argument('--duration', type=float, metavar='S', default=None,
+    parser.add_argument('--duration', type=finite_number, metavar='S', default=None,
                         help='stop after S seconds (default: until Ctrl-C / SIGTERM)')
-    parser.add_argument('--progress-period', type=float, metavar='S', default=5.0,
+    parser.add_argument('--progress-period', type=finite_number, metavar='S', default=5.0,
                         help='print message counts every S seconds (0: never; default 5)')
-    parser.add_argument('--poll-period', type=float, metavar='S', default=0.25,
+    parser.add_argument('--poll-period', type=finite_number, metavar='S', default=0.25,
                         help=argparse.SUPPRESS)
     return parser
 
@@ -284,10 +308,18 @@ def main(args=None):
     """Entry point; ``args`` is a full argv (program name first) as for ``rclpy.init``."""
     own_args, ros_args = split_ros_args(sys.argv if args is None else args)
     options = build_parser().parse_args(own_args)
-    if options.duration is not None and not options.duration > 0:
-        return _fail('--duration must be > 0 s')
-    if not options.poll_period > 0:
-        return _fail('--poll-period must be > 0 s')
+    for name, value, low in (('duration', options.duration, 0.0),
+                             ('progress-period', options.progress_period, None),
+                             ('poll-period', options.poll_period, 0.0)):
+        if value is None:
+            continue
+        if low is None and value < 0:
+            return _fail('--%s must be >= 0 s (0: never), got %g' % (name, value))
+        if low is not None and not value > low:
+            return _fail('--%s must be > 0 s, got %g' % (name, value))
+        if value > MAX_TIMER_PERIOD:
+            return _fail('--%s must be at most %g s, got %g' % (
+                name, MAX_TIMER_PERIOD, value))
     if options.all and options.topics:
         return _fail('give either --all or --topics, not both')
     topics = None if options.all else (options.topics or list(storage.DEFAULT_TOPICS))

@@ -36,7 +36,6 @@ a path. An unfinished recording (``bag_record`` killed, no ``metadata.yaml``) is
 (:func:`robust_tracker.bags.storage.recover_bag`, one warning line). A missing, truncated or
 corrupted bag exits with status 2 and one line on stderr.
 """
-import argparse
 import json
 import math
 import os
@@ -45,6 +44,7 @@ import sys
 import numpy as np
 
 from . import storage
+from .record import OneLineParser, finite_number
 from ..evaluate.metrics import json_ready
 from ..evaluate.plotting import RunTrace, write_figure_files
 
@@ -456,7 +456,7 @@ def _print_convoy(convoy):
 
 
 def build_parser():
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog=PROG, description='Tracking metrics and paper-style figures from a recorded bag.')
     parser.add_argument('bag', help='rosbag2 folder, .mcap/.db3 file or ROS 1 .bag')
     parser.add_argument('--output', metavar='DIR', default=None,
@@ -470,7 +470,7 @@ def build_parser():
     parser.add_argument('--distance-topic', metavar='T',
                         help='leader-follower distance topic (std_msgs/Float64; default: '
                         'leader_distance or tracking_error when present)')
-    parser.add_argument('--goal-tolerance', type=float, metavar='M', default=None,
+    parser.add_argument('--goal-tolerance', type=finite_number, metavar='M', default=None,
                         help='"at the goal" radius [m] (default: config/trajectories.yaml)')
     return parser
 
