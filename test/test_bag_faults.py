@@ -3,7 +3,7 @@
 - a full disk (a file-size limit on the recorder, RLIMIT_FSIZE) gives a non-zero exit, one error
   line and no "wrote N messages";
 - a recorder killed with SIGKILL leaves a bag that bag_report and bag_play read (recovered in
-  place) with every message flushed before the kill;
+  place) with every message but those of its last 0.25 s, at 100 Hz and 1 kHz;
 - bursts of small messages at 2 kHz and 10 kHz reach the bag complete and in order on a clean stop.
 
 Plus the storage layer without ROS: flush, write failures, recovery of a cut file.
@@ -26,7 +26,9 @@ from test_bag_tools import Proc, _cli
 
 TS = storage.jazzy_typestore()
 FLOAT64 = 'std_msgs/msg/Float64'
-FLUSH_PERIOD = storage.load_bag_settings()['record']['flush_period']
+# issue 25: a recorder killed with SIGKILL keeps every message but those of its last 0.25 s
+# (record.flush_period 0.1 s plus what its executor had not yet taken)
+KILL_LOSS = 0.25
 
 # Publishes COUNT messages numbered 0..COUNT-1 on TOPIC at RATE Hz (Float64: data = i; Odometry:
 # pose.position.x = i) once a subscriber matched, then prints {"sent": n, "times": [monotonic s]}.
@@ -166,7 +168,7 @@ def test_killed_recorder_leaves_a_bag_the_tools_read(tmp_path, ros_env, procs):
     recorder.popen.wait(10)
     times = np.array(_finish(source)['times'])
     assert not (bag / 'metadata.yaml').exists()
-    flushed = int(np.sum(times < killed_at - FLUSH_PERIOD - 0.3))   # surely flushed before it
+    flushed = int(np.sum(times < killed_at - KILL_LOSS))   # issue 25: all but the last 0.25 s
     assert flushed > 100
 
     report = subprocess.run(_cli('bag_report', bag, '--json', '--output', tmp_path / 'figures'),
@@ -183,6 +185,25 @@ def test_killed_recorder_leaves_a_bag_the_tools_read(tmp_path, ros_env, procs):
     assert play.returncode == 0, play.stderr
     assert 'published %d messages' % kept in play.stdout
     assert 'unfinished' not in play.stderr          # recovered once, now an ordinary bag
+
+
+def test_killed_recorder_at_1khz_loses_at_most_its_last_quarter_second(tmp_path, ros_env, procs):
+    bag = tmp_path / 'killed_1khz'
+    recorder = _recorder(tmp_path, ros_env, bag, '/fast')
+    procs.append(recorder)
+    source = _source(tmp_path, ros_env, 'float', '/fast', 1000, 4000)
+    assert _wait_for(lambda: 'subscribed to /fast' in recorder.stdout, 20), recorder.stdout
+    time.sleep(2.5)   # the source starts 0.5 s after it matched: 2 s of messages
+    recorder.popen.send_signal(signal.SIGKILL)
+    killed_at = time.monotonic()
+    recorder.popen.wait(10)
+    times = np.array(_finish(source)['times'])
+    numbers = _numbers(bag)                       # recovered in place
+    np.testing.assert_array_equal(numbers, np.arange(numbers.size))
+    sent = int(np.sum(times < killed_at))
+    assert 1000 < numbers.size <= sent
+    lost = killed_at - times[numbers.size] if numbers.size < sent else 0.0
+    assert lost <= KILL_LOSS, 'lost the last %.3f s before the kill' % lost
 
 
 # --------------------------------------------------------------------------------------------
