@@ -36,13 +36,16 @@ sys.path.insert(0, REPO)
 
 from robust_tracker.bags.storage import BagReader  # noqa: E402
 
+# Float64 numbered 0, 1, ... on /bench at RATE Hz (0: back to back), COUNT of them, publisher
+# depth DEPTH, once a recorder matched; waits up to ACK s for acknowledgements, then prints
+# {"elapsed": s, "times": [monotonic publish times]} (the clock the bench kills the recorder by).
 PUBLISHER = textwrap.dedent('''
-    import sys, time
+    import json, sys, time
     import rclpy
     from rclpy.duration import Duration
     from rclpy.qos import QoSProfile
     from std_msgs.msg import Float64
-    rate, count, depth = float(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3])
+    rate, count, depth, ack = float(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3]), float(sys.argv[4])
     rclpy.init()
     node = rclpy.create_node('bench_source')
     publisher = node.create_publisher(Float64, 'bench', QoSProfile(depth=depth))
@@ -53,6 +56,7 @@ PUBLISHER = textwrap.dedent('''
         time.sleep(0.02)
     time.sleep(0.5)
     message = Float64()
+    times = []
     start = time.monotonic()
     for i in range(count):
         if rate > 0:
@@ -60,42 +64,10 @@ PUBLISHER = textwrap.dedent('''
                 pass
         message.data = float(i)
         publisher.publish(message)
-    elapsed = time.monotonic() - start
-    publisher.wait_for_all_acked(Duration(seconds=10))
-    print('%.6f' % elapsed)
-    node.destroy_node()
-    rclpy.shutdown()
-''')
-
-
-# Float64 numbered 0, 1, ... at RATE Hz for SECONDS once a recorder matched; prints the publish
-# times (monotonic, the clock the bench kills the recorder by).
-TIMED_PUBLISHER = textwrap.dedent('''
-    import json, sys, time
-    import rclpy
-    from rclpy.duration import Duration
-    from std_msgs.msg import Float64
-    rate, seconds = float(sys.argv[1]), float(sys.argv[2])
-    rclpy.init()
-    node = rclpy.create_node('bench_kill_source')
-    publisher = node.create_publisher(Float64, 'bench_kill', 10)
-    deadline = time.monotonic() + 20.0
-    while publisher.get_subscription_count() < 1:
-        if time.monotonic() > deadline:
-            sys.exit('no recorder')
-        time.sleep(0.02)
-    time.sleep(0.5)
-    message = Float64()
-    times = []
-    start = time.monotonic()
-    for i in range(int(rate * seconds)):
-        while time.monotonic() < start + i / rate:
-            pass
-        message.data = float(i)
-        publisher.publish(message)
         times.append(time.monotonic())
-    publisher.wait_for_all_acked(Duration(seconds=1))
-    print(json.dumps(times))
+    elapsed = time.monotonic() - start
+    publisher.wait_for_all_acked(Duration(seconds=ack))
+    print(json.dumps({'elapsed': elapsed, 'times': times}))
     node.destroy_node()
     rclpy.shutdown()
 ''')
@@ -127,7 +99,7 @@ def run_kill_case(directory, env, rate, flush_period, kill_after, run):
     """One recorder killed with SIGKILL ``kill_after`` s into a recording at ``rate`` Hz."""
     bag = os.path.join(directory, 'kill_%g_%g_%d' % (rate, flush_period, run))
     scripts = {}
-    for name, text in (('source', TIMED_PUBLISHER), ('recorder', RECORDER_WITH_FLUSH_PERIOD)):
+    for name, text in (('source', PUBLISHER), ('recorder', RECORDER_WITH_FLUSH_PERIOD)):
         scripts[name] = os.path.join(directory, name + '.py')
         with open(scripts[name], 'w') as handle:
             handle.write(text)
@@ -135,9 +107,10 @@ def run_kill_case(directory, env, rate, flush_period, kill_after, run):
     with open(log, 'w') as out:
         recorder = subprocess.Popen(
             [sys.executable, scripts['recorder'], str(flush_period), '-o', bag, '--topics',
-             '/bench_kill', '--progress-period', '0'], env=env, stdout=out,
+             '/bench', '--progress-period', '0'], env=env, stdout=out,
             stderr=subprocess.STDOUT, cwd=REPO)
-    source = subprocess.Popen([sys.executable, scripts['source'], str(rate), str(kill_after + 3)],
+    source = subprocess.Popen([sys.executable, scripts['source'], str(rate),
+                               str(int(rate * (kill_after + 3))), '10', '1'],
                               env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 30.0
@@ -158,7 +131,7 @@ def run_kill_case(directory, env, rate, flush_period, kill_after, run):
                 process.wait()
     if source.returncode != 0:
         return None
-    times = np.array(json.loads(out))
+    times = np.array(json.loads(out)['times'])
     with BagReader(bag) as reader:
         numbers = np.array([reader.deserialize('std_msgs/msg/Float64', data).data
                             for _, _, data in reader.messages()], dtype=int)
@@ -213,8 +186,8 @@ def run_case(directory, env, rate, count, depth):
             [sys.executable, '-m', 'robust_tracker.bags.record', '-o', bag, '--topics', '/bench',
              '--progress-period', '0'], env=env, stdout=null, stderr=null, cwd=REPO)
         try:
-            source = subprocess.run([sys.executable, script, str(rate), str(count), str(depth)],
-                                    env=env, capture_output=True, text=True, timeout=300)
+            source = subprocess.run([sys.executable, script, str(rate), str(count), str(depth),
+                                     '10'], env=env, capture_output=True, text=True, timeout=300)
             recorder.send_signal(signal.SIGINT)
             code = recorder.wait(60)
         finally:
@@ -223,7 +196,7 @@ def run_case(directory, env, rate, count, depth):
                 recorder.wait()
     if source.returncode != 0:
         return None
-    elapsed = float(source.stdout.strip() or 'nan')
+    elapsed = json.loads(source.stdout)['elapsed']
     with BagReader(bag) as reader:
         numbers = np.array([reader.deserialize('std_msgs/msg/Float64', data).data
                             for _, _, data in reader.messages()], dtype=int)
