@@ -262,5 +262,4 @@ def test_a_file_without_a_speed_range_is_refused_by_the_loop_check():
     del params['design']['robust_stability_velocity_range']
     controller = controller_from_parameters(params, 'k.yaml')
     assert controller.speed_range is None and controller.design_speed_range is None
-    with pytest.raises(ConfigError, match='declares no speed range'):
-        check_controller_loop(controller, 0.05, 0.0)
+    _loop_refused(controller, 'declares no speed range', lag=0.05)

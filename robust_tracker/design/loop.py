@@ -47,7 +47,7 @@ def nominal_plant(velocity, heading, lag, delay, pade_order):
     return system
 
 
-def _speed_ranges(controller):
+def _speed_ranges(controller, source):
     """[(controller, (low, high) m/s)] to check: each K_rd of a speed schedule over its own
     verified range; a single K_rd over the range its file declares (the verified
     ``speed_range``, else its design family's ``design_speed_range``)."""
@@ -56,9 +56,9 @@ def _speed_ranges(controller):
     for member in members:
         speeds = member.speed_range or member.design_speed_range
         if speeds is None:
-            raise ConfigError('the controller declares no speed range (design.'
-                              'plant_family_velocity_range or design.'
-                              'robust_stability_velocity_range), so its loop cannot be checked')
+            raise ConfigError('%s: declares no speed range (design.plant_family_velocity_range '
+                              'or design.robust_stability_velocity_range), so its loop with the '
+                              'robot cannot be checked' % source)
         ranges.append((member, speeds))
     return ranges
 
@@ -79,7 +79,7 @@ def check_controller_loop(controller, lag, delay, source='<controller>', limits=
     margin = limits.loop_gain_margin
     gains = sorted({1.0, 1.0 / margin, margin})
     nominal, margined = (0.0, None), (0.0, None)
-    for member, (low, high) in _speed_ranges(controller):
+    for member, (low, high) in _speed_ranges(controller, source):
         for velocity in np.linspace(low, high, limits.loop_speed_points):
             plant_d = zoh_discretize(nominal_plant(velocity, member.operating_heading, lag,
                                                    delay, limits.loop_pade_order),
