@@ -41,103 +41,61 @@ class ScanMemory:
     its ranges and its :func:`free_ranges`, and the leader at that scan (if any): its estimate and
     the beams of its measurement.
 
-    :meth:`evidence` tells, for odom points, in which earlier scans they lay in free space (the
-    beam towards them reached beyond them: something has moved there since) and in which they
-    were hit (the beam ended within ``hit_tolerance`` of them: something was there then). The
-    scans are kept as rows of arrays, so that a question about several scans is one array
-    operation each.
+    :meth:`entered` and :meth:`static` tell, for odom points, in which earlier scans they lay in
+    free space (the beam towards them reached beyond them: something has moved there since) and in
+    which they were hit (the beam ended within ``hit_tolerance`` of them: something was there then);
+    the scans asked about are laid end to end, so that each question is one array operation.
     """
 
     def __init__(self, window, hit_tolerance):
         self.window = window
         self.hit_tolerance = hit_tolerance
+        self._scans = deque()
         self._geometry = None
-        self._start = self._rows = 0      # a ring: row k of the memory is (start + k) % capacity
 
     def clear(self):
+        self._scans.clear()
         self._geometry = None
-        self._start = self._rows = 0
-
-    _FIELDS = ('_stamp', '_origin', '_rotation', '_ranges', '_free', '_leader', '_own')
-
-    def _allocate(self, n, capacity):
-        """Arrays for ``capacity`` scans of ``n`` beams, the remembered ones copied in order."""
-        order = (self._start + np.arange(self._rows)) % self._stamp.shape[0] if self._rows else None
-        shapes = {'_stamp': (capacity,), '_origin': (capacity,), '_rotation': (capacity,), '_leader': (capacity,),
-                  '_ranges': (capacity, n), '_free': (capacity, n), '_own': (capacity, n)}
-        kinds = {'_origin': complex, '_rotation': complex, '_leader': complex, '_own': bool}
-        for name in self._FIELDS:
-            array = np.zeros(shapes[name], kinds.get(name, float))
-            if order is not None:
-                array[:self._rows] = getattr(self, name)[order]
-            setattr(self, name, array)
-        self._start = 0
 
     def add(self, stamp, transform, ranges, free, angle_min, angle_increment, full, leader=None):
         """Remember one scan: ``transform`` = (cos, sin, tx, ty) of the sensor in the odom frame;
+        ``ranges`` and ``free`` (:func:`free_ranges`) are kept as given (not to be changed later);
         ``leader`` = (x, y, beams) at that scan, or None without a leader: its estimate, and the
         beams whose returns were its measurement as (first, last) index pairs (``last < first``:
-        wrapping around a 360 deg scan's end; None when it was not seen).
-        Scans older than ``window`` are dropped; another scan geometry forgets the earlier scans."""
-        n = ranges.shape[0]
-        geometry = (n, angle_min, angle_increment, full)
+        wrapping around a 360 deg scan's end; None when it was not seen). Scans older than
+        ``window`` are dropped; another scan geometry forgets the earlier scans."""
+        geometry = (ranges.shape[0], angle_min, angle_increment, full)
         if geometry != self._geometry:
-            self._start = self._rows = 0
-            self._allocate(n, 16)
+            self._scans.clear()
             self._geometry = geometry
             self._turn = complex(math.cos(angle_min), -math.sin(angle_min))
-        capacity = self._stamp.shape[0]
-        while self._rows and stamp - self._stamp[self._start] > self.window:
-            self._start = (self._start + 1) % capacity
-            self._rows -= 1
-        if self._rows == capacity:
-            self._allocate(n, 2 * capacity)
-            capacity *= 2
-        k = (self._start + self._rows) % capacity
+        scans = self._scans
+        while scans and stamp - scans[0][0] > self.window:
+            scans.popleft()
         c, s, tx, ty = transform
-        self._stamp[k] = stamp
-        self._origin[k] = complex(tx, ty)
-        self._rotation[k] = complex(c, -s) * self._turn
-        self._ranges[k] = ranges
-        self._free[k] = free
-        own = self._own[k]
-        own[:] = False
-        if leader is None:
-            self._leader[k] = complex(math.nan, math.nan)
-        else:
-            self._leader[k] = complex(leader[0], leader[1])
-            for first, last in leader[2] or ():
-                if first <= last:
-                    own[first:last + 1] = True
-                else:
-                    own[first:] = True
-                    own[:last + 1] = True
-        self._rows += 1
+        scans.append((stamp, complex(tx, ty), complex(c, -s) * self._turn, ranges, free,
+                      None if leader is None else complex(leader[0], leader[1]),
+                      None if leader is None else leader[2]))
 
     def _select(self, stamp, min_age, count, with_leader=False):
-        """Row indices (into the arrays) of up to ``count`` scans at least ``min_age`` s older than
-        ``stamp`` (``with_leader``: only those that had a leader), spread over the window (the
-        oldest first)."""
-        capacity, start = self._stamp.shape[0], self._start
-        rows = [(start + k) % capacity for k in range(self._rows)]
+        """Up to ``count`` remembered scans at least ``min_age`` s older than ``stamp``
+        (``with_leader``: only those that had a leader), spread over the window (oldest first)."""
         limit = stamp - min_age
-        while rows and self._stamp[rows[-1]] > limit:
-            rows.pop()
-        if with_leader:
-            rows = [k for k in rows if not math.isnan(self._leader[k].real)]
+        rows = [scan for scan in self._scans if scan[0] <= limit and (scan[5] is not None or not with_leader)]
         if len(rows) > count:
             step = (len(rows) - 1) / (count - 1)
             rows = [rows[int(k * step + 0.5)] for k in range(count)]
-        return np.array(rows, np.intp)
+        return rows
 
     def _where(self, z, rows):
         """For the odom points ``z`` (complex) in the scans ``rows``: their distances from each
-        sensor, flat indices of the beams towards them into the rows laid end to end, and whether
-        they lie in the field of view (None: full circles). Arrays (scans, points)."""
+        sensor, flat indices of the beams towards them into the scans' ranges laid end to end, and
+        whether they lie in the field of view (None: full circles). Arrays (scans, points)."""
         n, _, inc, full = self._geometry
-        w = z - self._origin[rows, None]
+        k = len(rows)
+        w = z - np.array([scan[1] for scan in rows])[:, None]
         dist = np.abs(w)
-        w *= self._rotation[rows, None]
+        w *= np.array([scan[2] for scan in rows])[:, None]
         b = np.arctan2(w.imag, w.real)
         b *= 1.0 / inc
         b = np.rint(b, out=b).astype(np.intp)
@@ -148,7 +106,7 @@ class ScanMemory:
             b[b < 0] += int(round(2.0 * math.pi / inc))
             inside = (b >= 1) & (b <= n - 2)
             np.clip(b, 0, n - 1, out=b)
-        b += rows[:, None] * n
+        b += np.arange(0, k * n, n)[:, None]
         return dist, b, inside
 
     @staticmethod
@@ -204,12 +162,12 @@ class ScanMemory:
         seen through (something has moved there since), and in how many the beam towards it saw
         it either way (seen through, or ended at it or before it)."""
         m = z.shape[0]
-        rows = self._select(stamp, min_age, count) if self._rows else ()
-        if not len(rows) or not m:
+        rows = self._select(stamp, min_age, count)
+        if not rows or not m:
             return np.zeros(m, np.intp), np.zeros(m, np.intp)
         dist, b, inside = self._where(z, rows)
-        seen_free = self._free.reshape(-1)[b] > dist
-        blocked = self._ranges.reshape(-1)[b] <= dist + self.hit_tolerance   # +inf, NaN: no return
+        seen_free = np.concatenate([scan[4] for scan in rows])[b] > dist
+        blocked = np.concatenate([scan[3] for scan in rows])[b] <= dist + self.hit_tolerance   # inf, NaN: no
         if inside is not None:
             seen_free &= inside
             blocked &= inside
@@ -224,18 +182,28 @@ class ScanMemory:
         there then), and never seen through by any. Scans before the leader was acquired do not
         count: their returns of it were not told apart."""
         m = z.shape[0]
-        rows = self._select(stamp, 0.0, count, with_leader=True) if self._rows else ()
-        if not len(rows) or not m:
+        rows = self._select(stamp, 0.0, count, with_leader=True)
+        if not rows or not m:
             return np.zeros(m, bool)
         dist, b, inside = self._where(z, rows)
-        through = (self._free.reshape(-1)[b] > dist).any(axis=0)
-        hit = np.abs(self._ranges.reshape(-1)[b] - dist) <= self.hit_tolerance   # NaN: False
-        hit &= ~self._own.reshape(-1)[b]
-        hit &= np.abs(z - self._leader[rows, None]) > clearance
+        through = (np.concatenate([scan[4] for scan in rows])[b] > dist).any(axis=0)
+        hit = np.abs(np.concatenate([scan[3] for scan in rows])[b] - dist) <= self.hit_tolerance   # NaN: no
+        n = self._geometry[0]
+        own = [(q * n, first, last) for q, scan in enumerate(rows) for first, last in scan[6] or ()]
+        if own:
+            mine = np.zeros(len(rows) * n, bool)
+            for base, first, last in own:
+                if first <= last:
+                    mine[base + first:base + last + 1] = True
+                else:
+                    mine[base + first:base + n] = True
+                    mine[base:base + last + 1] = True
+            hit &= ~mine[b]
+        hit &= np.abs(z - np.array([scan[5] for scan in rows])[:, None]) > clearance
         if inside is not None:
             hit &= inside
         if hit_age > 0.0:
-            hit &= (self._stamp[rows] <= stamp - hit_age)[:, None]
+            hit &= (np.array([scan[0] for scan in rows]) <= stamp - hit_age)[:, None]
         hit = hit.any(axis=0)
         hit &= ~through
         return hit

@@ -207,6 +207,9 @@ class LeaderTracker:
         self._P = None
         self._last_stamp = self._previous_stamp = None
         self._last_seen = None
+        self._last_alive = None   # ... or seen merged with another mover (_contested)
+        self._parted = False      # the last scan was such a merge
+        self._beside = False      # another mover beside the leader in this scan (_merged)
         self._n_beams = None
         self._geometry = (None, None)   # (scan geometry arguments, validated) of the last scan
         self._objects = []
@@ -244,7 +247,7 @@ class LeaderTracker:
         covariance keeps growing (white-acceleration process noise of density ``accel_psd``).
         State and covariance are plain floats (4 and 4 x 4): a 4-state filter costs less so."""
         cfg = self.config.tracker
-        coasted = max(0.0, stamp - dt - self._last_seen)          # already predicted before this scan
+        coasted = max(0.0, stamp - dt - self._last_alive)         # already predicted before this scan
         move = min(dt, max(0.0, cfg.occlusion_timeout - coasted))
         x = self._x
         x[0] += move * x[2]
@@ -263,15 +266,17 @@ class LeaderTracker:
         if move < dt:
             x[2] = x[3] = 0.0
 
-    def _update(self, z, std=None, noise=None):
+    def _update(self, z, std=None, noise=None, hold_velocity=False):
         """Kalman update with the position measurement ``z`` (odom) of isotropic ``std`` (default
-        ``measurement_std``) or of covariance ``noise`` = (r_xx, r_xy, r_yy) [m^2]."""
+        ``measurement_std``) or of covariance ``noise`` = (r_xx, r_xy, r_yy) [m^2]; with
+        ``hold_velocity`` the velocity is kept as it was (another mover beside the leader)."""
         cfg = self.config.tracker
         if noise is None:
             v = (cfg.measurement_std if std is None else std) ** 2
             noise = (v, 0.0, v)
         P = self._P
         x = self._x
+        velocity = x[2], x[3]
         s00, s01, s11 = P[0][0] + noise[0], P[0][1] + noise[1], P[1][1] + noise[2]
         det = s00 * s11 - s01 * s01
         i00, i01, i11 = s11 / det, -s01 / det, s00 / det
@@ -283,6 +288,8 @@ class LeaderTracker:
             x[i] += k0 * nu0 + k1 * nu1
             P[i] = [r0 - (k0 * a0 + k1 * b0), r1 - (k0 * a1 + k1 * b1), r2 - (k0 * a2 + k1 * b2),
                     r3 - (k0 * a3 + k1 * b3)]
+        if hold_velocity:
+            x[2], x[3] = velocity
         speed = math.hypot(x[2], x[3])
         if speed > cfg.max_speed:
             x[2] *= cfg.max_speed / speed
@@ -300,7 +307,7 @@ class LeaderTracker:
         sv = cfg.initial_velocity_std ** 2
         sp = cfg.measurement_std ** 2
         self._P = [[sp, 0.0, 0.0, 0.0], [0.0, sp, 0.0, 0.0], [0.0, 0.0, sv, 0.0], [0.0, 0.0, 0.0, sv]]
-        self._last_seen = stamp
+        self._last_seen = self._last_alive = stamp
         obj.leader_part = stamp
         self._leader_obj = obj
         self._owner = None
@@ -336,6 +343,8 @@ class LeaderTracker:
         else:
             r, angle_min, angle_increment, range_min, range_max = check_scan(
                 ranges, angle_min, angle_increment, range_min, range_max, angle_max)
+        if r is ranges:               # the caller's own array: the scan memory keeps these ranges
+            r = r.copy()
         if self._n_beams is not None and r.shape[0] != self._n_beams:
             raise DetectionInputError('ranges has %d beams, previous scans had %d'
                                       % (r.shape[0], self._n_beams))
@@ -682,20 +691,37 @@ class LeaderTracker:
         vx, vy = self._x[2], self._x[3]
         # the velocity test needs the filter's velocity: detected within occlusion_timeout, and
         # the gate widened by twice the velocity's std
-        if stamp - self._last_seen <= cfg.occlusion_timeout:
+        if stamp - self._last_alive <= cfg.occlusion_timeout:
             vgate2 = cfg.velocity_gate ** 2 + 4.0 * (self._P[2][2] + self._P[3][3])
         else:
             vgate2 = math.inf
+        # ... and, while the leader is seen moving, its own positions fitted over acquire_window, as
+        # another object's are: two fits, not a filter's velocity with its uncertainty (a walking
+        # person's is +-0.5 m/s)
+        leader = self._leader_obj
+        fit2 = cfg.velocity_gate ** 2 if self._judge(leader, stamp) else math.inf
+        lvx, lvy = leader.vx, leader.vy
+
+        def faster(o):
+            """``o`` (judged moving) moves with another velocity than the leader."""
+            return ((o.vx - vx) ** 2 + (o.vy - vy) ** 2 > vgate2
+                    or (o.vx - lvx) ** 2 + (o.vy - lvy) ** 2 > fit2)
+
+        # the first scan after the leader was merged with another mover (_merged): the objects'
+        # identities may have swapped while their returns merged (nearest-neighbour association on
+        # merged clusters), the leader's filter predicted on at its velocity from before: the nearest
+        # measurement to it is the leader's
+        parted, self._parted = self._parted, False
 
         def other(b):
             """Measurement ``b`` belongs to another established mover: one that moves with a velocity
             more than ``velocity_gate`` from the leader filter's, or explains it better than the leader's
             filter after having been ``distinct_distance`` from it."""
             o = assigned.get(b)
-            if o is None or not (o.hits >= cfg.acquire_scans and stamp - o.leader_part > cfg.acquire_window
+            if parted or o is None or not (o.hits >= cfg.acquire_scans and stamp - o.leader_part > cfg.acquire_window
                                  and self._judge(o, stamp)):
                 return False
-            if (o.vx - vx) ** 2 + (o.vy - vy) ** 2 > vgate2:
+            if faster(o):
                 return True
             if stamp - o.apart > cfg.acquire_window:
                 return False
@@ -705,17 +731,35 @@ class LeaderTracker:
                     < math.hypot(m[0] - kf_x, m[1] - kf_y))
 
         # static structure (the free-space test costs a few dozen array operations): checked for each
-        # measurement but those of objects that were the leader's in the last scan, if it was seen
+        # measurement but those of objects seen moving (static structure never is) or that were the
+        # leader's in the last scan, if it was seen
         previous = self._previous_stamp if self._last_seen >= self._previous_stamp else math.inf
 
-        def leaders(b):
+        def known(b):
             o = assigned.get(b)
-            return o is not None and o.leader_part >= previous
+            return o is not None and (o.moved or o.leader_part >= previous)
 
         candidates = [(d2, b) for d2, b in gated if not other(b)
-                      and (leaders(b) or not self._on_static(meas[b], stamp))]
+                      and (known(b) or not self._on_static(meas[b], stamp))]
         if not candidates:
             return [], None
+        group, chosen = self._choose(candidates, meas, other)
+        self._beside = False
+        if chosen is not None:
+            merged = self._merged(stamp, meas, group, chosen, assigned,
+                                  lambda o: (o.vx - vx) ** 2 + (o.vy - vy) ** 2 > vgate2)
+            if merged is True:
+                self._last_alive = stamp  # merged with the other, not gone: predicted on at its velocity
+                self._parted = True
+                self._chosen_view = None
+                return [], None
+            self._beside = merged is None
+        return group, chosen
+
+    def _choose(self, candidates, meas, other):
+        """The leader's measurement among ``candidates`` [(Mahalanobis distance^2, index)]: ``(indices,
+        measurement)`` or ``([], None)`` (see :meth:`_associate_leader`)."""
+        cfg = self.config.tracker
         shape = self._shape
         if shape.rigid:
             # a rigid leader: single clusters only (a group's members one by one), of an outline
@@ -749,6 +793,47 @@ class LeaderTracker:
                     and (m[0] - meas[j][0]) ** 2 + (m[1] - meas[j][1]) ** 2 <= radius2 and not other(b)):
                 group.append(b)
         return group, self._merge(meas, group)
+
+    def _merged(self, stamp, meas, group, chosen, assigned, slow_leader):
+        """Is the leader's measurement ``chosen`` (of the measurements ``group``) merged with another
+        mover's? An established moving object that has not
+        been part of the leader within ``acquire_window`` and was ``distinct_distance`` from it since
+        it last was (a person's other leg never is), or
+        moves with a velocity more than ``velocity_gate`` from the leader filter's (``slow_leader``,
+        widened by the filter's velocity uncertainty; not the leader's own fit, which a person's
+        swinging leg, an object of its own, departs from), predicted within twice ``group_radius``
+        of the leader (a leg of each within ``group_radius`` of the other): a person crossing
+        through the leader's place or just in front of it. Their returns merge into one cluster, or
+        group as one person's legs, whose centre lies between them and would pull the leader's
+        filter (its velocity first) towards the crosser. They overlap (True) while that object has
+        no measurement of its own (its returns are in the leader's, or hidden), or the leader's is its
+        own, or within ``group_radius`` of it; the leader is then predicted on at its velocity (not
+        held, as after ``occlusion_timeout`` unseen). Otherwise such an object beside the leader
+        (None) may still hide part of it: the measurement then places the leader, but does not steer
+        its velocity (:meth:`_update`). After they part, the crosser's
+        measurement is told apart by its velocity (:meth:`_associate_leader`)."""
+        cfg = self.config.tracker
+        reach2 = (2.0 * cfg.group_radius) ** 2
+        near2 = cfg.group_radius ** 2
+        kx, ky = self._x[0], self._x[1]
+        leader = self._leader_obj
+        measured = {id(obj): b for b, obj in assigned.items()}
+        beside = False
+        for o in self._objects:
+            b = measured.get(id(o))
+            if (o is leader or o.hits < cfg.acquire_scans or stamp - o.leader_part <= cfg.acquire_window
+                    or (b is None and stamp - o.stamp > cfg.object_timeout)):
+                continue
+            age = stamp - o.stamp
+            if (o.x + o.vx * age - kx) ** 2 + (o.y + o.vy * age - ky) ** 2 > reach2:
+                continue
+            if not (self._judge(o, stamp) and (o.apart > o.leader_part or slow_leader(o))):
+                continue
+            if (b is None or b in group
+                    or (meas[b][0] - chosen[0]) ** 2 + (meas[b][1] - chosen[1]) ** 2 <= near2):
+                return True
+            beside = None
+        return beside
 
     def _mahalanobis(self, m):
         """Mahalanobis distance^2 of measurement ``m`` from the leader filter's prediction."""
@@ -848,10 +933,10 @@ class LeaderTracker:
                 # a measurement cut by an occluder or the field of view: its centre is less certain,
                 # and it is placed from its own edge with the extent learnt from uncut views
                 zx, zy, noise = self._shape_measure(chosen, self._chosen_view)
-                self._update((zx, zy), noise=noise)
+                self._update((zx, zy), noise=noise, hold_velocity=self._beside)
                 if self._state == LeaderState.OCCLUDED:
                     event = self._event(stamp, LeaderState.TRACKING, 're-acquired after %.2f s unseen' % unseen)
-                self._last_seen = stamp
+                self._last_seen = self._last_alive = stamp
                 if not owner.moved:
                     self._judge(owner, stamp)      # keeps ``moved`` up to date while it is the leader's
                 if not owner.moved and owner.span <= cfg.association_distance:
