@@ -167,3 +167,45 @@ def test_a_person_crossing_never_feeds_the_leader(results):
     errors = [math.hypot(e.position[0] - pose[0], e.position[1] - pose[1])
               for t, pose, e, _ in history if e.detected and (6.0 <= t <= 8.0 or 12.0 <= t <= 14.0)]
     assert errors and max(errors) <= 0.5 * S.WRONG_TARGET
+
+
+# -- issue 25: a person crossing in front of, through and behind a walking leader -------------------
+CROSSING_SEEDS = range(4)
+
+
+@pytest.fixture(scope='module')
+def crossings():
+    config = load_leader_follower_config()
+    laser = load_laser_config()
+    return {(scenario.name, seed): S.run_scenario(scenario, config, laser, simulate_scan, seed=seed)
+            for scenario in S.crossing_suite() for seed in CROSSING_SEEDS}
+
+
+def test_the_crossing_suite_covers_places_and_speeds():
+    names = {s.name for s in S.crossing_suite()}
+    assert len(names) == 9
+    assert {'crossing_in_front_0.8_0.5', 'crossing_through_0.8_0.5', 'crossing_behind_0.8_0.5'} <= names
+
+
+def test_a_person_crossing_the_leader_never_takes_its_track(crossings):
+    """Every wrong-target scan counted: 36 runs (in front of, through and behind a leader walking
+    0.5 m/s; crossers at 0.5, 0.8, 1.2 m/s; 4 noise seeds). Before the merge handling
+    (LeaderTracker._merged) the 0.8 m/s crosser through the leader took the track in 4 of 4 seeds."""
+    wrong = {key: result.wrong_target for key, (result, _) in crossings.items()}
+    assert not any(wrong.values()), {k: v for k, v in wrong.items() if v}
+    for key, (_, history) in crossings.items():
+        t, pose, estimate, _ = history[-1]
+        assert estimate.valid and math.hypot(estimate.position[0] - pose[0], estimate.position[1] - pose[1]) < 0.3, key
+        assert len({e.track_id for _, _, e, _ in history if e.track_id}) == 1, key
+
+
+def test_a_change_of_the_object_under_the_track_is_reported(results):
+    """The forced capture: the leader vanishes at a box, the track moves onto it (reported as a
+    possible identity switch) and is lost switch_demote_time later."""
+    out, config = results
+    _, history = out[FORCED_CAPTURE]
+    reported = [(t, e) for t, _, e, _ in history if e.identity]
+    assert reported and 'never seen moving' in reported[0][1].identity
+    t_switch = reported[0][0]
+    lost = next(t for t, _, e, _ in history if e.event is not None and e.event.current == LeaderState.LOST)
+    assert lost - t_switch == pytest.approx(config.tracker.switch_demote_time, abs=0.11)

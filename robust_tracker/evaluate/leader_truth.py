@@ -62,10 +62,16 @@ class TruthTrack:
         return np.column_stack([x, y])
 
     def speed(self, t):
-        """Speed at the stamps ``t`` from the displacement over +-MOVING_WINDOW [m/s] (NaN outside)."""
+        """Speed at the stamps ``t`` from the displacement over +-MOVING_WINDOW, within the recorded
+        span [m/s] (NaN outside it)."""
         t = np.asarray(t, dtype=float)
-        ahead, behind = self.at(t + MOVING_WINDOW), self.at(t - MOVING_WINDOW)
-        return np.hypot(*(ahead - behind).T) / (2.0 * MOVING_WINDOW)
+        first, last = self.stamps[0], self.stamps[-1]
+        ahead = np.clip(t + MOVING_WINDOW, first, last)
+        behind = np.clip(t - MOVING_WINDOW, first, last)
+        with np.errstate(invalid='ignore', divide='ignore'):
+            speed = np.hypot(*(self.at(ahead) - self.at(behind)).T) / (ahead - behind)
+        speed[(t < first) | (t > last) | ~(ahead > behind)] = np.nan
+        return speed
 
 
 @dataclass
@@ -309,4 +315,4 @@ def _stays_put(i, stamps, points, position, at, through=None):
     put = reach(1) - reach(-1) >= STATIC_TIME
     if through is not None and put.any():
         put[put] = ~through.any_scan(own[put])
-    return np.count_nonzero(put) >= 0.5 * own.shape[0]
+    return bool(np.count_nonzero(put) >= 0.5 * own.shape[0])

@@ -209,6 +209,7 @@ class LeaderTracker:
         self._last_seen = None
         self._last_alive = None   # ... or seen merged with another mover (_contested)
         self._parted = False      # the last scan was such a merge
+        self._merged_since = -math.inf  # ... since when
         self._beside = False      # another mover beside the leader in this scan (_merged)
         self._n_beams = None
         self._geometry = (None, None)   # (scan geometry arguments, validated) of the last scan
@@ -748,6 +749,13 @@ class LeaderTracker:
         if chosen is not None:
             merged = self._merged(stamp, meas, group, chosen, assigned,
                                   lambda o: (o.vx - vx) ** 2 + (o.vy - vy) ** 2 > vgate2)
+            if merged is True and not parted:
+                self._merged_since = stamp
+            elif merged is True and stamp - self._merged_since > cfg.occlusion_timeout:
+                # merged longer than two movers take to pass each other: the other object has taken
+                # over the leader's returns (their identities swapped); the leader is measured
+                # again, its velocity still held
+                merged = None
             if merged is True:
                 self._last_alive = stamp  # merged with the other, not gone: predicted on at its velocity
                 self._parted = True

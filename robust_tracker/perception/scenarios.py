@@ -361,6 +361,39 @@ def default_suite():
     return suite
 
 
+#: where the crossing person passes the leader's path: metres ahead of the leader when they meet
+CROSSING_PLACES = {'in_front': -0.7, 'through': 0.0, 'behind': 0.7}
+
+
+def crossing_scenario(place, crosser_speed, leader_speed=0.5, gap=1.5, meet_time=9.0):
+    """A person leader walks ``leader_speed`` [m/s] along a straight line, the ego following ``gap``
+    m behind on its track; a second person walks ``crosser_speed`` [m/s] square across it and meets
+    the leader's path at ``meet_time`` s, ``CROSSING_PLACES[place]`` m ahead of where the leader
+    then is: between the robots, through the leader, or beyond it. The crosser is in the room only
+    within 2.5 m of the line (it comes in after the leader has been acquired)."""
+    line = _Path([(0.0, 0.0), (16.0, 0.0)])
+    lead, ego = _follow(line, _ramp(leader_speed, start=1.0), gap)
+    x_meet = lead(meet_time)[0] + CROSSING_PLACES[place]
+
+    def movers(t):
+        y = crosser_speed * (t - meet_time)
+        if -2.5 < y < 2.5:
+            return (), person_legs((x_meet, y, math.pi / 2), crosser_speed * t)
+        return (), ()
+    return Scenario('crossing_%s_%.1f_%.1f' % (place, crosser_speed, leader_speed),
+                    'a person leader walks %.1f m/s, another person crosses %s it at %.1f m/s'
+                    % (leader_speed, place.replace('_', ' '), crosser_speed),
+                    meet_time + 9.0, ego=ego, leader=lead, shape='person', walls=_room(-2.0, -4.0, 18.0, 4.0),
+                    movers=movers)
+
+
+def crossing_suite(leader_speeds=(0.5,), crosser_speeds=(0.5, 0.8, 1.2)):
+    """The crossings of issue 25: a person crossing in front of, through and behind a walking
+    leader, at several speeds (:func:`crossing_scenario`)."""
+    return [crossing_scenario(place, v, leader_speed=u) for u in leader_speeds for place in CROSSING_PLACES
+            for v in crosser_speeds]
+
+
 def format_table(results):
     """The results as a Markdown table."""
     lines = ['| ' + ' | '.join(TABLE_HEADER) + ' |', '|' + '---|' * len(TABLE_HEADER)]

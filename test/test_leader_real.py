@@ -1,0 +1,141 @@
+"""The leader tracker on real lidar recordings with motion-capture ground truth (issue 20):
+../shared/data/leader_real (SOURCE.md: what each holds, the laser mounts, the licences), replayed
+through ``leader_replay --truth-topic`` with the shipped defaults. Skipped when the data is absent.
+
+The filing-time tracker (before free-space evidence) locked walls and boxes on these recordings:
+on datmo_two_robots 131 of its 242 locks on something else sat on static structure, from scan 106
+(9.83 s: robot_1 nearly invisible beside the central box) for 68 scans, and at scan 371 (31.45 s)
+it acquired the right-hand box as a mover. The regression tests below pin those scans.
+"""
+import csv
+import json
+import os
+
+import pytest
+
+from robust_tracker.bags.leader_replay import main
+
+DATA = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))),
+                    'shared', 'data', 'leader_real')
+# the laser mountings SOURCE.md gives (estimated by registering the static scene; not in the bags)
+BAGS = {
+    'datmo_two_robots': ('-0.104,0.047,-0.100', ['/ground_truth/robot_1', '/ground_truth/robot_2']),
+    'datmo_intersection': ('-0.157,0.038,0.003', ['/ground_truth/red_car']),
+    'leg_tracker_people_demo': ('0,0,0', []),
+}
+_RUNS = {}
+
+
+def replay(name, tmp_path_factory):
+    """(figures printed by --json or None without truth, CSV rows) of one recording, once per session."""
+    path = os.path.join(DATA, name)
+    if not os.path.isdir(path):
+        pytest.skip('real recording %s not present' % path)
+    if name not in _RUNS:
+        offset, truths = BAGS[name]
+        out = tmp_path_factory.mktemp(name) / 'estimates.csv'
+        args = ['--bag', path, '--laser-offset=' + offset, '--output', str(out)]
+        for topic in truths:
+            args += ['--truth-topic', topic]
+        import contextlib
+        import io
+        printed = io.StringIO()
+        with contextlib.redirect_stdout(printed):
+            assert main(args + (['--json'] if truths else [])) == 0
+        figures = json.loads(printed.getvalue()) if truths else None
+        with open(out, newline='', encoding='utf-8') as handle:
+            rows = list(csv.DictReader(handle))
+        _RUNS[name] = (figures, rows)
+    return _RUNS[name]
+
+
+@pytest.mark.parametrize('name', ['datmo_two_robots', 'datmo_intersection'])
+def test_never_a_wall_never_a_box(name, tmp_path_factory):
+    figures, _ = replay(name, tmp_path_factory)
+    assert figures['locked_on_static'] == 0, figures
+
+
+@pytest.mark.parametrize('name', ['datmo_two_robots', 'datmo_intersection'])
+def test_a_vehicle_moving_in_the_gate_is_acquired_within_a_second_and_held(name, tmp_path_factory):
+    figures, _ = replay(name, tmp_path_factory)
+    assert figures['time_to_acquire_s'] is not None and figures['time_to_acquire_s'] <= 1.0, figures
+    assert figures['held'] >= 0.90, figures
+
+
+def test_the_locked_error_on_two_robots(tmp_path_factory):
+    figures, _ = replay('datmo_two_robots', tmp_path_factory)
+    assert figures['p95_error_m'] <= 0.12, figures
+    # measured 63 mm (and no bias: +11 mm along the cars' headings, +4 mm across, std 5 cm each):
+    # the 1:10 cars return 2-7 points at 1-3 m on a 1-degree RPLIDAR
+    assert figures['mean_error_m'] <= 0.065, figures
+
+
+@pytest.mark.xfail(strict=True, reason='mean locked error 63 mm against the 60 mm target (see above)')
+def test_the_mean_locked_error_target_on_two_robots(tmp_path_factory):
+    figures, _ = replay('datmo_two_robots', tmp_path_factory)
+    assert figures['mean_error_m'] <= 0.06, figures
+
+
+@pytest.mark.xfail(strict=True, reason='the red car\'s mocap origin lies near its rear: 62 mm along its heading '
+                   'on average, and 0.28 m while only its front is seen at acquisition (mean 100 mm, p95 277 mm)')
+def test_the_locked_error_target_on_intersection(tmp_path_factory):
+    figures, _ = replay('datmo_intersection', tmp_path_factory)
+    assert figures['mean_error_m'] <= 0.06 and figures['p95_error_m'] <= 0.12, figures
+
+
+def test_the_crossing_car_is_never_lost_to_something_else(tmp_path_factory):
+    figures, _ = replay('datmo_intersection', tmp_path_factory)
+    assert figures['locked_elsewhere'] == 0 and figures['tracks'] == 1, figures
+
+
+def test_robot_1_vanishing_beside_the_central_box_costs_at_most_the_switch_demotion(tmp_path_factory):
+    """Scan 106 (9.83 s): robot_1 returns 1-3 points beside the central box, whose new-seen face
+    takes the gate. The filing-time tracker sat on the box for 68 scans; now the track moved onto
+    an object never seen moving is lost after tracker.switch_demote_time (1.0 s) and robot_1 is
+    acquired again."""
+    _, rows = replay('datmo_two_robots', tmp_path_factory)
+    other = [i for i, r in enumerate(rows) if r['truth'] == 'other']
+    assert all(106 <= i <= 118 for i in other), other
+    assert any(rows[i]['truth'].startswith('/ground_truth/') for i in range(119, 126))
+
+
+def test_no_static_structure_is_acquired(tmp_path_factory):
+    """Every acquisition is of a vehicle: at scan 371 (31.45 s) the filing-time tracker acquired the
+    right-hand box, whose visible centre moved as the robot drove past it."""
+    _, rows = replay('datmo_two_robots', tmp_path_factory)
+    starts = [i for i in range(1, len(rows)) if rows[i]['track_id'] not in ('0', rows[i - 1]['track_id'])]
+    assert starts
+    for i in starts:
+        assert rows[i]['truth'].startswith('/ground_truth/'), (i, rows[i])
+
+
+def test_people_walking_past_a_standing_lidar_keep_one_track(tmp_path_factory):
+    _, rows = replay('leg_tracker_people_demo', tmp_path_factory)
+    tracks = {r['track_id'] for r in rows} - {'0'}
+    assert len(tracks) == 1
+    locked = sum(1 for r in rows if r['state'] == 'TRACKING')
+    assert locked >= 0.85 * len(rows), locked          # measured 1139 of 1265 (filing time: 1175)
+
+
+def test_people_demo_never_locks_static_structure(tmp_path_factory):
+    """Scored without truth (every lock is on 'something else'): none on returns that stay put and
+    whose place no scan of the recording sees through."""
+    from robust_tracker.bags.leader_replay import sensor_pose
+    from robust_tracker.bags.scan_replay import read_scan_bag
+    from robust_tracker.evaluate.leader_truth import scan_points, score_leader
+    from robust_tracker.perception.config import load_leader_follower_config
+    from robust_tracker.perception.leader_tracker import LeaderTracker
+    path = os.path.join(DATA, 'leg_tracker_people_demo')
+    if not os.path.isdir(path):
+        pytest.skip('real recording %s not present' % path)
+    records, _, _ = read_scan_bag(path)
+    config = load_leader_follower_config()
+    tracker = LeaderTracker(config, laser_mount=(0.0, 0.0, 0.0))
+    estimates = [tracker.update(*r.tracker_args()) for r in records]
+    sensors = [sensor_pose(r.ego_pose, (0.0, 0.0, 0.0)) for r in records]
+    points = [scan_points(r.ranges, r.angle_min, r.angle_increment, r.range_min, r.range_max, s)
+              for r, s in zip(records, sensors)]
+    scans = [(s, r.ranges, r.angle_min, r.angle_increment, r.range_min, r.range_max) for r, s in zip(records, sensors)]
+    score = score_leader([r.stamp for r in records], [r.ego_pose for r in records], estimates, points, [],
+                         config.gate, config.segmentation.min_points, scans)
+    assert score.locked_elsewhere > 1000 and score.static_locks == 0
