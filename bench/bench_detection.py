@@ -6,7 +6,11 @@ Prints
      static-structure scans, time to acquire, time to declare lost (test/test_leader_scenarios.py
      asserts the same numbers);
   2. the lock on the real Neato person_follower bag (if ../shared/data is present), also with the
-     laser mounting off by +-3 cm / +-1 deg;
+     laser mounting off by +-3 cm / +-1 deg; the real lidar recordings with motion-capture ground
+     truth of ../shared/data/leader_real scored by leader_replay --truth-topic (issue 20);
+  2b. the crossing suite (issue 25): a person crossing in front of, through and behind a walking
+     leader (leader 0.3, 0.5, 0.8 m/s; crosser 0.5, 0.8, 1.2 m/s; 4 noise seeds): runs and
+     wrong-target scans per variant;
   3. microseconds per scan (wall: median over --repeat passes of each sequence; CPU of this process:
      the fastest pass) of segment_scan alone and of LeaderTracker.update (segmentation + background
      map + all-object tracking + leader outline model + leader filter):
@@ -20,7 +24,13 @@ Prints
   5. with --profile: where LeaderTracker.update spends its time on real-361 (synthetic-361 without
      the data): cProfile's functions by own time (numpy calls count in the function calling them).
 
+  6. with --passes N --workload NAME: only N replays of that workload (synthetic-361 or real-361), no
+     output, for an instruction count that does not depend on the machine's load:
+       valgrind --tool=callgrind --trace-children=yes .venv/bin/python bench/bench_detection.py --workload real-361 --passes 2
+     minus the same with --passes 0, divided by 2 x the scans, is the instructions per scan.
+
 Usage: .venv/bin/python bench/bench_detection.py [--repeat N] [--no-table] [--baseline DIR] [--profile]
+       [--workload NAME --passes N]
 """
 import argparse
 import cProfile
@@ -52,6 +62,56 @@ MOUNT_ERRORS = [(0.03, 0.0, 0.0), (-0.03, 0.0, 0.0), (0.0, 0.03, 0.0), (0.0, -0.
                 (0.0, 0.0, -1.0), (0.03, 0.03, 1.0), (-0.03, -0.03, -1.0)]
 NEATO = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))),
                      'shared', 'data', 'neato_comprobo24', 'person_follower')
+LEADER_REAL = os.path.join(os.path.dirname(os.path.dirname(NEATO)), 'leader_real')
+# (bag, laser mounting from its SOURCE.md, truth topics)
+REAL_RECORDINGS = [('datmo_two_robots', '-0.104,0.047,-0.100', ['/ground_truth/robot_1', '/ground_truth/robot_2']),
+                   ('datmo_intersection', '-0.157,0.038,0.003', ['/ground_truth/red_car']),
+                   ('leg_tracker_people_demo', '0,0,0', [])]
+
+
+def real_recordings():
+    """Each real recording through leader_replay (with --truth-topic where it has truth)."""
+    import contextlib
+    import io
+    import tempfile
+    from robust_tracker.bags.leader_replay import main as replay_main
+    if not os.path.isdir(LEADER_REAL):
+        print('Real lidar recordings: skipped, %s not present\n' % LEADER_REAL)
+        return
+    print('Real lidar recordings with motion-capture ground truth (leader_replay --truth-topic, defaults):')
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, offset, truths in REAL_RECORDINGS:
+            args = ['--bag', os.path.join(LEADER_REAL, name), '--laser-offset=' + offset,
+                    '--output', os.path.join(tmp, name + '.csv')]
+            for topic in truths:
+                args += ['--truth-topic', topic]
+            out, err = io.StringIO(), io.StringIO()
+            with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+                replay_main(args)
+            print('  %s: %s' % (name, (out.getvalue() or err.getvalue()).strip().replace('leader_replay: ', '')))
+    print()
+
+
+def crossing_table(seeds=4, leader_speeds=(0.3, 0.5, 0.8)):
+    """The crossing suite: per variant, runs with a wrong-target scan and the wrong-target scans."""
+    config = load_leader_follower_config()
+    laser = load_laser_config()
+    print('Crossing suite (%d seeds per variant; person leader, default config):' % seeds)
+    print('| leader m/s | place | crosser m/s | runs with a wrong-target scan | wrong-target scans | track lost |')
+    print('|---|---|---|---|---|---|')
+    total = runs = 0
+    for scenario in scenarios.crossing_suite(leader_speeds=leader_speeds):
+        bad = wrong = lost = 0
+        for seed in range(seeds):
+            result, history = scenarios.run_scenario(scenario, config, laser, simulate_scan, seed=seed)
+            bad += result.wrong_target > 0
+            wrong += result.wrong_target
+            lost += any(e.state == LeaderState.LOST for _, _, e, _ in history)
+            runs += 1
+        total += wrong
+        place, crosser, leader = scenario.name[len('crossing_'):].rsplit('_', 2)
+        print('| %s | %s | %s | %d of %d | %d | %d |' % (leader, place.replace('_', ' '), crosser, bad, seeds, wrong, lost))
+    print('%d runs, %d wrong-target scans\n' % (runs, total))
 
 
 def neato_laser():
@@ -183,7 +243,16 @@ def main():
     parser.add_argument('--baseline', metavar='DIR',
                         help='a copy of an earlier robust_tracker/perception/ to time against this one')
     parser.add_argument('--profile', action='store_true', help='print where LeaderTracker.update spends its time')
+    parser.add_argument('--workload', choices=('synthetic-361', 'real-361'), help='with --passes: only replay this')
+    parser.add_argument('--passes', type=int, help='replays of --workload, nothing printed (for callgrind)')
     args = parser.parse_args()
+    if args.workload is not None and args.passes is not None:
+        config, mount, scans = synthetic_scans(neato_laser()) if args.workload == 'synthetic-361' else real_scans()
+        for _ in range(args.passes):
+            tracker = LeaderTracker(config, laser_mount=mount)
+            for scan in scans:
+                tracker.update(*scan)
+        return
     if args.baseline or args.profile:
         if args.baseline:
             compare_baseline(os.path.abspath(args.baseline), args.repeat)
@@ -210,6 +279,8 @@ def main():
                   % (len(MOUNT_ERRORS), min(shares), max(shares), n, min(shares) / n, max(shares) / n))
         else:
             print('Neato person_follower: skipped, %s not present\n' % NEATO)
+        real_recordings()
+        crossing_table()
     time_workload('synthetic-181', *synthetic_scans(load_laser_config()), args.repeat)
     time_workload('synthetic-361', *synthetic_scans(neato_laser()), args.repeat)
     real = real_scans()

@@ -699,14 +699,17 @@ class LeaderTracker:
         # ... and, while the leader is seen moving, its own positions fitted over acquire_window, as
         # another object's are: two fits, not a filter's velocity with its uncertainty (a walking
         # person's is +-0.5 m/s)
-        leader = self._leader_obj
-        fit2 = cfg.velocity_gate ** 2 if self._judge(leader, stamp) else math.inf
-        lvx, lvy = leader.vx, leader.vy
+        leader_fit = []
 
         def faster(o):
             """``o`` (judged moving) moves with another velocity than the leader."""
-            return ((o.vx - vx) ** 2 + (o.vy - vy) ** 2 > vgate2
-                    or (o.vx - lvx) ** 2 + (o.vy - lvy) ** 2 > fit2)
+            if (o.vx - vx) ** 2 + (o.vy - vy) ** 2 > vgate2:
+                return True
+            if not leader_fit:               # the leader's own fit, once per scan when asked for
+                hist = self._leader_obj.history
+                leader_fit.append(self._significant_motion(hist) if len(hist) >= 3 else None)
+            fit = leader_fit[0]
+            return fit is not None and (o.vx - fit[0]) ** 2 + (o.vy - fit[1]) ** 2 > cfg.velocity_gate ** 2
 
         # the first scan after the leader was merged with another mover (_merged): the objects'
         # identities may have swapped while their returns merged (nearest-neighbour association on
