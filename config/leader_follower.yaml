@@ -127,6 +127,15 @@ reference:
   acceleration_settle: 2.0  # s, ... and 0 for this long after the leader is (re)acquired: the velocity
                             #    estimate of a leader acquired on the move is still settling (0.295..0.331
                             #    m/s for a steady 0.3 m/s); extrapolated, the reference ran at 0.18-0.24 m/s
+  fallback_time_headway: 0.6  # s, a cooperative follower whose link to its predecessor is down changes its gap
+                            #    by this * the change of its own speed (time headway, from the gap it had).
+                            #    String stable without communication needs h >= lag + theta - preview = theta
+                            #    for the base of config/pioneer2dx.yaml (docs/convoy.md), theta the delay of the
+                            #    laser-only feed-forward: 0.18-0.52 s (bench_convoy.py --trajectory line_step)
+  gap_ramp_rate: 0.05       # m/s, the gap moves to a new policy's target at most this fast (no jump in the
+                            #    reference when the link drops or returns)
+  predecessor_window: 5.0   # s, the predecessor's odometry is checked against the laser's view of it over
+                            #    the scans of this window (PredecessorLink)
 
 # The leader robot of the paper's experiment: a Pioneer 2DX.
 leader:

@@ -107,6 +107,9 @@ class ReferenceConfig:
     acceleration_window: float       # s
     max_acceleration: float          # m/s^2
     acceleration_settle: float       # s
+    fallback_time_headway: float     # s
+    gap_ramp_rate: float             # m/s
+    predecessor_window: float        # s
 
 
 @dataclass(frozen=True)
@@ -237,7 +240,10 @@ def load_leader_follower_config(path=None, profile=None):
         max_crumbs=integer('reference.max_crumbs', 2),
         acceleration_window=num('reference.acceleration_window', minimum=0.0),
         max_acceleration=num('reference.max_acceleration', minimum=0.0),
-        acceleration_settle=num('reference.acceleration_settle', minimum=0.0))
+        acceleration_settle=num('reference.acceleration_settle', minimum=0.0),
+        fallback_time_headway=num('reference.fallback_time_headway', minimum=0.0),
+        gap_ramp_rate=num('reference.gap_ramp_rate', positive=True),
+        predecessor_window=num('reference.predecessor_window', positive=True))
     if reference.crumb_spacing >= reference.follow_distance:
         raise ConfigError('%s: reference.crumb_spacing must be < reference.follow_distance' % path)
     return LeaderFollowerConfig(

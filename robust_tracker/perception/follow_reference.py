@@ -1,8 +1,11 @@
 """The follower's reference (paper, section 6.1; Fig. 13): the point ``follow_distance`` behind
 the leader along the leader's own track (breadcrumbs), and the leader-follower distance of
 Fig. 13b. No rclpy."""
+import bisect
+import collections
 import math
 from dataclasses import dataclass
+from typing import Optional
 
 import numpy as np
 
@@ -161,18 +164,20 @@ class BreadcrumbReference:
         j = int(np.argmin(dist))
         return float(arc[j] + u[j] * seg_len[j])
 
-    def reference(self, follower_pose):
-        """The follower's reference given its pose (x, y[, theta]) in the odometry frame."""
+    def reference(self, follower_pose, follow_distance=None):
+        """The follower's reference given its pose (x, y[, theta]) in the odometry frame, keeping
+        ``follow_distance`` [m] (default: the configuration's; a convoy's gap, :class:`FollowGap`)."""
         if self._leader is None:
             raise DetectionInputError('no leader position yet: call add_leader() or update() first')
         fx, fy, _ = check_pose(follower_pose, 'follower pose', allow_xy=True)
         cfg = self.config
+        follow = cfg.follow_distance if follow_distance is None else float(follow_distance)
         pts, arc, head = self._polyline()
         progress = self._project(pts, arc, fx, fy)
         self._progress = min(max(self._progress, progress), head)
         lx, ly = self._leader
         distance = math.hypot(lx - fx, ly - fy)
-        target = head - cfg.follow_distance
+        target = head - follow
         # hysteresis: once holding, move again only when the leader is resume_distance farther away
         margin = cfg.resume_distance if self._holding else 0.0
         holding = self._progress + margin >= target or distance < cfg.min_separation
@@ -190,11 +195,12 @@ class BreadcrumbReference:
         if k > 0:
             del self._xs[:k], self._ys[:k], self._arc[:k]
 
-    def update(self, leader_xy, follower_pose):
-        """Record the leader's position and return the follower's :class:`FollowReference`."""
+    def update(self, leader_xy, follower_pose, follow_distance=None):
+        """Record the leader's position and return the follower's :class:`FollowReference`
+        (keeping ``follow_distance``, as :meth:`reference`)."""
         fx, fy, _ = check_pose(follower_pose, 'follower pose', allow_xy=True)
         self.add_leader(leader_xy, (fx, fy))
-        return self.reference(follower_pose)
+        return self.reference(follower_pose, follow_distance)
 
 
 def point_at_distance(track, leader_xy, follow_distance):
@@ -281,17 +287,24 @@ class LeaderSpeedTrend:
         start = stamp - self.config.acceleration_window - 1e-9
         while self._stamps[0] < start:
             del self._stamps[0], self._speeds[0]
-        n = len(self._stamps)
-        if n < 3 or stamp - self._first < self.config.acceleration_settle:
+        if stamp - self._first < self.config.acceleration_settle:
             return 0.0
-        mean_t = sum(self._stamps) / n
-        mean_v = sum(self._speeds) / n
-        spread = sum((t - mean_t) ** 2 for t in self._stamps)
-        if spread <= 0.0:
-            return 0.0
-        slope = sum((t - mean_t) * (v - mean_v) for t, v in zip(self._stamps, self._speeds)) / spread
         bound = self.config.max_acceleration
-        return min(max(slope, -bound), bound)
+        return min(max(speed_slope(self._stamps, self._speeds), -bound), bound)
+
+
+def speed_slope(stamps, speeds):
+    """Least-squares slope [m/s^2] of ``speeds`` [m/s] over ``stamps`` [s]; 0 for fewer than
+    three samples or no spread in time."""
+    n = len(stamps)
+    if n < 3:
+        return 0.0
+    mean_t = sum(stamps) / n
+    mean_v = sum(speeds) / n
+    spread = sum((t - mean_t) ** 2 for t in stamps)
+    if spread <= 0.0:
+        return 0.0
+    return sum((t - mean_t) * (v - mean_v) for t, v in zip(stamps, speeds)) / spread
 
 
 def predicted_travel(speed, acceleration, t, max_speed):
@@ -309,3 +322,352 @@ def predicted_travel(speed, acceleration, t, max_speed):
     reach = (bound - speed) / acceleration          # >= 0: when the speed reaches its bound
     ramp = np.minimum(t, reach)
     return speed * ramp + 0.5 * acceleration * ramp * ramp + bound * (t - ramp)
+
+
+def horizon_times(horizon, step):
+    """Times [s] from 0 to ``horizon`` in steps of at most ``step`` (at least two)."""
+    n = max(2, int(math.ceil(horizon / step - 1e-9)) + 1)
+    return np.arange(n) * (horizon / (n - 1))
+
+
+class PoseBuffer:
+    """Recent odometry poses (stamp [s], x, y, theta), for the pose at a scan's stamp."""
+
+    def __init__(self, span=2.0):
+        self.span = float(span)
+        self._stamps = collections.deque()
+        self._poses = collections.deque()
+
+    def __len__(self):
+        return len(self._stamps)
+
+    def clear(self):
+        self._stamps.clear()
+        self._poses.clear()
+
+    @property
+    def latest_stamp(self):
+        return self._stamps[-1] if self._stamps else None
+
+    def add(self, stamp, pose):
+        """Append a pose; an older stamp than the newest one (a restarted clock) clears the buffer."""
+        stamp = float(stamp)
+        if self._stamps and stamp < self._stamps[-1]:
+            self.clear()
+        self._stamps.append(stamp)
+        self._poses.append(tuple(float(v) for v in pose))
+        while self._stamps and self._stamps[0] < stamp - self.span:
+            self._stamps.popleft()
+            self._poses.popleft()
+
+    def pose_at(self, stamp, timeout):
+        """Pose at ``stamp``: linear interpolation between the bracketing poses (heading along
+        the shorter turn); outside the buffer the nearest pose, but only if it is at most
+        ``timeout`` s away, else None (stale odometry)."""
+        if not self._stamps:
+            return None
+        stamps = self._stamps
+        if stamp >= stamps[-1]:
+            return self._poses[-1] if stamp - stamps[-1] <= timeout else None
+        if stamp <= stamps[0]:
+            return self._poses[0] if stamps[0] - stamp <= timeout else None
+        i = bisect.bisect_right(stamps, stamp)
+        t0, t1 = stamps[i - 1], stamps[i]
+        if min(stamp - t0, t1 - stamp) > timeout:
+            return None
+        (x0, y0, th0), (x1, y1, th1) = self._poses[i - 1], self._poses[i]
+        u = (stamp - t0) / (t1 - t0) if t1 > t0 else 1.0
+        dth = math.atan2(math.sin(th1 - th0), math.cos(th1 - th0))
+        return (x0 + u * (x1 - x0), y0 + u * (y1 - y0), th0 + u * dth)
+
+
+# ---------------------------------------------------------------------------------------------
+# A cooperative convoy (CACC): the predecessor's own motion over the network, the gap it keeps
+# ---------------------------------------------------------------------------------------------
+CONVOY_MODES = ('cooperative', 'laser-only', 'fallback')
+SPACING_POLICIES = ('constant', 'time_headway')
+
+
+def spacing_target(follow_distance, time_headway, speed):
+    """The gap [m] a spacing policy asks for at the follower's own ``speed`` [m/s]:
+    ``follow_distance + time_headway * speed`` (``time_headway`` 0: constant spacing)."""
+    return float(follow_distance) + float(time_headway) * max(float(speed), 0.0)
+
+
+def gap_profile(gap, target, rate, t):
+    """The gap [m] at each time ``t`` [s] (array, from 0) of one moving from ``gap`` towards
+    ``target`` at ``rate`` [m/s] and holding it there."""
+    t = np.asarray(t, dtype=float)
+    change = float(target) - float(gap)
+    return float(gap) + np.clip(change, -float(rate) * t, float(rate) * t)
+
+
+class FollowGap:
+    """The gap kept to the predecessor [m]: ``d0 + h * v`` for the time headway ``h`` [s] of the
+    policy in force and the follower's own speed ``v`` [m/s], ``d0`` the standstill gap.
+
+    ``d0`` is ``follow_distance`` [m] except after a change of ``h`` (the link dropping or
+    returning): it then takes the value that keeps the gap where it was, and, unless ``hold``
+    is given (a fallback: only the follower's speed changes its gap), moves back to
+    ``follow_distance`` at ``ramp_rate`` [m/s]. So a change of policy moves the reference
+    smoothly, never by a jump, while the time headway itself acts at once (rate-limiting
+    ``h * v`` too would take the damping out of it). The first update after :meth:`reset`
+    starts at ``follow_distance``.
+    """
+
+    def __init__(self, follow_distance, ramp_rate):
+        self.follow_distance = float(follow_distance)
+        self.ramp_rate = float(ramp_rate)
+        self.reset()
+
+    def reset(self):
+        self.standstill = None
+        self.gap = None
+        self._headway = None
+        self._stamp = None
+
+    def update(self, stamp, headway, speed, hold=False):
+        """The gap [m] at ``stamp`` [s] for the time headway ``headway`` [s] at ``speed`` [m/s];
+        ``hold``: keep the standstill gap where it is."""
+        stamp, headway, speed = float(stamp), float(headway), max(float(speed), 0.0)
+        if not (math.isfinite(stamp) and math.isfinite(headway) and math.isfinite(speed)):
+            raise DetectionInputError('FollowGap.update: stamp, headway and speed must be finite')
+        if self.standstill is None or stamp < self._stamp:
+            standstill = self.follow_distance
+        else:
+            standstill = self.standstill + (self._headway - headway) * speed
+            if not hold:
+                standstill = float(gap_profile(standstill, self.follow_distance, self.ramp_rate,
+                                               stamp - self._stamp))
+        self.standstill, self._headway, self._stamp = standstill, headway, stamp
+        self.gap = standstill + headway * speed
+        return self.gap
+
+
+@dataclass(frozen=True)
+class PredecessorMotion:
+    """The predecessor's own motion at a scan's stamp, from its odometry over the network (and
+    its velocity command when that is fresh): ``speed`` [m/s], ``acceleration`` [m/s^2],
+    ``age`` of the newest odometry at the stamp [s], ``offset``: how far its odometry disagrees
+    with the laser's view of it [m] (:meth:`PredecessorLink.motion`), ``command_age``: of the
+    command the acceleration came from [s] (``None``: from the odometry's speeds)."""
+
+    speed: float
+    acceleration: float
+    age: float
+    offset: float
+    command_age: Optional[float] = None
+
+
+class PredecessorLink:
+    """The predecessor's odometry (``nav_msgs/Odometry`` of the robot ahead) and velocity command,
+    checked before a follower uses them as feed-forward.
+
+    A message with a NaN/inf field, or stamped no later than the newest one (out of order), is
+    refused (:meth:`add_odometry`, :meth:`add_command` return why). At a scan
+    (:meth:`motion`) the data are not used when the newest odometry is more than ``timeout`` [s]
+    from the scan's stamp (the link is down, or the clocks differ), or when it disagrees with
+    the laser by more than ``max_offset`` [m]. The predecessor's odometry frame is its own, so the
+    comparison is :func:`rigid_offset`: its positions at the consistent scans of the last
+    ``window`` [s] are laid onto the laser's estimates of it by the best rigid motion, and the
+    offset is how far its position now then lies from the laser's estimate now. A laser that
+    jumped to another robot, odometry of the wrong robot on a curve, or odometry that slips all
+    show. After ``window`` s of disagreement the history starts over (the predecessor's
+    odometry may have been reset).
+
+    Used, the predecessor's speed is its odometry's, carried to the scan's stamp with its
+    acceleration. The acceleration is the base's lag model (config/pioneer2dx.yaml) applied to
+    its command, ``(v_cmd - v) / lag`` within +-``max_acceleration``, while the command is fresh
+    (a command leads the motion by the lag); otherwise the least-squares slope of its odometry's
+    speeds over ``acceleration_window`` [s].
+    """
+
+    def __init__(self, timeout, max_offset, window, lag, max_acceleration, acceleration_window):
+        self.timeout = float(timeout)
+        self.max_offset = float(max_offset)
+        self.window = float(window)
+        self.lag = float(lag)
+        self.max_acceleration = float(max_acceleration)
+        self.acceleration_window = float(acceleration_window)
+        self._poses = PoseBuffer(span=max(2.0, 2.0 * self.timeout))
+        self.reset()
+
+    def reset(self):
+        """Forget everything the link said."""
+        self._poses.clear()
+        self._speeds = collections.deque()     # (stamp, speed) of the odometry
+        self._command = None                   # (stamp, speed)
+        self._pairs = collections.deque()      # (stamp, laser x, laser y, odometry x, odometry y)
+        self._disagreeing = None               # stamp since which every pair disagreed
+        self.offset = None                     # m, the last offset computed
+
+    @property
+    def latest_stamp(self):
+        return self._poses.latest_stamp
+
+    def add_odometry(self, stamp, pose, speed):
+        """Take the predecessor's odometry: ``pose`` (x, y, theta) in its own odometry frame and
+        ``speed`` [m/s] along its heading at ``stamp`` [s]. Returns None, or why it was refused."""
+        values = (stamp, speed) + tuple(pose)
+        if len(values) != 5 or not all(math.isfinite(float(v)) for v in values):
+            return 'NaN/inf in the predecessor\'s odometry'
+        latest = self._poses.latest_stamp
+        if latest is not None and float(stamp) <= latest:
+            return 'predecessor odometry out of order (stamp %.3f s, newest %.3f s)' % (stamp, latest)
+        stamp, speed = float(stamp), float(speed)
+        self._poses.add(stamp, pose)
+        self._speeds.append((stamp, speed))
+        while self._speeds[0][0] < stamp - self.acceleration_window - 1e-9:
+            self._speeds.popleft()
+        return None
+
+    def add_command(self, stamp, speed):
+        """Take the predecessor's velocity command ``speed`` [m/s] received at ``stamp`` [s].
+        Returns None, or why it was refused."""
+        if not (math.isfinite(float(stamp)) and math.isfinite(float(speed))):
+            return 'NaN/inf in the predecessor\'s velocity command'
+        if self._command is not None and float(stamp) <= self._command[0]:
+            return 'predecessor command out of order (stamp %.3f s, newest %.3f s)' % (
+                stamp, self._command[0])
+        self._command = (float(stamp), float(speed))
+        return None
+
+    def motion(self, stamp, leader_xy):
+        """``(PredecessorMotion, reason)`` at the scan ``stamp`` [s] whose laser sees the
+        predecessor at ``leader_xy`` (the follower's odometry frame), or ``(None, reason)`` when
+        the data must not be used."""
+        stamp = float(stamp)
+        latest = self._poses.latest_stamp
+        if latest is None:
+            return None, 'no odometry from the predecessor yet'
+        age = stamp - latest
+        if abs(age) > self.timeout:
+            return None, ('the predecessor\'s odometry is %.2f s %s the scan (> predecessor_timeout '
+                          '%g s)' % (abs(age), 'older than' if age > 0 else 'ahead of', self.timeout))
+        lx, ly = check_point(leader_xy, 'leader position')
+        px, py, _ = self._poses.pose_at(stamp, self.timeout)
+        while self._pairs and self._pairs[0][0] < stamp - self.window:
+            self._pairs.popleft()
+        offset = 0.0 if not self._pairs else rigid_offset(
+            np.asarray(self._pairs)[:, 3:5], np.asarray(self._pairs)[:, 1:3], (px, py), (lx, ly),
+            self.max_offset)
+        self.offset = offset
+        if offset > self.max_offset:
+            if self._disagreeing is None:
+                self._disagreeing = stamp
+            elif stamp - self._disagreeing > self.window:
+                self._pairs.clear()            # the predecessor's odometry frame may have moved
+                self._disagreeing = None
+            return None, ('the predecessor\'s odometry disagrees with the laser by %.2f m '
+                          '(> predecessor_max_offset %g m)' % (offset, self.max_offset))
+        self._disagreeing = None
+        self._pairs.append((stamp, lx, ly, px, py))
+        speed = self._speeds[-1][1]
+        command, command_age = self._command, None
+        if command is not None and abs(stamp - command[0]) <= self.timeout:
+            command_age = stamp - command[0]
+            acceleration = (command[1] - speed) / self.lag if self.lag > 0.0 else 0.0
+        else:
+            acceleration = speed_slope([t for t, _ in self._speeds], [v for _, v in self._speeds])
+        bound = self.max_acceleration
+        acceleration = min(max(acceleration, -bound), bound)
+        return PredecessorMotion(speed=max(0.0, speed + acceleration * max(age, 0.0)),
+                                 acceleration=acceleration, age=age, offset=offset,
+                                 command_age=command_age), 'fresh'
+
+
+def rigid_offset(told, seen, told_now, seen_now, min_spread):
+    """How far [m] a position ``told_now`` in one frame lies from ``seen_now`` in another, the
+    frames related by the rigid motion (rotation and translation, least squares: 2-D Procrustes)
+    that best lays the earlier positions ``told`` (n, 2) onto ``seen`` (n, 2). When ``told``
+    spreads less than ``min_spread`` [m] (RMS about its mean: a predecessor standing still, whose
+    rotation the points cannot tell) only distances from the means are compared,
+    ``| |told_now - mean| - |seen_now - mean| |``."""
+    told, seen = np.asarray(told, dtype=float), np.asarray(seen, dtype=float)
+    p, q = np.asarray(told_now, dtype=float), np.asarray(seen_now, dtype=float)
+    p0, q0 = told.mean(axis=0), seen.mean(axis=0)
+    a, b = told - p0, seen - q0
+    if told.shape[0] < 3 or math.sqrt(float(np.mean(np.sum(a * a, axis=1)))) < min_spread:
+        return abs(float(np.hypot(*(p - p0))) - float(np.hypot(*(q - q0))))
+    angle = math.atan2(float(np.sum(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])),
+                       float(np.sum(a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1])))
+    c, s_ = math.cos(angle), math.sin(angle)
+    d = p - p0
+    return float(np.hypot(q0[0] + c * d[0] - s_ * d[1] - q[0], q0[1] + s_ * d[0] + c * d[1] - q[1]))
+
+
+@dataclass(frozen=True)
+class ConvoyPlan:
+    """What a follower keeps at one scan: ``mode`` (one of :data:`CONVOY_MODES`) and why,
+    the predecessor's ``motion`` to feed forward (``None``: the laser estimate's), the ``gap``
+    kept now [m], the policy's ``gap_target`` [m] it moves to at ``gap_rate`` [m/s], and the
+    ``time_headway`` [s] of the policy in force."""
+
+    mode: str
+    reason: str
+    motion: Optional[PredecessorMotion]
+    gap: float
+    gap_target: float
+    gap_rate: float
+    time_headway: float
+
+    def gaps(self, t):
+        """The gap [m] at the horizon times ``t`` [s] of a timed reference."""
+        return gap_profile(self.gap, self.gap_target, self.gap_rate, t)
+
+
+class ConvoyFollower:
+    """The convoy side of a follower: which data drive its reference, and the gap it keeps.
+
+    ``cooperative`` off: **laser-only**, the spacing ``policy`` (``constant``: ``follow_distance``;
+    ``time_headway``: ``follow_distance + time_headway * v``, v the follower's own speed).
+    Cooperative, with the predecessor's data usable (:class:`PredecessorLink`):
+    **cooperative**, the same policy, the predecessor's speed and acceleration as feed-forward.
+    Cooperative with the data unusable: **fallback**, laser-only with a time headway of at
+    least ``reference.fallback_time_headway`` (string stable without communication for this
+    base: docs/convoy.md). :class:`FollowGap` keeps the gap continuous at every change: the
+    fallback's headway starts from the gap there is and changes it only as the follower's speed
+    changes; back in cooperative (or laser-only) mode the gap returns to the policy's at
+    ``reference.gap_ramp_rate``.
+    """
+
+    def __init__(self, config, cooperative=False, policy='constant', time_headway=0.0,
+                 timeout=0.3, max_offset=0.3, lag=0.0, max_acceleration=math.inf):
+        self.config = reference_config(config)
+        if policy not in SPACING_POLICIES:
+            raise DetectionInputError('spacing policy must be one of %s, got %r'
+                                      % (', '.join(SPACING_POLICIES), policy))
+        self.policy = policy
+        self.time_headway = float(time_headway) if policy == 'time_headway' else 0.0
+        self.link = PredecessorLink(timeout, max_offset, self.config.predecessor_window, lag,
+                                    max_acceleration, self.config.acceleration_window) \
+            if cooperative else None
+        self.follow_gap = FollowGap(self.config.follow_distance, self.config.gap_ramp_rate)
+
+    def reset(self):
+        """The leader's track was reset: the next gap is the policy's at follow_distance."""
+        self.follow_gap.reset()
+
+    def plan(self, stamp, leader_xy, own_speed):
+        """The :class:`ConvoyPlan` at the scan ``stamp`` [s], the laser seeing the predecessor at
+        ``leader_xy``, the follower moving at ``own_speed`` [m/s]."""
+        motion = None
+        if self.link is None:
+            mode, reason = 'laser-only', 'cooperative is off'
+            headway = self.time_headway
+        else:
+            motion, why = self.link.motion(stamp, leader_xy)
+            if motion is None:
+                mode, reason = 'fallback', why
+                headway = max(self.time_headway, self.config.fallback_time_headway)
+            else:
+                mode = 'cooperative'
+                reason = 'predecessor data %.2f s old, %.2f m from the laser\'s view' % (
+                    motion.age, motion.offset)
+                headway = self.time_headway
+        self.follow_gap.follow_distance = self.config.follow_distance
+        gap = self.follow_gap.update(stamp, headway, own_speed, hold=mode == 'fallback')
+        target = (gap if mode == 'fallback'
+                  else spacing_target(self.config.follow_distance, headway, own_speed))
+        return ConvoyPlan(mode=mode, reason=reason, motion=motion, gap=gap, gap_target=target,
+                          gap_rate=self.follow_gap.ramp_rate, time_headway=headway)
