@@ -18,3 +18,10 @@
     identity_jump: 0.5        # m, an estimate this far from its own one-scan prediction is logged as a possible identity switch
     diagnostics_file: ''      # '' = the packaged config/diagnostics.yaml (thresholds of the /diagnostics levels)
     hardware_id: ''           # hardware_id of the /diagnostics status; '' = the node's namespace and name
+    cooperative: false        # a convoy follower: the predecessor's speed and acceleration from predecessor/odom
+                              #    (+ predecessor/cmd_vel) as feed-forward; the laser keeps the gap and heading
+    spacing_policy: constant  # constant: follow_distance; time_headway: follow_distance + time_headway * own speed
+    time_headway: 0.0         # s, of the time_headway policy; 0 = the YAML's reference.fallback_time_headway
+    predecessor_timeout: 0.3  # s, predecessor data this old at a scan are stale (6 odometry periods at 20 Hz)
+    predecessor_max_offset: 0.3  # m, predecessor odometry disagreeing with the laser by more is not used
+    robot_file: ''            # '' = config/pioneer2dx.yaml (the predecessor's velocity lag and acceleration limit)

@@ -282,17 +282,25 @@ class World(ProbeNode):
         return [m for t, m in self.paths if t > mark and not m.poses]
 
 
-@pytest.fixture
-def running(ros_env, ros_context):
+def node_and_world(ros_env, ros_context, world_class, *parameters):
+    """The node as a subprocess (lost_timeout LOST_TIMEOUT, then ``parameters`` 'name:=value')
+    and the test-side ``world_class``; both ended after the test."""
+    arguments = ['-p', 'lost_timeout:=%.1f' % LOST_TIMEOUT]
+    for parameter in parameters:
+        arguments += ['-p', parameter]
     proc = subprocess.Popen(
-        [sys.executable, '-m', 'robust_tracker.nodes.leader_follower_node', '--ros-args',
-         '-p', 'lost_timeout:=%.1f' % LOST_TIMEOUT], env=ros_env,
-        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    world = World(ros_context)
+        [sys.executable, '-m', 'robust_tracker.nodes.leader_follower_node', '--ros-args']
+        + arguments, env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    world = world_class(ros_context)
     yield proc, world
     stop_process(proc)
     proc.stdout.close()
     world.close()
+
+
+@pytest.fixture
+def running(ros_env, ros_context):
+    yield from node_and_world(ros_env, ros_context, World)
 
 
 def log_of(proc):
@@ -476,3 +484,172 @@ def test_distance_keeping_reference_rejects_bad_input_and_holds_on_a_short_track
         args.update(bad)
         with pytest.raises(lfn.FollowerInputError):
             lfn.distance_keeping_reference(**args)
+
+
+# ---------------------------------------------------------------------------------------------
+# the convoy side: cooperative / laser-only / fallback (issue 21)
+# ---------------------------------------------------------------------------------------------
+def test_convoy_parameters_are_checked_and_built():
+    assert 'spacing_policy' in lfn.check_parameters(defaults(spacing_policy='cruise'))
+    assert 'nonexistent' in lfn.check_parameters(defaults(robot_file='/nonexistent/robot.yaml'))
+    config = load_leader_follower_config()
+    laser_only = lfn.build_convoy(defaults(), config)
+    assert laser_only.link is None and laser_only.time_headway == 0.0
+    cooperative = lfn.build_convoy(defaults(cooperative=True, spacing_policy='time_headway'), config)
+    assert cooperative.link is not None
+    assert cooperative.time_headway == config.reference.fallback_time_headway   # 0 = the YAML's
+    assert cooperative.link.lag == pytest.approx(0.46)          # config/pioneer2dx.yaml
+    assert lfn.build_convoy(defaults(spacing_policy='time_headway', time_headway=0.8),
+                            config).time_headway == 0.8
+
+
+def _straight_follow(plan, estimate_speed=0.1):
+    """follow_trajectory of a leader 1.6 m ahead on a straight track, moving along +x at
+    ``estimate_speed`` by its laser estimate."""
+    from types import SimpleNamespace
+    config = load_leader_follower_config()
+    reference = BreadcrumbReference(config)
+    for k in range(20):
+        ref = reference.update((0.6 + 0.05 * k, 0.0), (0.0, 0.0, 0.0),
+                               None if plan is None else plan.gap)
+    estimate = SimpleNamespace(position=(1.55, 0.0), velocity=(estimate_speed, 0.0))
+    params = {'min_leader_speed': 0.05, 'distance_mode': 'euclidean', 'reference_horizon': 2.0}
+    return lfn.follow_trajectory(reference, ref, estimate, (0.0, 0.0, 0.0), config, params, 0.0,
+                                 plan)
+
+
+def test_a_cooperative_plan_feeds_the_predecessors_own_speed_forward():
+    from robust_tracker.perception.follow_reference import ConvoyPlan, PredecessorMotion
+    laser = _straight_follow(None)
+    assert laser.x[0] == pytest.approx(0.55, abs=1e-6)                  # 1 m behind the leader
+    assert (laser.x[-1] - laser.x[0]) / 2.0 == pytest.approx(0.1, abs=1e-6)
+    motion = PredecessorMotion(speed=0.3, acceleration=0.0, age=0.02, offset=0.01)
+    plan = ConvoyPlan('cooperative', 'fresh', motion, gap=1.0, gap_target=1.0, gap_rate=0.05,
+                      time_headway=0.0)
+    cooperative = _straight_follow(plan)
+    assert cooperative.x[0] == pytest.approx(0.55, abs=1e-6)             # the laser sets the gap
+    assert (cooperative.x[-1] - cooperative.x[0]) / 2.0 == pytest.approx(0.3, abs=1e-6)
+    # a gap on its way from 1.0 to 1.2 m at 0.05 m/s: the reference slows by that rate, no jump
+    ramp = ConvoyPlan('fallback', 'link down', None, gap=1.0, gap_target=1.2, gap_rate=0.05,
+                      time_headway=0.5)
+    ramped = _straight_follow(ramp)
+    assert ramped.x[0] == pytest.approx(0.55, abs=1e-6)
+    assert (ramped.x[-1] - ramped.x[0]) / 2.0 == pytest.approx(0.1 - 0.05, abs=1e-6)
+
+
+class ConvoyWorld(World):
+    """World with the leader box's own odometry on predecessor/odom (20 Hz, the box's true pose
+    and speed; ``predecessor`` None: silent, 'nan', 'late' (stamped 1 s in the past), 'fast'
+    (claims twice the box's travel)) and a record of /diagnostics."""
+
+    def __init__(self, context):
+        from diagnostic_msgs.msg import DiagnosticArray
+        from nav_msgs.msg import Odometry
+        from rclpy.qos import qos_profile_sensor_data
+        super().__init__(context)
+        self.predecessor = 'ok'
+        self.statuses = []
+        self.predecessor_pub = self.node.create_publisher(Odometry, 'predecessor/odom',
+                                                          qos_profile_sensor_data)
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 50)
+        self.node.create_timer(0.05, self._publish_predecessor)
+
+    def _on_diagnostics(self, msg):
+        for status in msg.status:
+            if status.name.endswith('leader_follower_node'):
+                self.statuses.append((time.monotonic(), status))
+
+    def _publish_predecessor(self):
+        if self.predecessor is None:
+            return
+        stamp = self.now()
+        moving = stamp - self.t0 > 0.5
+        x = self.leader_x(stamp)
+        msg = self._odometry()
+        msg.header.frame_id = 'robot_0/odom'
+        msg.header.stamp = self.node.get_clock().now().to_msg()
+        msg.pose.pose.orientation.w = 1.0
+        msg.pose.pose.position.x = x - LEADER_START          # its own frame: it started at 0
+        msg.twist.twist.linear.x = LEADER_SPEED if moving else 0.0
+        if self.predecessor == 'nan':
+            msg.pose.pose.position.x = float('nan')
+        elif self.predecessor == 'late':
+            msg.header.stamp.sec -= 1
+        elif self.predecessor == 'fast':
+            msg.pose.pose.position.x = 2.0 * (x - LEADER_START)
+        self.predecessor_pub.publish(msg)
+
+    def mode(self, since):
+        """(mode, reason, status) of the newest status received after ``since``, or None."""
+        for t, status in reversed(self.statuses):
+            if t > since:
+                values = {kv.key: kv.value for kv in status.values}
+                return values['convoy mode'], values['convoy mode reason'], status
+        return None
+
+
+@pytest.fixture
+def cooperative(ros_env, ros_context):
+    yield from node_and_world(ros_env, ros_context, ConvoyWorld, 'cooperative:=true')
+
+
+def test_cooperative_follower_reports_its_mode_and_falls_back_on_bad_predecessor_data(cooperative):
+    proc, world = cooperative
+
+    def mode_becomes(name, timeout):
+        mark = time.monotonic()
+        return world.spin_until(lambda: (world.mode(mark) or ('',))[0] == name, timeout)
+
+    assert world.spin_until(lambda: len(world.references_since(0.0)) >= 20, START_TIMEOUT + 8.0), \
+        'no references\n' + log_of(proc)
+    assert mode_becomes('cooperative', 3.0), world.mode(0.0)
+    mode, reason, status = world.mode(0.0)
+    assert status.level == b'\x00' and 'old' in reason
+    # the predecessor's speed drives the reference: 0.3 m/s
+    msg = world.references_since(time.monotonic() - 0.5)[-1]
+    stamps = [seconds(p.header.stamp) for p in msg.poses]
+    speed = (msg.poses[-1].pose.position.x - msg.poses[0].pose.position.x) / (stamps[-1] - stamps[0])
+    assert speed == pytest.approx(LEADER_SPEED, abs=0.03)
+    from std_msgs.msg import Float64
+    gaps = []
+    world.node.create_subscription(Float64, 'follow_gap', lambda m: gaps.append(m.data), 10)
+
+    # the link goes silent: fallback (a WARN), once the data are predecessor_timeout old
+    world.predecessor = None
+    assert mode_becomes('fallback', 3.0), str(world.mode(0.0)) + log_of(proc)
+    mode, reason, status = world.mode(time.monotonic() - 0.5)
+    assert 'older than the scan' in reason and status.level == b'\x01'
+    assert 'convoy fallback' in status.message
+    world.spin_for(1.0)
+    # the time headway takes over from the gap it had: no jump (at most 0.1 m/s * 0.5 s)
+    assert gaps and max(abs(b - a) for a, b in zip(gaps, gaps[1:])) < 0.02
+    world.predecessor = 'ok'
+    assert mode_becomes('cooperative', 3.0), world.mode(0.0)
+
+    # NaN and out-of-order messages are refused (counted, logged), the good ones still used
+    world.predecessor = 'nan'
+    world.spin_for(0.5)
+    world.predecessor = 'late'
+    world.spin_for(0.5)
+    world.predecessor = 'ok'
+    assert mode_becomes('cooperative', 3.0)
+    values = {kv.key: kv.value for kv in world.mode(0.0)[2].values}
+    assert int(values['predecessor messages refused']) >= 10
+
+    # odometry that claims twice the travel the laser sees: not used once it is 0.3 m off
+    world.predecessor = 'fast'
+    assert mode_becomes('fallback', 6.0), world.mode(0.0)
+    assert 'disagrees with the laser' in world.mode(time.monotonic() - 0.5)[1]
+    assert proc.poll() is None
+    log = log_of(proc)
+    assert 'convoy mode cooperative' in log and 'convoy mode fallback' in log
+    assert 'NaN/inf in the predecessor' in log and 'out of order' in log, log
+    assert 'Traceback' not in log
+
+
+def test_laser_only_follower_says_so():
+    from robust_tracker.perception.follow_reference import ConvoyFollower
+    follower = ConvoyFollower(load_leader_follower_config())
+    plan = follower.plan(1.0, (1.0, 0.0), 0.3)
+    assert (plan.mode, plan.reason, plan.motion, plan.gap) == ('laser-only', 'cooperative is off',
+                                                               None, 1.0)

@@ -50,14 +50,12 @@ skipped with a throttled warning; NaN ranges are ignored beams.
 from .shutdown import QuietImports, run
 _IMPORTS = QuietImports(__name__, 'leader_follower_node')   # a signal during the imports below: exit 0
 
-import bisect  # noqa: E402
-import collections  # noqa: E402
 import dataclasses  # noqa: E402
 import math  # noqa: E402
 
 import numpy as np  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-from geometry_msgs.msg import PointStamped  # noqa: E402
+from geometry_msgs.msg import PointStamped, Twist  # noqa: E402
 from nav_msgs.msg import Odometry, Path  # noqa: E402
 from rcl_interfaces.msg import (FloatingPointRange, ParameterDescriptor,  # noqa: E402
                                 SetParametersResult)
@@ -72,9 +70,12 @@ from std_msgs.msg import Float64  # noqa: E402
 
 from ..config import ConfigError  # noqa: E402
 from ..sim.laser import load_laser_config  # noqa: E402
+from ..sim.robot import load_robot_limits  # noqa: E402
 from ..perception.config import DetectionInputError, load_leader_follower_config  # noqa: E402
-from ..perception.follow_reference import (BreadcrumbReference, LeaderSpeedTrend,  # noqa: E402
-                                           point_at_distance, predicted_travel)
+from ..perception.follow_reference import (SPACING_POLICIES, BreadcrumbReference,  # noqa: E402
+                                           ConvoyFollower, LeaderSpeedTrend, PoseBuffer,
+                                           gap_profile, horizon_times, point_at_distance,
+                                           predicted_travel)
 from ..perception.leader_tracker import LeaderTracker  # noqa: E402
 from .conversions import (pose_from_odometry, seconds_to_stamp, stamp_to_seconds,  # noqa: E402
                           trajectory_to_path)
@@ -101,57 +102,6 @@ class FollowerInputError(ValueError):
 # ---------------------------------------------------------------------------------------------
 # pure helpers (no ROS graph): unit-tested in test/test_leader_follower_node.py
 # ---------------------------------------------------------------------------------------------
-class PoseBuffer:
-    """Recent odometry poses (stamp [s], x, y, theta), for the pose at a scan's stamp."""
-
-    def __init__(self, span=ODOM_BUFFER_S):
-        self.span = float(span)
-        self._stamps = collections.deque()
-        self._poses = collections.deque()
-
-    def __len__(self):
-        return len(self._stamps)
-
-    def clear(self):
-        self._stamps.clear()
-        self._poses.clear()
-
-    @property
-    def latest_stamp(self):
-        return self._stamps[-1] if self._stamps else None
-
-    def add(self, stamp, pose):
-        """Append a pose; an older stamp than the newest one (a restarted clock) clears the buffer."""
-        stamp = float(stamp)
-        if self._stamps and stamp < self._stamps[-1]:
-            self.clear()
-        self._stamps.append(stamp)
-        self._poses.append(tuple(float(v) for v in pose))
-        while self._stamps and self._stamps[0] < stamp - self.span:
-            self._stamps.popleft()
-            self._poses.popleft()
-
-    def pose_at(self, stamp, timeout):
-        """Pose at ``stamp``: linear interpolation between the bracketing poses (heading along
-        the shorter turn); outside the buffer the nearest pose, but only if it is at most
-        ``timeout`` s away, else None (stale odometry)."""
-        if not self._stamps:
-            return None
-        stamps = self._stamps
-        if stamp >= stamps[-1]:
-            return self._poses[-1] if stamp - stamps[-1] <= timeout else None
-        if stamp <= stamps[0]:
-            return self._poses[0] if stamps[0] - stamp <= timeout else None
-        i = bisect.bisect_right(stamps, stamp)
-        t0, t1 = stamps[i - 1], stamps[i]
-        if min(stamp - t0, t1 - stamp) > timeout:
-            return None
-        (x0, y0, th0), (x1, y1, th1) = self._poses[i - 1], self._poses[i]
-        u = (stamp - t0) / (t1 - t0) if t1 > t0 else 1.0
-        dth = math.atan2(math.sin(th1 - th0), math.cos(th1 - th0))
-        return (x0 + u * (x1 - x0), y0 + u * (y1 - y0), th0 + u * dth)
-
-
 def _arc(points):
     return np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(points, axis=0).T))))
 
@@ -199,7 +149,7 @@ def leader_track(crumbs, leader_xy):
 
 
 def timed_reference(track, arc_gap, speed, horizon, step=REFERENCE_STEP, heading=0.0,
-                    smoothing=0.2, acceleration=0.0, max_speed=math.inf):
+                    smoothing=0.2, acceleration=0.0, max_speed=math.inf, gap_change=None):
     """The follower's timed reference along the leader's ``track`` (from :func:`leader_track`).
 
     Starts at the reference point, ``arc_gap`` [m] of track behind its end (the leader), and
@@ -212,7 +162,9 @@ def timed_reference(track, arc_gap, speed, horizon, step=REFERENCE_STEP, heading
     polyline kinks at every crumb), which keeps the feed-forward turn rate w_r smooth. A
     standing reference (speed 0: the follower holds) is a :data:`STANDING_LENGTH` segment along
     the track (along ``heading`` when the track has no length ahead), as a timed Trajectory
-    needs a non-zero length.
+    needs a non-zero length. ``gap_change`` = (target [m], rate [m/s]): the gap moves from
+    ``arc_gap`` towards the target over the horizon
+    (:func:`~robust_tracker.perception.follow_reference.gap_profile`), the reference with it.
     """
     pts = np.asarray(track, dtype=float).reshape(-1, 2)
     arc_gap, speed, horizon, step = float(arc_gap), float(speed), float(horizon), float(step)
@@ -232,9 +184,12 @@ def timed_reference(track, arc_gap, speed, horizon, step=REFERENCE_STEP, heading
         pts = np.vstack([pts, tip[None, :]])
         arc = np.append(arc, arc[-1] + STANDING_LENGTH)
     end = float(arc[-1])
-    n = max(2, int(math.ceil(horizon / step - 1e-9)) + 1)
-    t = np.arange(n) * (horizon / (n - 1))
-    s = np.minimum(start + predicted_travel(speed, acceleration, t, max_speed), end)
+    t = horizon_times(horizon, step)
+    travel = predicted_travel(speed, acceleration, t, max_speed)
+    if gap_change is not None and speed > 0.0:
+        travel = np.maximum.accumulate(np.maximum(
+            travel - (gap_profile(arc_gap, gap_change[0], gap_change[1], t) - arc_gap), 0.0))
+    s = np.minimum(start + travel, end)
     if s[-1] - start < STANDING_LENGTH:
         s = start + t / t[-1] * STANDING_LENGTH
     return (t,) + _poses_along(pts, arc, s, smoothing)
@@ -242,7 +197,7 @@ def timed_reference(track, arc_gap, speed, horizon, step=REFERENCE_STEP, heading
 
 def distance_keeping_reference(track, leader_xy, leader_velocity, distance, horizon,
                                step=REFERENCE_STEP, smoothing=0.2, acceleration=0.0,
-                               max_speed=math.inf):
+                               max_speed=math.inf, gap_change=None):
     """The follower's timed reference in ``euclidean`` mode: at each time t of the horizon, the
     point of the leader's track at straight-line distance ``distance`` [m] (the paper's Fig. 13b)
     from where the leader will be at t.
@@ -257,7 +212,9 @@ def distance_keeping_reference(track, leader_xy, leader_velocity, distance, hori
     a curve, faster out of it), never backwards. On the figure-eight (``bench/bench_convoy.py``)
     the convoy's first follower kept 0.94-1.06 m of 1.0 m; fed the leader's own speed along a
     fixed arc it closed in to 0.80 m, and with the leader predicted straight on (no curvature)
-    to 0.90 m. Returns ``(t, x, y, theta)`` as :func:`timed_reference` does.
+    to 0.90 m. ``gap_change`` = (target [m], rate [m/s]): the distance moves towards the target
+    over the horizon (:func:`~robust_tracker.perception.follow_reference.gap_profile`).
+    Returns ``(t, x, y, theta)`` as :func:`timed_reference` does.
     """
     pts = np.asarray(track, dtype=float).reshape(-1, 2)
     lead = np.asarray(leader_xy, dtype=float).reshape(2)
@@ -274,8 +231,10 @@ def distance_keeping_reference(track, leader_xy, leader_velocity, distance, hori
         pts = np.vstack([pts, lead[None, :]])
     now = point_at_distance(pts, lead, distance)
     curvature = 0.0 if now is None else track_curvature(pts, now[3])
-    n = max(2, int(math.ceil(horizon / step - 1e-9)) + 1)
-    t = np.arange(n) * (horizon / (n - 1))
+    t = horizon_times(horizon, step)
+    n = t.shape[0]
+    distances = (np.full(n, distance) if gap_change is None
+                 else gap_profile(distance, gap_change[0], gap_change[1], t))
     speed, heading = math.hypot(vx, vy), math.atan2(vy, vx)
     travelled = predicted_travel(speed, acceleration, t, max_speed)
     if abs(curvature) * travelled[-1] > 1e-6:
@@ -290,7 +249,7 @@ def distance_keeping_reference(track, leader_xy, leader_velocity, distance, hori
     last = pts.shape[0] - 1                   # index of the leader at t = 0 in ext
     s = np.empty(n)
     for k in range(n):
-        found = now if k == 0 else point_at_distance(ext[:last + k + 1], future[k], distance)
+        found = now if k == 0 else point_at_distance(ext[:last + k + 1], future[k], distances[k])
         s[k] = arc[0] if found is None else arc[last + k] - found[3]
     np.maximum.accumulate(s, out=s)
     if s[-1] - s[0] < STANDING_LENGTH:
@@ -349,7 +308,7 @@ def identity_switch(previous, estimate, jump):
     return None
 
 
-def reference_motion(ref, leader_speed, reference_config, min_leader_speed):
+def reference_motion(ref, leader_speed, reference_config, min_leader_speed, follow_distance=None):
     """(speed [m/s], arc gap to the leader [m]) of the timed reference for a FollowReference.
 
     Following (not holding): from the reference point (``ref.arc_gap`` = follow_distance behind
@@ -360,16 +319,19 @@ def reference_motion(ref, leader_speed, reference_config, min_leader_speed):
     of the follower stopping dead and lurching on after ``resume_distance`` (a stop-and-go limit
     cycle, measured: follower speed 0..0.6 m/s, distance 0.78..1.24 m on the figure eight).
     Holding otherwise (leader stopped, or too near): a standing reference at the follower's own
-    place on the track (``ref.arc_gap``), speed 0.
+    place on the track (``ref.arc_gap``), speed 0. ``follow_distance`` [m]: the gap kept
+    (default: the configuration's; a convoy's, :class:`~robust_tracker.perception.follow_reference.FollowGap`).
     """
     if not ref.holding:
         return float(leader_speed), float(ref.arc_gap)
     if leader_speed >= min_leader_speed and ref.distance >= reference_config.min_separation:
-        return float(leader_speed), float(reference_config.follow_distance)
+        return float(leader_speed), float(reference_config.follow_distance if follow_distance is None
+                                          else follow_distance)
     return 0.0, float(ref.arc_gap)
 
 
-def follow_trajectory(breadcrumbs, ref, estimate, pose, config, params, acceleration=0.0):
+def follow_trajectory(breadcrumbs, ref, estimate, pose, config, params, acceleration=0.0,
+                      plan=None):
     """The follower's timed reference (t from 0) for one scan, as ``leader_reference`` carries it.
 
     ``breadcrumbs``: the :class:`BreadcrumbReference` just updated with the leader's position,
@@ -382,23 +344,38 @@ def follow_trajectory(breadcrumbs, ref, estimate, pose, config, params, accelera
     ``euclidean`` mode, while the leader moves, the reference keeps
     ``follow_distance`` in a straight line from the leader's predicted positions
     (:func:`distance_keeping_reference`, Fig. 13b), starting behind a follower that is too near
-    (the tracker eases off) and ahead of one that lags. The offline convoy bench runs the same
-    function.
+    (the tracker eases off) and ahead of one that lags. ``plan``: the convoy's
+    :class:`~robust_tracker.perception.follow_reference.ConvoyPlan` for this scan (``None``: a
+    lone follower): the gap it keeps (and where that gap is moving) replaces
+    ``follow_distance``, and in cooperative mode the predecessor's own speed and acceleration
+    replace the laser estimate's (its direction stays the laser's). The offline convoy bench
+    runs the same function.
     """
     leader_xy = tuple(estimate.position)
-    speed, gap = reference_motion(ref, math.hypot(*estimate.velocity), breadcrumbs.config,
-                                  params['min_leader_speed'])
+    velocity = tuple(float(v) for v in estimate.velocity)
+    follow, gap_change = breadcrumbs.config.follow_distance, None
+    if plan is not None:
+        follow, gap_change = plan.gap, (plan.gap_target, plan.gap_rate)
+        if plan.motion is not None:
+            seen = math.hypot(*velocity)
+            direction = math.atan2(velocity[1], velocity[0]) if seen > 1e-3 else ref.heading
+            velocity = (plan.motion.speed * math.cos(direction),
+                        plan.motion.speed * math.sin(direction))
+            acceleration = plan.motion.acceleration
+    speed, gap = reference_motion(ref, math.hypot(*velocity), breadcrumbs.config,
+                                  params['min_leader_speed'], follow)
     track = leader_track(breadcrumbs.crumbs, leader_xy)
     if params['distance_mode'] == 'euclidean' and speed > 0.0:
         t, x, y, theta = distance_keeping_reference(
-            track, leader_xy, estimate.velocity, breadcrumbs.config.follow_distance,
-            params['reference_horizon'], smoothing=config.reference.crumb_spacing,
-            acceleration=acceleration, max_speed=config.tracker.max_speed)
+            track, leader_xy, velocity, follow, params['reference_horizon'],
+            smoothing=config.reference.crumb_spacing, acceleration=acceleration,
+            max_speed=config.tracker.max_speed, gap_change=gap_change)
         return Trajectory('leader_reference', t, x, y, theta, timed=True)
     t, x, y, theta = timed_reference(track, gap, speed, params['reference_horizon'],
                                      heading=ref.heading, smoothing=config.reference.crumb_spacing,
                                      acceleration=acceleration if speed > 0.0 else 0.0,
-                                     max_speed=config.tracker.max_speed)
+                                     max_speed=config.tracker.max_speed,
+                                     gap_change=gap_change if not ref.holding else None)
     return Trajectory('leader_reference', t, x, y, theta, timed=True)
 
 
@@ -412,8 +389,13 @@ def check_parameters(values, config_loader=load_leader_follower_config):
     if values.get('distance_mode', 'euclidean') not in DISTANCE_MODES:
         return 'distance_mode must be one of %s, got %r' % (', '.join(DISTANCE_MODES),
                                                            values['distance_mode'])
+    if values.get('spacing_policy', 'constant') not in SPACING_POLICIES:
+        return 'spacing_policy must be one of %s, got %r' % (', '.join(SPACING_POLICIES),
+                                                            values['spacing_policy'])
     try:
-        build_config(values, config_loader)
+        config, _ = build_config(values, config_loader)
+        if 'cooperative' in values:
+            build_convoy(values, config)
     except (ConfigError, ValueError) as error:
         return str(error)
     return None
@@ -441,6 +423,20 @@ def build_config(values, config_loader=load_leader_follower_config):
         config = dataclasses.replace(config, tracker=dataclasses.replace(trk, lost_timeout=lost))
     laser = load_laser_config(values['laser_file'] or None)
     return config, laser.mount
+
+
+def build_convoy(values, config):
+    """The :class:`~robust_tracker.perception.follow_reference.ConvoyFollower` of the parameter set
+    ``values`` for the LeaderFollowerConfig ``config`` (the predecessor's base from
+    ``robot_file``)."""
+    limits = load_robot_limits(values.get('robot_file') or None)
+    headway = float(values['time_headway']) or config.reference.fallback_time_headway
+    return ConvoyFollower(config, cooperative=bool(values['cooperative']),
+                          policy=values['spacing_policy'], time_headway=headway,
+                          timeout=float(values['predecessor_timeout']),
+                          max_offset=float(values['predecessor_max_offset']),
+                          lag=limits.velocity_time_constant,
+                          max_acceleration=limits.max_linear_acceleration)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -488,8 +484,28 @@ PARAMETERS = {
         "thresholds of the /diagnostics levels; '' = the packaged config/diagnostics.yaml")),
     'hardware_id': ('', _descriptor(
         "hardware_id of the node's /diagnostics status; '' = the node's namespace and name")),
+    'cooperative': (False, _descriptor(
+        'a convoy follower: take the predecessor\'s speed and acceleration from predecessor/odom '
+        '(and predecessor/cmd_vel) as feed-forward, the laser still giving the gap and heading; '
+        'falls back to laser-only with a string-stable time headway while those data are unusable')),
+    'spacing_policy': ('constant', _descriptor(
+        "'constant' (follow_distance) or 'time_headway' (follow_distance + time_headway * own "
+        'speed)')),
+    'time_headway': (0.0, _descriptor(
+        'time headway [s] of the time_headway policy; 0 = reference.fallback_time_headway of '
+        'config_file (string stable without communication)', 0.0, 10.0)),
+    'predecessor_timeout': (0.3, _descriptor(
+        'predecessor data older than this [s] at a scan are stale: not used (fallback)', 0.02, 10.0)),
+    'predecessor_max_offset': (0.3, _descriptor(
+        "predecessor odometry disagreeing with the laser's view of it by more than this [m] is not "
+        'used (fallback)', 0.01, 10.0)),
+    'robot_file': ('', _descriptor(
+        "robot YAML of the predecessor's base (velocity lag, acceleration limit); '' = "
+        'config/pioneer2dx.yaml')),
 }
 DISTANCE_MODES = ('euclidean', 'along_track')
+CONVOY_PARAMETERS = ('cooperative', 'spacing_policy', 'time_headway', 'predecessor_timeout',
+                     'predecessor_max_offset', 'robot_file')
 
 
 class LeaderFollowerNode(Node):
@@ -504,7 +520,11 @@ class LeaderFollowerNode(Node):
             self.get_logger().error('parameter distance_mode: %s; using the default %r' % (
                 check_parameters(self._params), PARAMETERS['distance_mode'][0]))
             self._params['distance_mode'] = PARAMETERS['distance_mode'][0]
-        self._odom = PoseBuffer()
+        if self._params['spacing_policy'] not in SPACING_POLICIES:
+            self.get_logger().error('parameter spacing_policy: %s; using the default %r' % (
+                check_parameters(self._params), PARAMETERS['spacing_policy'][0]))
+            self._params['spacing_policy'] = PARAMETERS['spacing_policy'][0]
+        self._odom = PoseBuffer(ODOM_BUFFER_S)
         self._odom_frame = None
         self._tracker = None
         self._reference = None
@@ -526,6 +546,12 @@ class LeaderFollowerNode(Node):
         self._skipped_scans = 0       # scans skipped: no odometry within odom_timeout
         self._bad_scans = 0           # scans skipped: malformed
         self._lock_state = None       # lock state last reported on /diagnostics
+        self._own_speed = 0.0         # m/s, the follower's, from its odometry (a time headway's v)
+        self._convoy = None           # ConvoyFollower: cooperative / laser-only / fallback, the gap
+        self._plan = None             # its ConvoyPlan at the last followed scan
+        self._predecessor_subs = []   # predecessor/odom and predecessor/cmd_vel while cooperative
+        self._refused = 0             # predecessor messages refused (NaN, out of order)
+        self._refusals_logged = {}    # kind of refusal -> node time it was last logged
         try:
             self._install(build_config(self._params))
         except (ConfigError, ValueError) as error:
@@ -538,6 +564,8 @@ class LeaderFollowerNode(Node):
         self._path_pub = self.create_publisher(Path, 'leader_reference', PATH_QOS)
         self._distance_pub = self.create_publisher(Float64, 'leader_distance', 10)
         self._pose_pub = self.create_publisher(PointStamped, 'leader_pose', 10)
+        self._gap_pub = self.create_publisher(Float64, 'follow_gap', 10)
+        self._subscribe_predecessor()
         self.create_subscription(Odometry, 'odom', self._on_odom, qos_profile_sensor_data)
         self.create_subscription(LaserScan, 'scan', self._on_scan, qos_profile_sensor_data)
         self.add_on_set_parameters_callback(self._validate_parameters)
@@ -570,7 +598,8 @@ class LeaderFollowerNode(Node):
             if parameter.name in PARAMETERS:
                 values[parameter.name] = parameter.value
         self._candidate = None
-        if values['distance_mode'] not in DISTANCE_MODES:
+        if values['distance_mode'] not in DISTANCE_MODES or \
+                values['spacing_policy'] not in SPACING_POLICIES:
             return SetParametersResult(successful=False, reason=check_parameters(values))
         if 'diagnostics_file' in {p.name for p in parameters}:
             try:
@@ -580,7 +609,9 @@ class LeaderFollowerNode(Node):
         if {p.name for p in parameters} & set(PARAMETERS):
             try:
                 self._candidate = build_config(values)
+                build_convoy(values, self._candidate[0])
             except (ConfigError, ValueError) as error:
+                self._candidate = None
                 return SetParametersResult(successful=False, reason=str(error))
         return SetParametersResult(successful=True)
 
@@ -592,6 +623,12 @@ class LeaderFollowerNode(Node):
         if 'diagnostics_file' in names:
             self._diagnostics_config = diagnostics.load_or_packaged(self._params['diagnostics_file'], self.get_logger())
             self._diagnostics_timer.timer_period_ns = int(self._diagnostics_config.period * 1e9)
+        if names & set(CONVOY_PARAMETERS) and self._candidate is not None:
+            self._convoy = build_convoy(self._params, self._candidate[0])
+            self._plan = None
+            self._subscribe_predecessor()
+            self.get_logger().info('convoy: cooperative %s, %s spacing' % (
+                'on' if self._params['cooperative'] else 'off', self._params['spacing_policy']))
         if self._candidate is None or not names & {'config_file', 'config_profile', 'laser_file',
                                                    'follow_distance', 'lost_timeout'}:
             return
@@ -602,6 +639,8 @@ class LeaderFollowerNode(Node):
             self._config = config
             self._reference.config = config.reference
             self._speed_trend.config = config.reference
+            self._convoy.config = config.reference
+            self._convoy.follow_gap.reset()        # a new follow_distance is taken at once
         else:
             self._install((config, mount))
             self.get_logger().info('configuration reloaded: tracking restarted')
@@ -615,8 +654,27 @@ class LeaderFollowerNode(Node):
         self._tracker = LeaderTracker(config, laser_mount=mount)
         self._reference = BreadcrumbReference(config)
         self._speed_trend = LeaderSpeedTrend(config)
+        try:
+            self._convoy = build_convoy(self._params, config)
+        except (ConfigError, ValueError) as error:
+            self.get_logger().error('robot_file unusable: %s; using config/pioneer2dx.yaml' % error)
+            self._params['robot_file'] = PARAMETERS['robot_file'][0]
+            self._convoy = build_convoy(self._params, config)
+        self._plan = None
         self._holding = None
         self._previous = None
+
+    def _subscribe_predecessor(self):
+        """predecessor/odom and predecessor/cmd_vel while cooperative, neither otherwise."""
+        for subscription in self._predecessor_subs:
+            self.destroy_subscription(subscription)
+        self._predecessor_subs = []
+        if self._params['cooperative']:
+            self._predecessor_subs = [
+                self.create_subscription(Odometry, 'predecessor/odom', self._on_predecessor_odom,
+                                         qos_profile_sensor_data),
+                self.create_subscription(Twist, 'predecessor/cmd_vel', self._on_predecessor_command,
+                                         10)]
 
     # -- input -------------------------------------------------------------------------------
     def _now(self):
@@ -630,6 +688,33 @@ class LeaderFollowerNode(Node):
             return
         self._odom.add(stamp_to_seconds(msg.header.stamp), pose)
         self._odom_frame = msg.header.frame_id
+        speed = msg.twist.twist.linear.x
+        self._own_speed = speed if math.isfinite(speed) else 0.0
+
+    def _on_predecessor_odom(self, msg):
+        link = self._convoy.link
+        if link is None:
+            return
+        self._refuse(link.add_odometry(stamp_to_seconds(msg.header.stamp), pose_from_odometry(msg),
+                                       msg.twist.twist.linear.x))
+
+    def _on_predecessor_command(self, msg):
+        link = self._convoy.link
+        if link is None:
+            return
+        self._refuse(link.add_command(self._now(), msg.linear.x))
+
+    def _refuse(self, reason):
+        """Count a refused predecessor message; log each kind of refusal at most every
+        _WARN_PERIOD_S (rclpy's throttle would merge the kinds: one call site)."""
+        if reason is None:
+            return
+        self._refused += 1
+        kind, now = reason.split(' (')[0], self._now()
+        if now - self._refusals_logged.get(kind, -math.inf) >= _WARN_PERIOD_S:
+            self._refusals_logged[kind] = now
+            self.get_logger().warning('ignoring a message from %s: %s' % (
+                self.resolve_topic_name('predecessor/odom').rsplit('/', 1)[0], reason))
 
     def _on_scan(self, msg):
         stamp = stamp_to_seconds(msg.header.stamp)
@@ -668,6 +753,7 @@ class LeaderFollowerNode(Node):
             self._tracker.reset()
             self._reference.reset()
             self._speed_trend.reset()
+            self._convoy.reset()
             self._last_scan_stamp = None
         try:
             estimate = self._tracker.update(stamp, pose, msg.ranges, msg.angle_min,
@@ -697,6 +783,7 @@ class LeaderFollowerNode(Node):
         if not estimate.valid:
             self._reference.reset()
             self._speed_trend.reset()
+            self._convoy.reset()
             self._stop('leader %s: publishing an empty path (stop)' % estimate.state.value)
             return
         self._follow(stamp, pose, estimate)
@@ -704,7 +791,16 @@ class LeaderFollowerNode(Node):
     # -- output ------------------------------------------------------------------------------
     def _follow(self, stamp, pose, estimate):
         lx, ly = estimate.position
-        ref = self._reference.update((lx, ly), pose)
+        plan = self._convoy.plan(stamp, (lx, ly), self._own_speed)
+        previous, self._plan = self._plan, plan
+        if previous is None or plan.mode != previous.mode:
+            text = 'convoy mode %s (%s): gap %.2f m -> %.2f m (time headway %.2f s)' % (
+                plan.mode, plan.reason, plan.gap, plan.gap_target, plan.time_headway)
+            if plan.mode == 'fallback':         # rclpy: one severity per call site
+                self.get_logger().warning(text)
+            else:
+                self.get_logger().info(text)
+        ref = self._reference.update((lx, ly), pose, plan.gap)
         acceleration = self._speed_trend.update(stamp, estimate.velocity)
         header_frame = self._odom_frame or 'odom'
         point = PointStamped()
@@ -713,6 +809,7 @@ class LeaderFollowerNode(Node):
         point.point.x, point.point.y = float(lx), float(ly)
         self._pose_pub.publish(point)
         self._distance_pub.publish(Float64(data=float(ref.distance)))
+        self._gap_pub.publish(Float64(data=float(plan.gap)))
         self._last_distance = float(ref.distance)
         if ref.holding != self._holding:
             self.get_logger().debug('%s (leader %.2f m away, %.2f m ahead along its track)' % (
@@ -723,7 +820,7 @@ class LeaderFollowerNode(Node):
                 and stamp - self._last_publish < 1.0 / rate - 1e-6:
             return
         trajectory = follow_trajectory(self._reference, ref, estimate, pose, self._config,
-                                       self._params, acceleration)
+                                       self._params, acceleration, plan)
         self._path_pub.publish(trajectory_to_path(trajectory, header_frame, stamp))
         self._last_publish = stamp
         if not self._following:
@@ -731,6 +828,8 @@ class LeaderFollowerNode(Node):
                                    % (self._reference.config.follow_distance, ref.distance))
         self._following = True
         self._stopped_sent = False
+        if previous is None or plan.mode != previous.mode:
+            self._publish_diagnostics()      # every mode change at once, as well as each period
 
     def _stop(self, text):
         """Publish the empty path (the tracker's stop) once per loss of the leader."""
@@ -756,11 +855,15 @@ class LeaderFollowerNode(Node):
         scan_rate = self._scan_window.rate(now)
         scan_age = math.inf if self._last_scan_wall is None else now - self._last_scan_wall
         level = diagnostics.state_level(lock, config.leader.warn_states, config.leader.error_states)
-        level, message = diagnostics.summary(
-            lock, level, diagnostics.leader_checks(config.leader, scan_rate, scan_age))
+        checks = diagnostics.leader_checks(config.leader, scan_rate, scan_age)
+        mode, reason = self.convoy_mode()
+        if mode == 'fallback':
+            checks.append((diagnostics.WARN, 'convoy fallback: %s' % reason))
+        level, message = diagnostics.summary(lock, level, checks)
         last = self._last_scan_stamp
         track_id, started = self._track_seen
         valid = lock in ('TRACKING', 'OCCLUDED') and track_id == self._tracker.track_id
+        plan, link = (self._plan if valid else None), self._convoy.link
         values = [
             ('lock state', lock),
             ('track id', self._tracker.track_id),
@@ -774,11 +877,32 @@ class LeaderFollowerNode(Node):
             ('following', 'true' if self._following else 'false'),
             ('leader distance [m]', self._last_distance if valid else None),
             ('follow distance [m]', self._config.reference.follow_distance),
+            ('convoy mode', mode),
+            ('convoy mode reason', reason),
+            ('spacing policy', self._params['spacing_policy']),
+            ('time headway [s]', None if plan is None else plan.time_headway),
+            ('gap kept [m]', None if plan is None else plan.gap),
+            ('gap target [m]', None if plan is None else plan.gap_target),
+            ('predecessor data age [s]', None if plan is None or plan.motion is None
+             else plan.motion.age),
+            ('predecessor command age [s]', None if plan is None or plan.motion is None
+             else plan.motion.command_age),
+            ('predecessor offset [m]', None if link is None else link.offset),
+            ('predecessor messages refused', self._refused),
             ('statistics window [s]', config.window)]
         return diagnostics.status_message(
             diagnostics.status_name(self.get_fully_qualified_name()),
             self._params['hardware_id'] or self.get_fully_qualified_name(), level, message,
             values)
+
+    def convoy_mode(self):
+        """(mode, why) of the convoy at the last followed scan: cooperative, laser-only or fallback
+        (:class:`~robust_tracker.perception.follow_reference.ConvoyFollower`)."""
+        if self._plan is not None and self._following:
+            return self._plan.mode, self._plan.reason
+        if self._convoy.link is None:
+            return 'laser-only', 'cooperative is off'
+        return 'fallback', 'no leader followed yet'
 
     def _publish_diagnostics(self):
         """One DiagnosticArray on /diagnostics."""
@@ -795,6 +919,7 @@ class LeaderFollowerNode(Node):
             self._tracker.reset()
             self._reference.reset()
             self._speed_trend.reset()
+            self._convoy.reset()
             self._stop('no usable scan for %.2f s > lost_timeout %g s: publishing an empty path '
                        '(stop)' % (silent, self._config.tracker.lost_timeout))
 
