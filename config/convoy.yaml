@@ -26,3 +26,13 @@ metrics:
                                 #    within ~3 s: estimate, 2 s horizon, 0.46 s lag), ending before the
                                 #    last follower reaches the figure-eight's crossing, whose laser
                                 #    occlusions disturb the spacing on their own
+
+# The link-loss scenario (bench_convoy.py --link-loss, the DDS test): every follower hears nothing
+# from its predecessor (odometry, velocity command) for `duration` s, from `before_step` s before
+# robot 0's speed step; each falls back to laser-only with a string-stable time headway.
+link_loss:
+  before_step: 1.0              # s, the loss starts this long before the speed step ...
+  duration: 5.0                 # s, ... and lasts this long (the issue's 5 s)
+  recovery: 10.0                # s, the target: every spacing back within the band this long after
+                                #    the link's return
+  min_spacing: 0.5              # m, the target: no follower ever nearer its predecessor than this

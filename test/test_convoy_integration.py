@@ -1,12 +1,15 @@
-"""The convoy (issue 14): the metrics of robust_tracker.evaluate.convoy on synthetic runs, then three
-robots over real DDS, each follower seeing the robot ahead with its own laser.
+"""The convoy (issues 14, 21): the metrics of robust_tracker.evaluate.convoy on synthetic runs, the
+fallback's time headway against its derivation for this base, then convoys over real DDS.
 
-The DDS run is the demo's convoy (``robust_tracker.demo.convoy_processes``): one
-``pioneer_sim_node`` with robot_0..robot_2 in a column (every laser sees the other robots),
-robot_0's ``tracker_node`` + ``reference_publisher`` on ``figure_eight_step`` (the figure-eight at
-0.2 m/s stepping to 0.3 m/s at 20 s), and ``leader_follower_node`` + ``tracker_node`` in robot_1's
-and robot_2's namespaces; a test-side node records every robot's ground truth and each follower's
-``leader_pose`` (its leader estimate, one per tracked scan).
+The DDS runs are the demo's convoy (``robust_tracker.demo.convoy_processes``): one
+``pioneer_sim_node`` with robot_0..robot_{n-1} in a column (every laser sees the other robots),
+robot_0's ``tracker_node`` + ``reference_publisher`` on the reference with the speed step (0.2 to
+0.3 m/s at 20 s), and ``leader_follower_node`` (cooperative: the robot ahead's odom and cmd_vel
+too) + ``tracker_node`` in every other namespace; a test-side node records every robot's ground
+truth, each follower's ``leader_pose`` (its leader estimate, one per tracked scan) and
+``follow_gap``, and, for the link-loss run, carries the followers' links itself so that it can
+silence them. Three robots on the figure-eight, three on the line with the link lost for 5 s
+during the step, five on the line (five on the figure-eight only offline: bench_convoy.py).
 """
 import math
 import os
@@ -173,63 +176,145 @@ def test_bad_series_are_refused(tmp_path):
 
 
 # ---------------------------------------------------------------------------------------------
-# Three robots over DDS
+# The time headway of the fallback, derived for this base (docs/convoy.md)
 # ---------------------------------------------------------------------------------------------
-START_TIMEOUT = 40.0    # s, seven processes start and discover each other on two shared cores
+def test_fallback_time_headway_is_string_stable_for_this_base():
+    """The fallback's time headway against the bound of docs/convoy.md, with the base's lag from
+    config/pioneer2dx.yaml and the laser-only feed-forward delay measured on an offline
+    line_step convoy (bench_convoy's run_convoy, one seed): h >= lag + delay - preview, and the
+    linear model's error gain at most 1 at every frequency for feedback gains 0.1-10 1/s."""
+    import sys
+    sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                                    'bench'))
+    import bench_convoy
+    from robust_tracker.perception.config import load_leader_follower_config
+    from robust_tracker.sim.robot import load_robot_limits
+    limits = load_robot_limits()
+    headway = load_leader_follower_config().reference.fallback_time_headway
+    run = bench_convoy.run_convoy(3, 0, bench_convoy.node_parameters(cooperative=False), 'line_step')
+    step = CONFIG.reference_delay + 20.0
+    delays = [convoy.feedforward_delay(run['feedforward'][name], run['truths'][ahead],
+                                       run['preview'], step - 2.0, step + 6.0)
+              for ahead, name in zip(run['names'][:-1], run['names'][1:])]
+    assert all(0.05 < delay < 0.6 for delay in delays), delays     # a real, measured lag
+    lag, preview = limits.velocity_time_constant, run['preview']
+    assert headway >= max(convoy.headway_bound(lag, delay, preview) for delay in delays), delays
+    omega = np.logspace(-3, 2, 3000)
+    for gain in (0.1, 0.3, 1.0, 3.0, 10.0):
+        assert convoy.error_gain(headway, gain, lag, max(delays), preview, omega).max() <= 1.0 + 1e-9
+        # constant spacing (h = 0) amplifies the error down the chain at low frequencies
+        assert convoy.error_gain(0.0, gain, lag, max(delays), preview, omega).max() > 1.001
+
+
+def test_back_in_band_after_the_link_returns():
+    t = np.arange(0.0, 30.0, 0.1)
+    distance = np.where((t > 10.0) & (t < 17.0), 1.25, 1.0)
+    assert convoy.back_in_band(t, distance, 1.0, 0.15, 15.0) == pytest.approx(2.0, abs=0.11)
+    assert convoy.back_in_band(t, np.ones_like(t), 1.0, 0.15, 15.0) == 0.0
+    assert convoy.back_in_band(t, np.full_like(t, 1.3), 1.0, 0.15, 15.0) is None
+
+
+# ---------------------------------------------------------------------------------------------
+# Convoys over DDS: three robots on the figure-eight (cooperative, the demo's), three on the line
+# with the link lost for 5 s during the speed step, five on the line
+# ---------------------------------------------------------------------------------------------
+START_TIMEOUT = 40.0    # s, the processes start and discover each other on two shared cores
 END_MARGIN = 1.0        # s after robot_0's reference ends
 
 
-@pytest.fixture(scope='module')
-def convoy_run(tmp_path_factory):
-    """One convoy of three robots driven to the end of robot_0's reference; the recorded series
-    and the metrics of robust_tracker.evaluate.convoy."""
+def dds_convoy(tmp_path_factory, robots, trajectory_name, link_loss=False):
+    """One cooperative convoy of ``robots`` driven to the end of robot_0's ``trajectory_name``
+    reference; with ``link_loss`` every follower's link to its predecessor (relayed by the
+    test's monitor) is silent for ``link_loss.duration`` s from ``link_loss.before_step`` s before
+    the speed step. Returns the recorded series, the metrics of robust_tracker.evaluate.convoy
+    and the followers' logs; stops every process."""
     from robust_tracker.demo import (RobotsMonitor, convoy_processes, convoy_ready,
                                      convoy_reference)
     from robust_tracker.processes import loopback_environment, stop_all
     env = loopback_environment(int(os.environ['ROS_DOMAIN_ID']))
     logs = str(tmp_path_factory.mktemp('convoy_logs'))
-    names = CONFIG.names(3)
-    trajectory = builtin_trajectory(CONFIG.trajectory)
+    names = CONFIG.names(robots)
+    trajectory = builtin_trajectory(trajectory_name)
     processes, monitor = [], None
 
     def log_tails():
         return '\n'.join('--- %s ---\n%s' % (p.name, p.log_tail(8)) for p in processes)
+
+    def simulated(until):
+        return lambda: all(monitor.truth[n] and monitor.truth[n][-1][0] > until for n in names)
     try:
-        processes += convoy_processes(names, env, logs, CONFIG.trajectory, CONFIG.spacing)
-        monitor = RobotsMonitor(names, paths=names[:1])
+        processes += convoy_processes(names, env, logs, trajectory_name, CONFIG.spacing,
+                                      relayed=link_loss)
+        monitor = RobotsMonitor(names, paths=names[:1], relay=link_loss)
         assert monitor.spin_until(lambda: convoy_ready(monitor, names), START_TIMEOUT), \
             'the convoy did not come up\n' + log_tails()
-        processes.append(convoy_reference(names[0], env, logs, CONFIG.trajectory,
+        processes.append(convoy_reference(names[0], env, logs, trajectory_name,
                                           CONFIG.reference_delay))
         assert monitor.spin_until(lambda: monitor.reference_rows(names[0]) is not None, 15.0), \
             'no reference for robot_0\n' + log_tails()
-        end = float(monitor.reference_rows(names[0])[-1, 0]) + END_MARGIN
+        reference = monitor.reference_rows(names[0])
+        end = float(reference[-1, 0]) + END_MARGIN
         limit = time.monotonic() + CONFIG.reference_delay + trajectory.duration + 30.0
-        assert monitor.spin_until(lambda: all(monitor.truth[n] and monitor.truth[n][-1][0] > end
-                                              for n in names), limit - time.monotonic()), \
+        silent = None
+        if link_loss:
+            step = convoy.speed_step_time(reference, METRICS.speed_step_min)
+            start = step - CONFIG.link_loss.before_step
+            assert monitor.spin_until(simulated(start), limit - time.monotonic()), log_tails()
+            monitor.link_down = True
+            lost = monitor.truth[names[0]][-1][0]
+            assert monitor.spin_until(simulated(start + CONFIG.link_loss.duration),
+                                      limit - time.monotonic()), log_tails()
+            monitor.link_down = False
+            silent = (lost, monitor.truth[names[0]][-1][0])
+        assert monitor.spin_until(simulated(end), limit - time.monotonic()), \
             'the simulation did not reach the end of the reference\n' + log_tails()
         result = convoy.convoy_metrics(names, monitor.truth, monitor.estimates, METRICS,
-                                       reference=monitor.reference_rows(names[0]),
-                                       odoms=monitor.odom)
+                                       reference=reference, odoms=monitor.odom,
+                                       gaps=monitor.gaps, link_loss=silent)
         truth = {name: np.array(monitor.truth[name]) for name in names}
-        yield {'result': result, 'truth': truth, 'names': names, 'logs': log_tails}
     finally:
         if monitor is not None:
             monitor.close()
         stop_all(processes)
+    follower_logs = {p.name: open(p.log_path).read() for p in processes
+                     if p.name.endswith('leader_follower_node')}
+    return {'result': result, 'truth': truth, 'names': names, 'logs': log_tails,
+            'follower_logs': follower_logs, 'silent': silent}
+
+
+@pytest.fixture(scope='module')
+def convoy_run(tmp_path_factory):
+    """Three robots on the figure-eight with the speed step, cooperative (the demo's convoy)."""
+    return dds_convoy(tmp_path_factory, 3, CONFIG.trajectory)
+
+
+@pytest.fixture(scope='module')
+def link_loss_run(tmp_path_factory):
+    """Three robots on the line with the speed step, every link silent for 5 s during the step."""
+    return dds_convoy(tmp_path_factory, 3, 'line_step', link_loss=True)
+
+
+@pytest.fixture(scope='module')
+def five_run(tmp_path_factory):
+    """Five robots on the line with the speed step, cooperative."""
+    return dds_convoy(tmp_path_factory, 5, 'line_step')
 
 
 def _describe(result):
-    return '; '.join('%s: spacing %s..%s m (mean %s), caught up %s s, wrong %d/%d, peak after step %s, '
-                     'ratio %s' % (f['name'], f['spacing_min_m'], f['spacing_max_m'],
-                                   f['spacing_mean_m'], f['caught_up_s'], f['wrong_target_scans'],
-                                   f['judged_scans'], f['peak_error_after_step_m'],
-                                   f['string_stability_ratio']) for f in result['followers'])
+    return '; '.join('%s: spacing %s..%s m (mean %s), closest %s m, caught up %s s, wrong %d/%d, '
+                     'peak after step %s, ratio %s%s' % (
+                         f['name'], f['spacing_min_m'], f['spacing_max_m'], f['spacing_mean_m'],
+                         f['closest_m'], f['caught_up_s'], f['wrong_target_scans'],
+                         f['judged_scans'], f['peak_error_after_step_m'],
+                         f['string_stability_ratio'],
+                         '' if 'fallback_ratio' not in f else ', back in band %s s, fallback '
+                         'ratio %s' % (f['back_in_band_s'], f['fallback_ratio']))
+                     for f in result['followers'])
 
 
 def test_convoy_follows_the_robot_ahead_all_the_way(convoy_run):
     result = convoy_run['result']
-    print('\nconvoy over DDS: ' + _describe(result))
+    print('\ncooperative convoy over DDS: ' + _describe(result))
     for name in convoy_run['names']:       # every robot drove the figure-eight (9.15 m)
         track = convoy_run['truth'][name]
         travelled = float(np.sum(np.hypot(np.diff(track[:, 1]), np.diff(track[:, 2]))))
@@ -240,6 +325,8 @@ def test_convoy_follows_the_robot_ahead_all_the_way(convoy_run):
         assert follower['judged_scans'] > 200, _describe(result)      # tracked the whole way
     # the first follower's leader is robot_0 alone in its view: it never comes near it
     assert result['followers'][0]['spacing_min_m'] > 0.5, _describe(result)
+    for name, log in convoy_run['follower_logs'].items():             # cooperative throughout
+        assert 'convoy mode cooperative' in log and 'convoy mode fallback' not in log, name
 
 
 def test_convoy_never_locks_onto_the_wrong_robot(convoy_run):
@@ -257,17 +344,59 @@ def test_each_follower_keeps_the_spacing_band_once_caught_up(convoy_run, index):
     assert follower['max_spacing_error_m'] <= METRICS.band, _describe(result)
 
 
-@pytest.mark.xfail(reason='constant spacing sensed from the predecessor alone cannot be string stable '
-                          '(Seiler, Pant and Hedrick, IEEE TAC 49(10), 2004: with the loop following '
-                          'ramps without error, the error transfer down the chain peaks above 1): each '
-                          'follower sees its predecessor speed up through its laser and velocity filter, '
-                          'later than it happens, and passes the lag on. Predicting the predecessor with '
-                          'its estimated acceleration (reference.acceleration_window) took the ratio from '
-                          '1.8-2.5 to 0.93-1.52 offline (bench_convoy.py --seeds 24; 3.81 in the one run '
-                          'where the crossing hid robot_1 as it sped up) and to 1.4-1.7 over DDS; with '
-                          'its true speed and acceleration it is 0.97 on the figure-eight',
-                   strict=False)
+STRING_STABILITY_XFAIL = pytest.mark.xfail(
+    reason='cooperative, the speed step no longer propagates (the transient above each '
+           "follower's pre-step spacing is 5-11 mm offline, against 40-60 mm laser-only), so the "
+           "ratio of peak errors compares the laser's static centre bias (about 3 cm, from behind) "
+           'and noise: bench_convoy.py --seeds 24 gives ratio <= 1 in 19 of 24 runs on the '
+           'figure-eight (max 1.16) and 21 of 24 on the line (max 1.08); docs/convoy.md',
+    strict=False)
+
+
+@STRING_STABILITY_XFAIL
 def test_convoy_is_string_stable_after_the_speed_step(convoy_run):
     result = convoy_run['result']
     ratio = result['followers'][1]['string_stability_ratio']
     assert ratio is not None and ratio <= 1.0, _describe(result)
+
+
+def test_link_loss_falls_back_safely_and_recovers(link_loss_run):
+    result = link_loss_run['result']
+    print('\nlink lost over DDS %.1f-%.1f s: ' % tuple(link_loss_run['silent']) + _describe(result))
+    loss = CONFIG.link_loss
+    for follower in result['followers']:
+        assert follower['closest_m'] >= loss.min_spacing, _describe(result)
+        assert follower['back_in_band_s'] is not None, _describe(result)
+        assert follower['back_in_band_s'] <= loss.recovery, _describe(result)
+        assert follower['wrong_target_scans'] == 0, _describe(result)
+    for name, log in link_loss_run['follower_logs'].items():
+        fallback = log.find('convoy mode fallback')
+        assert fallback > 0 and 'older than the scan' in log[fallback:], name
+        assert 'convoy mode cooperative' in log[fallback:], name          # and back
+
+
+@pytest.mark.xfail(reason='laser-only with the time headway, the errors against each '
+                          "follower's gap are the laser's static bias plus a transient of the "
+                          'same size: offline (bench_convoy.py --link-loss) the ratio while the '
+                          'link is down is <= 1 in most runs, not all; docs/convoy.md',
+                   strict=False)
+def test_link_loss_fallback_is_string_stable(link_loss_run):
+    result = link_loss_run['result']
+    for follower in result['followers'][1:]:
+        assert follower['fallback_ratio'] <= 1.0, _describe(result)
+
+
+def test_five_robot_convoy_keeps_the_band_and_its_targets(five_run):
+    result = five_run['result']
+    print('\nfive robots over DDS: ' + _describe(result))
+    for follower in result['followers']:
+        assert follower['max_spacing_error_m'] is not None, _describe(result)
+        assert follower['max_spacing_error_m'] <= METRICS.band, _describe(result)
+        assert follower['wrong_target_scans'] == 0, _describe(result)
+
+
+@STRING_STABILITY_XFAIL
+def test_five_robot_convoy_is_string_stable(five_run):
+    result = five_run['result']
+    for follower in result['followers'][1:]:
+        assert follower['string_stability_ratio'] <= 1.0, _describe(result)

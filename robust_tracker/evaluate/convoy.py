@@ -47,8 +47,19 @@ class ConvoyMetricsConfig:
 
 
 @dataclass(frozen=True)
+class LinkLossConfig:
+    """The ``link_loss:`` scenario of ``config/convoy.yaml`` and its targets [s, m]."""
+
+    before_step: float
+    duration: float
+    recovery: float
+    min_spacing: float
+
+
+@dataclass(frozen=True)
 class ConvoyConfig:
-    """``config/convoy.yaml``: the run (robots, reference, start column, timing) and its metrics."""
+    """``config/convoy.yaml``: the run (robots, reference, start column, timing), its metrics and
+    the link-loss scenario."""
 
     robots: int
     trajectory: str
@@ -56,6 +67,7 @@ class ConvoyConfig:
     reference_delay: float
     hold_after_end: float
     metrics: ConvoyMetricsConfig
+    link_loss: LinkLossConfig
 
     def names(self, count=None):
         """Namespaces ``robot_0`` ... of a convoy of ``count`` (default: :attr:`robots`) robots."""
@@ -88,11 +100,17 @@ def load_convoy_config(path=None, follow_distance=None):
         wrong_target_distance=require(section, 'wrong_target_distance', path, positive=True),
         speed_step_min=require(section, 'speed_step_min', path, positive=True),
         step_window=require(section, 'step_window', path, positive=True))
+    loss = require_section(data, 'link_loss', path)
+    link_loss = LinkLossConfig(
+        before_step=require(loss, 'before_step', path, minimum=0.0),
+        duration=require(loss, 'duration', path, positive=True),
+        recovery=require(loss, 'recovery', path, positive=True),
+        min_spacing=require(loss, 'min_spacing', path, positive=True))
     return ConvoyConfig(robots=int(robots), trajectory=trajectory,
                         spacing=require(run, 'spacing', path, positive=True),
                         reference_delay=require(run, 'reference_delay', path, minimum=0.0),
                         hold_after_end=require(run, 'hold_after_end', path, minimum=0.0),
-                        metrics=metrics)
+                        metrics=metrics, link_loss=link_loss)
 
 
 def as_track(rows, what, columns=3):
@@ -220,7 +238,25 @@ def string_stability(errors, step_time, window):
     return peaks, ratios
 
 
-def convoy_metrics(names, truths, estimates, config, reference=None, odoms=None):
+def back_in_band(t, distance, follow_distance, band, since, until=math.inf):
+    """Seconds after ``since`` until the spacing ``distance`` (at ``t``) is within ``band`` of
+    ``follow_distance`` for good (up to ``until``): 0 if it never left the band; ``None`` if it
+    is still outside at ``until``."""
+    t, distance = np.asarray(t, dtype=float), np.asarray(distance, dtype=float)
+    inside = (t >= since) & (t <= until)
+    if not inside.any():
+        return None
+    t, out = t[inside], np.abs(distance[inside] - follow_distance) > band
+    if not out.any():
+        return 0.0
+    last = int(np.flatnonzero(out)[-1])
+    if last == t.shape[0] - 1:
+        return None
+    return float(t[last + 1] - since)
+
+
+def convoy_metrics(names, truths, estimates, config, reference=None, odoms=None, gaps=None,
+                   link_loss=None):
     """The convoy's figures, ``{'followers': [...]}`` in the issue's ``--json`` layout plus detail.
 
     ``names``: the robots in convoy order (``names[0]`` tracks the path); ``truths``: ``{name:
@@ -229,13 +265,19 @@ def convoy_metrics(names, truths, estimates, config, reference=None, odoms=None)
     ``config``: a :class:`ConvoyMetricsConfig`; ``reference``: robot 0's reference rows
     (t, x, y) with the speed step (``None``: no string stability); ``odoms``: ``{follower:
     (t, x, y, theta)}`` odometry, to put the estimates in the world frame when it is noisy (with
-    the follower's truth rows carrying theta).
+    the follower's truth rows carrying theta); ``gaps``: ``{follower: (t, gap) rows}`` of the gap
+    each follower was keeping (``follow_gap`` of leader_follower_node: a time headway's,
+    ramping), against which the string-stability errors are taken (absent: ``follow_distance``);
+    ``link_loss``: (start, end) [s] of a link loss.
 
     Per follower: ``spacing_min_m``/``mean``/``max`` once caught up and while robot 0's reference
     runs (until its last point: a convoy on the move; ``None`` if it never caught up),
     ``caught_up_s`` (from the first ground-truth stamp of robot 0), ``max_spacing_error_m``
-    once caught up, ``wrong_target_scans`` (and ``judged_scans``), ``peak_error_after_step_m``
-    and ``string_stability_ratio``.
+    once caught up, ``closest_m`` (the nearest it came to its predecessor, whole run),
+    ``wrong_target_scans`` (and ``judged_scans``), ``peak_error_after_step_m`` and
+    ``string_stability_ratio`` (of ``spacing - gap``); with ``link_loss``: ``back_in_band_s``
+    (:func:`back_in_band` from the link's return), ``fallback_peak_m`` and ``fallback_ratio``
+    (the string-stability peaks and ratio while the link is down).
     """
     if len(names) < 2:
         raise ConvoyError('a convoy needs at least two robots, got %r' % (list(names),))
@@ -251,7 +293,11 @@ def convoy_metrics(names, truths, estimates, config, reference=None, odoms=None)
                                 config.catch_up_tolerance, config.start_motion)
         entry = {'name': name, 'predecessor': ahead, 'spacing_min_m': None, 'spacing_mean_m': None,
                  'spacing_max_m': None, 'max_spacing_error_m': None,
-                 'caught_up_s': None if caught is None else caught - origin}
+                 'caught_up_s': None if caught is None else caught - origin,
+                 'closest_m': float(distance.min()) if distance.size else None}
+        if link_loss is not None:
+            entry['back_in_band_s'] = back_in_band(t, distance, config.follow_distance, config.band,
+                                                   link_loss[1], end)
         after = distance[(t >= caught) & (t <= end)] if caught is not None else distance[:0]
         if after.size:
             entry.update(spacing_min_m=float(after.min()), spacing_mean_m=float(after.mean()),
@@ -268,7 +314,12 @@ def convoy_metrics(names, truths, estimates, config, reference=None, odoms=None)
         entry['wrong_target_scans'] = wrong
         entry['judged_scans'] = judged
         followers.append(entry)
-        errors.append((t, distance - config.follow_distance))
+        kept = gaps.get(name) if gaps else None
+        if kept is not None and len(kept) >= 2:
+            kept = as_track(kept, 'gaps of %s' % name, columns=2)
+            errors.append((t, distance - np.interp(t, kept[:, 0], kept[:, 1])))
+        else:
+            errors.append((t, distance - config.follow_distance))
     result = {'followers': followers, 'follow_distance_m': config.follow_distance,
               'speed_step_s': None if step is None else step - origin}
     if step is not None:
@@ -278,6 +329,11 @@ def convoy_metrics(names, truths, estimates, config, reference=None, odoms=None)
     for entry, peak, ratio in zip(followers, peaks, ratios):
         entry['peak_error_after_step_m'] = peak
         entry['string_stability_ratio'] = ratio
+    if link_loss is not None:
+        peaks, ratios = string_stability(errors, link_loss[0], link_loss[1] - link_loss[0])
+        for entry, peak, ratio in zip(followers, peaks, ratios):
+            entry['fallback_peak_m'] = peak
+            entry['fallback_ratio'] = ratio
     return result
 
 
@@ -387,3 +443,53 @@ def draw_convoy_figures(names, truths, errors, directory, title, follow_distance
         plt.close(figure)
         paths.append(path)
     return paths
+
+
+# ---------------------------------------------------------------------------------------------
+# The time headway a follower without communication needs (docs/convoy.md)
+# ---------------------------------------------------------------------------------------------
+def feedforward_delay(feedforward, predecessor, preview, start, end, search=1.0, step=0.01):
+    """The delay [s] of a follower's feed-forward speed behind its predecessor's true speed.
+
+    ``feedforward``: rows (t, speed) of the speed the follower's tracker feeds forward at t (its
+    reference's speed ``preview`` [s] ahead, what HinfTracker samples); ``predecessor``: the
+    predecessor's ground-truth rows (t, x, y[, theta]). Ideally the feed-forward at t is the
+    predecessor's speed at ``t + preview``; the delay is the shift ``d`` (within +-``search`` s,
+    in steps of ``step``) that best matches it to the speed at ``t + preview - d`` over
+    [``start``, ``end``] (least squares). On a straight line (the line_step), where the point at
+    the follow distance moves as the predecessor does, this is the theta of
+    :func:`headway_bound`."""
+    feedforward = as_track(feedforward, 'feed-forward speeds', columns=2)
+    track = as_track(predecessor, 'predecessor track')
+    dt = np.diff(track[:, 0])
+    keep = dt > 0.0
+    mid = 0.5 * (track[1:, 0] + track[:-1, 0])[keep]
+    speed = (np.hypot(np.diff(track[:, 1]), np.diff(track[:, 2]))[keep] / dt[keep])
+    inside = (feedforward[:, 0] >= start) & (feedforward[:, 0] <= end)
+    if np.count_nonzero(inside) < 3:
+        raise ConvoyError('fewer than three feed-forward samples between %.1f and %.1f s'
+                          % (start, end))
+    t, ff = feedforward[inside, 0], feedforward[inside, 1]
+    shifts = np.arange(-search, search + 0.5 * step, step)
+    cost = [float(np.sum((np.interp(t + preview - d, mid, speed) - ff) ** 2)) for d in shifts]
+    return float(shifts[int(np.argmin(cost))])
+
+
+def headway_bound(lag, delay, preview):
+    """The smallest time headway [s] that keeps a follower's spacing error from growing down
+    the chain for any positive feedback gain, to first order in frequency (docs/convoy.md):
+    ``lag + delay - preview`` (at least 0) for a base that follows its velocity command through
+    a first-order ``lag`` [s], a feed-forward speed ``delay`` [s] late
+    (:func:`feedforward_delay`) and a tracker sampling it ``preview`` [s] ahead."""
+    return max(0.0, float(lag) + float(delay) - float(preview))
+
+
+def error_gain(headway, gain, lag, delay, preview, omega):
+    """``|G(j omega)|`` of the linear model in docs/convoy.md: the spacing error of follower k
+    over that of follower k-1 at the angular frequencies ``omega`` [rad/s], for a time
+    ``headway`` [s], a feedback ``gain`` [1/s] on the spacing error, the base's velocity ``lag``
+    [s], the feed-forward's ``delay`` [s] and the tracker's ``preview`` [s]:
+    ``G(s) = (e^((preview - delay) s) s + gain) / (s (lag s + 1) + gain (1 + headway s))``."""
+    s = 1j * np.asarray(omega, dtype=float)
+    feedforward = np.exp((float(preview) - float(delay)) * s)
+    return np.abs((feedforward * s + gain) / (s * (lag * s + 1.0) + gain * (1.0 + headway * s)))
