@@ -1,7 +1,7 @@
-"""A convoy of simulated Pioneers, each following the one ahead with its own laser (issue 14).
+"""A convoy of simulated Pioneers, each following the one ahead (issues 14, 21).
 
     ros2 launch robust_tracker convoy_sim.launch.py [robots:=3] [trajectory:=figure_eight_step]
-        [spacing:=0.8] [reference_delay:=4.0]
+        [spacing:=0.8] [reference_delay:=4.0] [cooperative:=true]
 
 * one ``pioneer_sim_node`` (config/pioneer_sim_node.yaml) simulating ``robots`` Pioneers in the
   namespaces ``robot_0`` ... in a column ``spacing`` m apart behind the start of ``trajectory``;
@@ -10,11 +10,14 @@
 * robot 0: ``tracker_node`` + ``reference_publisher`` (``trajectory``, first point
   ``reference_delay`` s after its start) in namespace ``robot_0``;
 * robot k >= 1: ``leader_follower_node`` (its laser -> the robot ahead -> ``leader_reference``)
-  and ``tracker_node`` following ``leader_reference``, in namespace ``robot_k``.
+  and ``tracker_node`` following ``leader_reference``, in namespace ``robot_k``. Cooperative (the
+  default): its ``predecessor/odom`` and ``predecessor/cmd_vel`` are remapped to robot k-1's
+  ``odom`` and ``cmd_vel``, whose speed and acceleration drive its reference's feed-forward, the
+  laser still giving the gap and heading (docs/convoy.md); ``cooperative:=false``: laser-only, as
+  the paper's Sect. 6.1 follower knows its leader only through its own laser and odometry.
 
 Empty arguments take config/convoy.yaml's values (3 robots, figure_eight_step: the figure-eight at
-0.2 m/s stepping to 0.3 m/s, 0.8 m column, 4 s). As in the paper's Sect. 6.1, a follower knows the
-robot ahead only through its own laser and odometry.
+0.2 m/s stepping to 0.3 m/s, 0.8 m column, 4 s).
 """
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
@@ -46,6 +49,10 @@ def _convoy(context):
     trajectory = value(LaunchConfiguration('trajectory'), str, config.trajectory)
     spacing = value(LaunchConfiguration('spacing'), float, config.spacing)
     delay = value(LaunchConfiguration('reference_delay'), float, config.reference_delay)
+    text = LaunchConfiguration('cooperative').perform(context).strip().lower()
+    if text not in ('true', 'false'):
+        raise RuntimeError("cooperative must be 'true' or 'false', got %r" % text)
+    cooperative = text == 'true'
     names = config.names(count)
     actions = [Node(
         package=PACKAGE, executable='pioneer_sim_node', name='pioneer_sim_node', output='screen',
@@ -62,9 +69,13 @@ def _convoy(context):
                 package=PACKAGE, executable='tracker_node', name='tracker_node', namespace=name,
                 output='screen', parameters=[_config('tracker_node.yaml')]))
             continue
+        ahead = names[k - 1]
         actions.append(Node(
             package=PACKAGE, executable='leader_follower_node', name='leader_follower_node',
-            namespace=name, output='screen', parameters=[_config('leader_follower_node.yaml')]))
+            namespace=name, output='screen',
+            parameters=[_config('leader_follower_node.yaml'), {'cooperative': cooperative}],
+            remappings=[('predecessor/odom', '/%s/odom' % ahead),
+                        ('predecessor/cmd_vel', '/%s/cmd_vel' % ahead)]))
         actions.append(Node(
             package=PACKAGE, executable='tracker_node', name='tracker_node', namespace=name,
             output='screen', parameters=[_config('tracker_node.yaml')],
@@ -84,5 +95,8 @@ def generate_launch_description():
         DeclareLaunchArgument('reference_delay', default_value='',
                               description="seconds from start to robot_0's first reference point; "
                                           "'' = config/convoy.yaml"),
+        DeclareLaunchArgument('cooperative', default_value='true',
+                              description="true: each follower also takes its predecessor's odom "
+                                          "and cmd_vel (CACC); false: laser-only"),
         OpaqueFunction(function=_convoy),
     ])

@@ -5,10 +5,12 @@ the designed controller with the simulated Pioneer on the paper's abrupt path an
 sinusoid, against both baselines, and writes the paper-style figures and a metrics table; then
 the scenarios over real DDS (loopback, a domain of the run's own, each node its own process):
 ``tracking`` (the abrupt path), ``leader`` (§6.1 leader following), ``convoy`` (three robots on
-the figure-eight, each following the one ahead with its own laser) and ``formation`` (four
-robots in a diamond, each tracking its slot's path).
+the figure-eight, each following the one ahead: cooperative, its laser giving the gap and the
+robot ahead's odometry and command the feed-forward, docs/convoy.md; ``--laser-only``: the laser
+alone) and ``formation`` (four robots in a diamond, each tracking its slot's path).
 
     python -m robust_tracker.demo [--scenario all|tracking|leader|convoy|formation] [--json]
+                                  [--laser-only]
 
 ``--scenario NAME`` runs just that scenario (no design, no offline loop; ``formation`` on the
 sinusoid and the circle, the whole demo on the sinusoid only); ``--json`` ends the output with one
@@ -45,6 +47,9 @@ def main(args=None):
                         help='end with one JSON object of the scenario\'s figures')
     parser.add_argument('--domain-id', type=int, default=None,
                         help='ROS_DOMAIN_ID of the run (default: one of the run\'s own)')
+    parser.add_argument('--laser-only', action='store_true',
+                        help='convoy: each follower sees the robot ahead with its laser alone '
+                             '(default: cooperative, the robot ahead\'s odometry and command too)')
     options = parser.parse_args(args)
     if options.domain_id is not None and not 0 <= options.domain_id <= 232:
         parser.error('--domain-id must be in 0..232')
@@ -61,7 +66,8 @@ def main(args=None):
                                                          domain_id=options.domain_id),
                'leader': lambda: run_leader_following_over_ros(options.output_dir,
                                                                domain_id=options.domain_id),
-               'convoy': lambda: run_convoy_over_ros(options.output_dir, domain_id=options.domain_id),
+               'convoy': lambda: run_convoy_over_ros(options.output_dir, domain_id=options.domain_id,
+                                                     cooperative=not options.laser_only),
                # the whole demo stays under 4 minutes with the formation on the sinusoid only
                'formation': lambda: run_formation_over_ros(
                    options.output_dir, domain_id=options.domain_id,
@@ -235,18 +241,27 @@ def run_leader_following_over_ros(output_dir, leader_trajectory='figure_eight', 
                    ['--odom-topic', '/odom', '--distance-topic', '/leader_distance'])
 
 
-def convoy_processes(names, env, log_dir, trajectory, spacing, seed=1):
+def convoy_processes(names, env, log_dir, trajectory, spacing, seed=1, cooperative=True,
+                     relayed=False):
     """Start a convoy's processes (all but robot 0's reference): one ``pioneer_sim_node`` with a
     robot per namespace of ``names`` in a column ``spacing`` apart behind ``trajectory``'s start
     (every laser sees the other robots), ``tracker_node`` in ``names[0]`` (it will track the
     path), and ``leader_follower_node`` + ``tracker_node`` (following ``leader_reference``) in
-    every other namespace. Returns the :class:`~robust_tracker.processes.NodeProcess` list."""
+    every other namespace. ``cooperative``: each leader_follower_node also takes the robot
+    ahead's ``odom`` and ``cmd_vel`` (its ``predecessor/odom`` and ``predecessor/cmd_vel``
+    remapped to them, as launch/convoy_sim.launch.py does; ``relayed``: not remapped, for a
+    :class:`RobotsMonitor` with ``relay`` to carry them). Returns the
+    :class:`~robust_tracker.processes.NodeProcess` list."""
     from .processes import NodeProcess
     processes = []
     for k, name in enumerate(names):
         if k:
+            remaps = None if relayed or not cooperative else {
+                'predecessor/odom': '/%s/odom' % names[k - 1],
+                'predecessor/cmd_vel': '/%s/cmd_vel' % names[k - 1]}
             processes.append(NodeProcess('leader_follower_node', namespace=name, env=env,
-                                         log_dir=log_dir))
+                                         log_dir=log_dir, parameters={'cooperative': cooperative},
+                                         remaps=remaps))
         processes.append(NodeProcess('tracker_node', namespace=name, env=env, log_dir=log_dir,
                                      remaps={'path': 'leader_reference'} if k else None))
     processes.append(NodeProcess('pioneer_sim_node', parameters={
@@ -265,14 +280,21 @@ def convoy_reference(name, env, log_dir, trajectory, delay):
 
 class RobotsMonitor:
     """A node of its own context recording, per robot namespace, ``ground_truth`` and ``odom``
-    rows (stamp, x, y, theta), ``leader_pose`` rows (stamp, x, y) and the first robot's
-    ``path`` (for the demo, the convoy/formation tests and their metrics)."""
+    rows (stamp, x, y, theta), ``leader_pose`` rows (stamp, x, y), ``follow_gap`` rows (time of
+    receipt, gap) and the first robot's ``path`` (for the demo, the convoy/formation tests and
+    their metrics).
 
-    def __init__(self, names, paths=()):
+    ``relay``: it also carries each robot's ``odom`` and ``cmd_vel`` to the next robot's
+    ``predecessor/odom`` and ``predecessor/cmd_vel`` (the convoy's network link, see
+    :func:`convoy_processes`' ``relayed``), except while :attr:`link_down` is true: a link
+    loss."""
+
+    def __init__(self, names, paths=(), relay=False):
         import rclpy
-        from geometry_msgs.msg import PointStamped
+        from geometry_msgs.msg import PointStamped, Twist
         from nav_msgs.msg import Odometry, Path
         from rclpy.qos import qos_profile_sensor_data
+        from std_msgs.msg import Float64
         from .nodes.conversions import pose_from_odometry, stamp_to_seconds
         from .nodes.reference_publisher import PATH_QOS
         self._rclpy = rclpy
@@ -285,7 +307,9 @@ class RobotsMonitor:
         self.truth = {name: [] for name in names}
         self.odom = {name: [] for name in names}
         self.estimates = {name: [] for name in names}
+        self.gaps = {name: [] for name in names}
         self.paths = {}
+        self.link_down = False
 
         def odometry_into(rows):
             def callback(msg):
@@ -302,6 +326,17 @@ class RobotsMonitor:
                 self.paths[name] = msg
             return callback
 
+        def gap_into(rows):
+            def callback(msg):
+                rows.append((self.node.get_clock().now().nanoseconds * 1e-9, msg.data))
+            return callback
+
+        def relay_to(publisher):
+            def callback(msg):
+                if not self.link_down:
+                    publisher.publish(msg)
+            return callback
+
         for name in names:
             self.node.create_subscription(Odometry, '/%s/ground_truth' % name,
                                           odometry_into(self.truth[name]), qos_profile_sensor_data)
@@ -309,6 +344,15 @@ class RobotsMonitor:
                                           qos_profile_sensor_data)
             self.node.create_subscription(PointStamped, '/%s/leader_pose' % name,
                                           estimate_into(self.estimates[name]), 50)
+            self.node.create_subscription(Float64, '/%s/follow_gap' % name,
+                                          gap_into(self.gaps[name]), 50)
+        for ahead, name in zip(names[:-1], names[1:]) if relay else ():
+            odom = self.node.create_publisher(Odometry, '/%s/predecessor/odom' % name,
+                                              qos_profile_sensor_data)
+            command = self.node.create_publisher(Twist, '/%s/predecessor/cmd_vel' % name, 10)
+            self.node.create_subscription(Odometry, '/%s/odom' % ahead, relay_to(odom),
+                                          qos_profile_sensor_data)
+            self.node.create_subscription(Twist, '/%s/cmd_vel' % ahead, relay_to(command), 10)
         for name in paths:
             self.node.create_subscription(Path, '/%s/path' % name, path_into(name), PATH_QOS)
 
@@ -354,11 +398,13 @@ def convoy_ready(monitor, names):
             and all(monitor.publishers('/%s/leader_reference' % name) >= 1 for name in names[1:]))
 
 
-def run_convoy_over_ros(output_dir, domain_id=None, robots=None, start_timeout=60.0):
-    """The convoy (issue 14): ``robots`` (default ``config/convoy.yaml``: 3) Pioneers in one
+def run_convoy_over_ros(output_dir, domain_id=None, robots=None, start_timeout=60.0,
+                        cooperative=True):
+    """The convoy (issues 14, 21): ``robots`` (default ``config/convoy.yaml``: 3) Pioneers in one
     simulator, robot 0 tracking the figure-eight with the leader speed step, each other robot
-    following the one ahead with its own laser (leader_follower_node + tracker_node in its
-    namespace); recorded, reported (all robots in the xy-plane, spacing errors) and measured
+    following the one ahead (leader_follower_node + tracker_node in its namespace): its own
+    laser for the gap and, ``cooperative``, the robot ahead's odometry and command for the
+    feed-forward; recorded, reported (all robots in the xy-plane, spacing errors) and measured
     (spacing, wrong-target scans, string stability). Returns ``(exit status, JSON summary)``."""
     import shutil
     import time
@@ -374,17 +420,21 @@ def run_convoy_over_ros(output_dir, domain_id=None, robots=None, start_timeout=6
         shutil.rmtree(bag)
     logs = os.path.join(output_dir, 'logs')
     print('\n== Convoy over ROS 2 (domain %s): %d robots, %s on %s, each follower %.2f m behind '
-          'the robot ahead with its own laser ==' % (env['ROS_DOMAIN_ID'], len(names), names[0],
-                                                     config.trajectory,
-                                                     config.metrics.follow_distance), flush=True)
+          'the robot ahead, %s ==' % (
+              env['ROS_DOMAIN_ID'], len(names), names[0], config.trajectory,
+              config.metrics.follow_distance,
+              'cooperative (its laser for the gap, the robot ahead\'s odometry and command for the '
+              'feed-forward)' if cooperative else 'laser-only'), flush=True)
     topics = [leaf % name for name in names for leaf in ('%s/ground_truth', '%s/odom', '%s/cmd_vel')]
-    topics += [leaf % name for name in names[1:] for leaf in ('%s/leader_pose', '%s/leader_distance')]
+    topics += [leaf % name for name in names[1:]
+               for leaf in ('%s/leader_pose', '%s/leader_distance', '%s/follow_gap')]
     topics += ['%s/path' % names[0]]
     processes, monitor = [], None
     try:
         processes.append(NodeProcess('bag_record', arguments=['-o', bag, '--topics'] + topics,
                                      env=env, log_dir=logs, name='bag_record_convoy'))
-        processes += convoy_processes(names, env, logs, config.trajectory, config.spacing)
+        processes += convoy_processes(names, env, logs, config.trajectory, config.spacing,
+                                      cooperative=cooperative)
         monitor = RobotsMonitor(names, paths=names[:1])
         if not monitor.spin_until(lambda: convoy_ready(monitor, names), start_timeout):
             print('  the convoy did not come up within %.0f s; logs in %s' % (start_timeout, logs),
@@ -407,7 +457,7 @@ def run_convoy_over_ros(output_dir, domain_id=None, robots=None, start_timeout=6
                     now, names[0], poses[0][1], poses[0][2], ', '.join(gaps)), flush=True)
         reference = monitor.reference_rows(names[0])
         result = convoy_metrics(names, monitor.truth, monitor.estimates, config.metrics,
-                                reference=reference, odoms=monitor.odom)
+                                reference=reference, odoms=monitor.odom, gaps=monitor.gaps)
     finally:
         if monitor is not None:
             monitor.close()
