@@ -132,8 +132,10 @@ reference:
                             #    String stable without communication needs h >= lag + theta - preview = theta
                             #    for the base of config/pioneer2dx.yaml (docs/convoy.md), theta the delay of the
                             #    laser-only feed-forward: 0.18-0.52 s (bench_convoy.py --trajectory line_step)
-  gap_ramp_rate: 0.05       # m/s, the gap moves to a new policy's target at most this fast (no jump in the
-                            #    reference when the link drops or returns)
+  gap_ramp_rate: 0.2        # m/s, after a change of time headway (the link returning) the gap moves back to
+                            #    the policy's at this rate, never by a jump. 5-s link loss, bench_convoy.py
+                            #    --link-loss --trajectory line_step --seeds 12: robot_2's ratio <= 1 in 9 of 12
+                            #    runs at 0.2, 3 of 12 at 0.05, 5 of 12 at 0.02 (the gap it closes is h * dv)
   predecessor_window: 5.0   # s, the predecessor's odometry is checked against the laser's view of it over
                             #    the scans of this window (PredecessorLink)
 

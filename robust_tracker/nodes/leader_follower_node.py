@@ -23,11 +23,20 @@ Topics (relative names)
   ``leader_distance`` (pub, std_msgs/Float64): Euclidean leader-follower distance [m] of the
            estimate (the "relative distance" of Fig. 13b; bag_report reads this topic).
   ``leader_pose`` (pub, geometry_msgs/PointStamped): the tracked leader's centre in the odom frame.
+  ``follow_gap`` (pub, std_msgs/Float64): the gap [m] the reference keeps (follow_distance, or a
+           time headway's, :class:`~robust_tracker.perception.follow_reference.FollowGap`).
+  ``predecessor/odom`` (sub, nav_msgs/Odometry, sensor-data QoS) and ``predecessor/cmd_vel`` (sub,
+           geometry_msgs/Twist), only while ``cooperative``: the robot ahead's own odometry and
+           command in a convoy (remapped to it by launch/convoy_sim.launch.py); its speed and
+           acceleration feed the reference forward, the laser still sets the gap and the heading;
+           stale, out-of-order, NaN or laser-inconsistent data are not used (fallback), docs/convoy.md.
   ``/diagnostics`` (pub, diagnostic_msgs/DiagnosticArray, absolute as diagnostic_updater): one
            status "robust_tracker: <namespace/>leader_follower_node" every second and on every lock
            change: lock state (SEARCHING / TRACKING / OCCLUDED / LOST), track id and age, time
            since the last detection, processed scans per second, scan age, skipped scans, leader
-           distance; levels by config/diagnostics.yaml (:mod:`robust_tracker.nodes.diagnostics`).
+           distance, the convoy mode (cooperative / laser-only / fallback) and why, the gap, the
+           predecessor data's age and offset; levels by config/diagnostics.yaml
+           (:mod:`robust_tracker.nodes.diagnostics`), WARN in fallback.
 
 Parameters (descriptors with ranges, validated in an on-set callback, settable at run time)
   ``config_file`` ('' = config/leader_follower.yaml), ``config_profile`` ('' or e.g. ``person``),
@@ -36,7 +45,11 @@ Parameters (descriptors with ranges, validated in an on-set callback, settable a
   ``tracker.lost_timeout``), ``odom_timeout`` (s), ``reference_rate`` (Hz, 0 = every scan),
   ``reference_horizon`` (s), ``distance_mode`` (``euclidean``, the paper's Fig. 13b
   straight-line distance, or ``along_track``), ``identity_jump`` (m), ``diagnostics_file`` ('' =
-  config/diagnostics.yaml), ``hardware_id`` (of the diagnostics status, '' = the node's full name).
+  config/diagnostics.yaml), ``hardware_id`` (of the diagnostics status, '' = the node's full name),
+  ``cooperative`` (bool), ``spacing_policy`` (``constant`` or ``time_headway``), ``time_headway``
+  (s, 0 = the YAML's ``reference.fallback_time_headway``), ``predecessor_timeout`` (s),
+  ``predecessor_max_offset`` (m), ``robot_file`` ('' = config/pioneer2dx.yaml: the predecessor's
+  velocity lag and acceleration limit).
 
 A change of scan geometry (beam count, angles, range limits) at any time, also while searching,
 re-initialises the detection for the new geometry (one log line). A leader identity switch (a new
