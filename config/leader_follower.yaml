@@ -147,6 +147,17 @@ reference:
   acceleration_settle: 2.0  # s, ... and 0 for this long after the leader is (re)acquired: the velocity
                             #    estimate of a leader acquired on the move is still settling (0.295..0.331
                             #    m/s for a steady 0.3 m/s); extrapolated, the reference ran at 0.18-0.24 m/s
+  fallback_time_headway: 0.6  # s, a cooperative follower whose link to its predecessor is down changes its gap
+                            #    by this * the change of its own speed (time headway, from the gap it had).
+                            #    String stable without communication needs h >= lag + theta - preview = theta
+                            #    for the base of config/pioneer2dx.yaml (docs/convoy.md), theta the delay of the
+                            #    laser-only feed-forward: 0.18-0.52 s (bench_convoy.py --trajectory line_step)
+  gap_ramp_rate: 0.2        # m/s, after a change of time headway (the link returning) the gap moves back to
+                            #    the policy's at this rate, never by a jump. 5-s link loss, bench_convoy.py
+                            #    --link-loss --trajectory line_step --seeds 12: robot_2's ratio <= 1 in 9 of 12
+                            #    runs at 0.2, 3 of 12 at 0.05, 5 of 12 at 0.02 (the gap it closes is h * dv)
+  predecessor_window: 5.0   # s, the predecessor's odometry is checked against the laser's view of it over
+                            #    the scans of this window (PredecessorLink)
 
 # The leader robot of the paper's experiment: a Pioneer 2DX.
 leader:
