@@ -93,7 +93,7 @@ def run_convoy(robots, seed, params, trajectory=None, silent=None, latency=0.0):
     names = convoy.names(robots)
     starts = lineup_poses(path.initial_pose(), robots, convoy.spacing)
     world = MultiRobotWorld([RobotSpec(name, pose) for name, pose in zip(names, starts)],
-                            limits, laser)
+                            limits, laser, convoy.walls(trajectory or convoy.trajectory))
     trackers = [make_hinf_tracker(limits) for _ in names]
     sample = trackers[0].sample_time
     trackers[0].reset(reference, world.odom_pose(0), delay)

@@ -11,6 +11,14 @@ convoy:
   reference_delay: 4.0          # s, from the reference's publication to its first point
                                 #    (followers' nodes up and scanning before robot 0 moves)
   hold_after_end: 5.0           # s, the run continues this long after the reference's last point
+  rooms:                        # m, [x_min, y_min, x_max, y_max] of the walls around each trajectory's convoy
+                                #    (the simulator's walls; a trajectory not listed runs in open space). A
+                                #    real lidar's beam without a return says nothing (docs/leader_following.md),
+                                #    so where a slow robot's side faces were learnt and no wall lies within
+                                #    range behind them, no later beam clears them and they ghost the robot
+                                #    that drives along that path: on the figure-eight in open space robot_2's
+                                #    ratio was 1.5-5.7 (cooperative); in this 10 x 10 m lab 0.8-1.0
+    figure_eight_step: [-5.0, -5.0, 5.0, 5.0]
 
 metrics:
   band: 0.15                    # m, the target: |spacing - follow_distance| <= band once caught up

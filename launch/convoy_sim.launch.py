@@ -6,7 +6,8 @@
 * one ``pioneer_sim_node`` (config/pioneer_sim_node.yaml) simulating ``robots`` Pioneers in the
   namespaces ``robot_0`` ... in a column ``spacing`` m apart behind the start of ``trajectory``;
   each robot has ``robot_k/odom``, ``robot_k/ground_truth``, ``robot_k/scan`` and
-  ``robot_k/cmd_vel``, and every laser sees the other robots;
+  ``robot_k/cmd_vel``, and every laser sees the other robots and the walls of the lab that
+  config/convoy.yaml's ``rooms`` gives the trajectory;
 * robot 0: ``tracker_node`` + ``reference_publisher`` (``trajectory``, first point
   ``reference_delay`` s after its start) in namespace ``robot_0``;
 * robot k >= 1: ``leader_follower_node`` (its laser -> the robot ahead -> ``leader_reference``)
@@ -54,10 +55,13 @@ def _convoy(context):
         raise RuntimeError("cooperative must be 'true' or 'false', got %r" % text)
     cooperative = text == 'true'
     names = config.names(count)
+    sim = {'robots': names, 'start_at_trajectory': trajectory, 'robot_spacing': spacing}
+    walls = config.walls(trajectory)               # the lab of config/convoy.yaml's rooms
+    if walls:
+        sim['walls'] = [float(v) for segment in walls for v in segment]
     actions = [Node(
         package=PACKAGE, executable='pioneer_sim_node', name='pioneer_sim_node', output='screen',
-        parameters=[_config('pioneer_sim_node.yaml'), {
-            'robots': names, 'start_at_trajectory': trajectory, 'robot_spacing': spacing}])]
+        parameters=[_config('pioneer_sim_node.yaml'), sim])]
     for k, name in enumerate(names):
         if k == 0:
             actions.append(Node(

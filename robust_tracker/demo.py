@@ -264,9 +264,14 @@ def convoy_processes(names, env, log_dir, trajectory, spacing, seed=1, cooperati
                                          remaps=remaps))
         processes.append(NodeProcess('tracker_node', namespace=name, env=env, log_dir=log_dir,
                                      remaps={'path': 'leader_reference'} if k else None))
-    processes.append(NodeProcess('pioneer_sim_node', parameters={
-        'robots': '[%s]' % ', '.join(names), 'start_at_trajectory': trajectory,
-        'robot_spacing': spacing, 'seed': seed}, env=env, log_dir=log_dir, name='pioneer_sim_node_convoy'))
+    sim = {'robots': '[%s]' % ', '.join(names), 'start_at_trajectory': trajectory, 'robot_spacing': spacing,
+           'seed': seed}
+    from .evaluate.convoy import load_convoy_config
+    walls = load_convoy_config().walls(trajectory)
+    if walls:                                      # the lab of config/convoy.yaml's rooms
+        sim['walls'] = '[%s]' % ', '.join('%r' % v for segment in walls for v in segment)
+    processes.append(NodeProcess('pioneer_sim_node', parameters=sim, env=env, log_dir=log_dir,
+                                 name='pioneer_sim_node_convoy'))
     return processes
 
 

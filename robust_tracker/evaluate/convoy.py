@@ -19,9 +19,9 @@ test and ``bag_report`` compute the same figures. No rclpy.
   step (<= 1: the disturbance does not grow down the chain). The first follower's predecessor,
   robot 0, keeps no spacing, so its ratio is ``None``.
 """
-from dataclasses import dataclass
 import math
 import os
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -68,10 +68,20 @@ class ConvoyConfig:
     hold_after_end: float
     metrics: ConvoyMetricsConfig
     link_loss: LinkLossConfig
+    rooms: dict = None
 
     def names(self, count=None):
         """Namespaces ``robot_0`` ... of a convoy of ``count`` (default: :attr:`robots`) robots."""
         return ['robot_%d' % i for i in range(self.robots if count is None else count)]
+
+    def walls(self, trajectory=None):
+        """The simulator's walls (an ``(n, 4)`` list of world segments [m]) around the convoy on
+        ``trajectory`` (default: :attr:`trajectory`): the room of ``convoy.rooms``, none without one."""
+        room = (self.rooms or {}).get(trajectory or self.trajectory)
+        if room is None:
+            return []
+        x0, y0, x1, y1 = room
+        return [[x0, y0, x1, y0], [x1, y0, x1, y1], [x1, y1, x0, y1], [x0, y1, x0, y0]]
 
 
 def load_convoy_config(path=None, follow_distance=None):
@@ -106,7 +116,15 @@ def load_convoy_config(path=None, follow_distance=None):
         duration=require(loss, 'duration', path, positive=True),
         recovery=require(loss, 'recovery', path, positive=True),
         min_spacing=require(loss, 'min_spacing', path, positive=True))
-    return ConvoyConfig(robots=int(robots), trajectory=trajectory,
+    rooms = run.get('rooms', {}) or {}
+    if not isinstance(rooms, dict) or not all(
+            isinstance(v, list) and len(v) == 4 and all(isinstance(c, (int, float)) and not isinstance(c, bool)
+                                                          and math.isfinite(c) for c in v)
+            and v[0] < v[2] and v[1] < v[3] for v in rooms.values()):
+        from ..config import ConfigError
+        raise ConfigError('%s: convoy.rooms must map trajectory names to [x_min, y_min, x_max, y_max] with '
+                          'x_min < x_max and y_min < y_max' % path)
+    return ConvoyConfig(robots=int(robots), trajectory=trajectory, rooms={k: [float(c) for c in v] for k, v in rooms.items()},
                         spacing=require(run, 'spacing', path, positive=True),
                         reference_delay=require(run, 'reference_delay', path, minimum=0.0),
                         hold_after_end=require(run, 'hold_after_end', path, minimum=0.0),
