@@ -227,6 +227,7 @@ class World(ProbeNode):
         self.config = load_leader_follower_config()
         self.t0 = self.now()
         self.leader_visible = True
+        self.boxes = []               # other boxes (x, y, heading, length, width) the laser sees
         self.odom_on = True
         self.bad_scan = None          # None, 'nan', 'short'
         self.paths, self.distances, self.poses = [], [], []
@@ -261,6 +262,7 @@ class World(ProbeNode):
         stamp = self.now()
         boxes = [(self.leader_x(stamp), 0.0, 0.0, self.config.leader_length,
                   self.config.leader_width)] if self.leader_visible else []
+        boxes = boxes + list(self.boxes)
         ranges = simulate_scan(self.laser.sensor_pose((0.0, 0.0, 0.0)), self.laser, boxes=boxes)
         if self.bad_scan == 'nan':
             ranges = np.full(ranges.shape, np.nan)
@@ -402,6 +404,33 @@ def test_follows_a_leader_then_stops_when_it_is_gone(running):
     assert 'SEARCHING -> TRACKING' in log and 'OCCLUDED -> LOST' in log
     assert 'skipping bad scan' in log and 'no odometry within odom_timeout' in log
     assert log.count('publishing an empty path') == 1, log
+    assert 'Traceback' not in log
+
+
+@pytest.fixture
+def patient(ros_env, ros_context):
+    yield from node_and_world(ros_env, ros_context, World, 'lost_timeout:=3.0')
+
+
+def test_a_track_moved_onto_a_box_is_logged_and_dropped(patient):
+    """The leader drives up to a box it hid from the follower and vanishes (as the scenario suite's
+    leader_vanishes_at_box; issue 25: every change of the object under the track is logged as a
+    possible identity switch); the track, moved onto an object never seen moving, is lost after
+    switch_demote_time (1 s, before lost_timeout 3 s) and the follower stops."""
+    proc, world = patient
+    box_x = LEADER_START + 2.2            # behind the leader from the follower's view: hidden by it
+    world.boxes = [(box_x, 0.0, 0.0, 0.3, 0.3)]
+    assert world.spin_until(lambda: len(world.references_since(0.0)) >= 10, START_TIMEOUT + 8.0), \
+        'no references\n' + log_of(proc)
+    assert world.spin_until(lambda: world.leader_x(world.now()) >= box_x - 0.45, 10.0)
+    world.leader_visible = False          # it vanishes 0.45 m before the box: the box takes the gate
+    gone = time.monotonic()
+    assert world.spin_until(lambda: world.empty_since(gone), 3.0 + 2.0), 'no empty path\n' + log_of(proc)
+    stopped_after = next(t for t, m in world.paths if t > gone and not m.poses) - gone
+    assert stopped_after < 2.5                  # dropped by the switch demotion, not by lost_timeout
+    log = log_of(proc)
+    assert 'possible leader identity switch: the track moved from an object' in log, log
+    assert 'onto one never seen moving' in log and 'the track moved onto an object never seen moving' in log
     assert 'Traceback' not in log
 
 

@@ -788,8 +788,10 @@ class LeaderFollowerNode(Node):
             self._publish_diagnostics()   # every lock change at once, as well as each period
         if estimate.event is not None:
             self.get_logger().info(str(estimate.event))
+        if estimate.identity is not None:         # every change of the object under the track
+            self.get_logger().warning('possible leader identity switch: %s' % estimate.identity)
         switch = identity_switch(self._previous, estimate, self._params['identity_jump'])
-        if switch is not None:
+        if switch is not None and estimate.identity is None:
             self.get_logger().warning('possible leader identity switch: %s' % switch,
                                       throttle_duration_sec=_WARN_PERIOD_S)
         self._previous = estimate if estimate.valid else None
