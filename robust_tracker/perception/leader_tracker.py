@@ -149,10 +149,14 @@ class LeaderTracker:
        ``max_speed * time unseen + 3 measurement_std`` from the object's constant-velocity
        prediction) with an object, new ones are created (not for a leg-sized measurement within
        ``group_radius`` of an established object's: a person's other leg), objects unseen for
-       ``tracker.object_timeout`` are forgotten. Motion is judged only on the scans in which both
-       ends of the measurement were the object's own edges (a wall fragment whose visible piece
-       slides with the robot never counts), by a least-squares fit over ``acquire_window``
-       (:meth:`_significant_motion`, evaluated where a decision needs it, :meth:`_judge`).
+       ``tracker.object_timeout`` are forgotten. Motion is judged (:meth:`_judge`, where a decision
+       needs it) by a least-squares fit over ``acquire_window`` of the positions of the scans in
+       which both ends of the measurement were the object's own edges (:meth:`_significant_motion`)
+       *and* by free space (:meth:`_free_space_motion`, :mod:`.free_space`): its returns lie where
+       earlier beams saw through, or its earlier returns are seen through now. A wall fragment whose
+       visible piece slides with the robot's view, or a box face coming into view, moves its
+       fitted centre but is never seen through; where the beams saw too little (open space,
+       dropouts), the fit decides.
     4. **The leader.** SEARCHING or LOST: the object in the gate ahead (``gate.min_range``..
        ``gate.max_range``, ``|bearing| <= gate.bearing_half_width`` in the base frame), seen in at
        least ``acquire_scans`` scans, that moves now, becomes the leader (TRACKING); within
@@ -164,7 +168,11 @@ class LeaderTracker:
        ones within ``group_radius`` of it. A measurement that belongs to another established mover
        (one moving more than ``velocity_gate`` off the leader filter's velocity, or one that was
        ``distinct_distance`` from the leader and explains it better: a person crossing between the
-       robots, :meth:`_associate_leader`) is never the leader's; a rigid leader (its learnt widths
+       robots, :meth:`_associate_leader`) is never the leader's, nor one on static structure
+       (:meth:`_on_static`: most of its returns were hit earlier by returns not the leader's and
+       never seen through since). While another distinct mover overlaps the leader (their returns
+       merged, :meth:`_merged`), the leader is predicted on at its velocity; beside it, the
+       measurement places the leader without steering its velocity. A rigid leader (its learnt widths
        agree, it is not a group of legs) takes single clusters only, a group's members one by one,
        and only outlines compatible with its rectangle (:meth:`.leader_shape.LeaderShape.compatible`:
        not a passer-by's leg in front of it, nor a leg merged into its cluster), so the track holds
@@ -172,14 +180,17 @@ class LeaderTracker:
        occlusion. Unseen:
        OCCLUDED, predicted for up to ``occlusion_timeout`` s, then held; LOST after
        ``lost_timeout`` s unseen.
-    5. **Demotion.** A leader track whose measurement belongs (by the association of step 3) to
-       an object that has stayed within ``association_distance`` of where it was first seen and has
-       never been seen moving for ``static_demote_time`` s sits on static structure (it slid onto a
-       box or a wall piece the map had not learnt yet): LOST, and that object's returns are learnt
-       from then on. This is how a leader that stops and waits is told apart: the object its
+    5. **Demotion.** The object under the track (the one the leader's measurement belongs to by
+       the association of step 3, :meth:`_follow_owner`) is followed; each change to another object
+       is reported as a possible identity switch (the estimate's ``identity``). A track whose object
+       has stayed within ``association_distance`` of where it was first seen and has never been seen
+       moving for ``static_demote_time`` s, or that moved onto such an object and sat on it for
+       ``switch_demote_time`` s (a single-body leader: a person's legs are objects of their own that
+       take turns standing still), sits on static structure: LOST, and that object's returns are
+       learnt from then on. This is how a leader that stops and waits is told apart: the object its
        measurement belongs to is the one that was seen moving into that place (acquisition needs
-       motion), so it keeps its track however long it waits, and its own returns never enter the
-       map.
+       motion; a new object found where the old one was forgotten continues it), so it keeps its
+       track however long it waits, and its own returns never enter the map.
 
     Every state change is returned once as :class:`StateChange` in the estimate's ``event``.
     """
