@@ -8,10 +8,25 @@
 # max_angular_velocity. Each setting below and each of those choices is ablated in
 # docs/hinf_tuning.md (bench/bench_ablation.py).
 tracker:
-  # Two-degree-of-freedom structure: add the reference's own velocities (v_r cos(e_theta), w_r)
-  # to the H-infinity feedback. Pure feedback lags a 0.2 m/s reference by about 0.2 m
-  # (test_control_law). Default: on.
-  feedforward: true
+  # Two-degree-of-freedom structure: a feed-forward command added to the H-infinity feedback.
+  #   preview  (timed references) the commands the base can follow, planned every period over a
+  #            receding horizon from the robot file's lag, delay, gains and limits
+  #            (control/preview.py); the H-infinity loop holds the robot to the plan's nominal
+  #            pose. Untimed paths use 'lag'.
+  #   lag      the reference's own velocities (v_r cos(e_theta), w_r) one velocity lag (+ the
+  #            command delay) ahead, with the corner windows below.
+  #   none     pure feedback (lags a 0.2 m/s reference by about 0.2 m, test_control_law).
+  # Ablated in docs/hinf_tuning.md (bench/bench_ablation.py).
+  feedforward: preview
+  preview:
+    horizon: 2.0                    # [s] receding horizon of the plan
+    iterations: 2                   # [-] Gauss-Newton steps per control period (warm-started)
+    substeps: 2                     # [-] kinematics substeps per period in the plan's model
+    # [s^2] weights of a command change (V in m/s, W in rad/s) against a metre of position
+    # error per sample: keeps the plan from chattering where the position error is flat
+    smoothness: [0.05, 0.02]
+    # [s] weight of a command beyond the base's acceleration band (m/s or rad/s over it)
+    acceleration_weight: 10.0
   # How the error is put in the model frame of eq. (7) (theta0 = 45 deg):
   #   robot      the world error in the frame of the robot's own heading, rotated so that heading
   #              lies at theta0: the point eq. (3) is linearised at, whatever the heading error.

@@ -35,20 +35,42 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..config import ConfigError, config_path, load_yaml, require, require_section
+from ..config import (ConfigError, config_path, load_yaml, require, require_list,
+                      require_section)
 from ..reference.angles import wrap_angle
 from ..reference.trajectories import TrajectoryError
 from .controller_file import ControllerFileError, load_controller
 from .interface import TrackingController, TrackingInputError, check_pose, check_time, clamp
+from .preview import PreviewPlanner
 
 ERROR_FRAMES = ('robot', 'reference', 'bearing')
+FEEDFORWARDS = ('preview', 'lag', 'none')
+
+
+@dataclass(frozen=True)
+class PreviewSettings:
+    """The ``tracker.preview:`` section of config/tracker.yaml (:class:`.preview.PreviewPlanner`)."""
+
+    horizon: float                  # s
+    iterations: int                 # Gauss-Newton steps per period
+    substeps: int                   # kinematics substeps per period
+    smoothness: tuple               # (V, W) weights of a command change
+    acceleration_weight: float      # weight of the acceleration-limit penalty
+
+
+_PREVIEW_SETTINGS = {
+    'horizon': dict(positive=True),
+    'iterations': dict(kind=int, minimum=1, maximum=20),
+    'substeps': dict(kind=int, minimum=1, maximum=20),
+    'acceleration_weight': dict(positive=True),
+}
 
 
 @dataclass(frozen=True)
 class TrackerSettings:
     """The ``tracker:`` section of config/tracker.yaml (SI units)."""
 
-    feedforward: bool
+    feedforward: str
     error_frame: str
     aim_samples: int
     max_position_error: float
@@ -65,12 +87,13 @@ class TrackerSettings:
     path_speed: float
     wait_start: float
     wait_stop: float
+    preview: PreviewSettings
     # K_rd file (or files: a speed schedule) make_hinf_tracker loads ('' = controller.yaml)
     controller_file: object = ''
 
 
 _SETTINGS = {
-    'feedforward': dict(kind=bool),
+    'feedforward': dict(kind=str),
     'error_frame': dict(kind=str),
     'aim_samples': dict(kind=int, minimum=1, maximum=50),
     'max_position_error': dict(positive=True),
@@ -101,17 +124,40 @@ def _controller_files(value, path):
                       'names, got %r' % (path, value))
 
 
+def _preview_settings(section, path):
+    """The ``preview:`` mapping of the tracker section (a :class:`PreviewSettings` passes as is)."""
+    preview = section.get('preview')
+    if isinstance(preview, PreviewSettings):
+        return preview
+    if not isinstance(preview, dict):
+        raise ConfigError('%s: tracker.preview must be a mapping, got %r' % (path, preview))
+    unknown = sorted(set(preview) - set(_PREVIEW_SETTINGS) - {'smoothness'})
+    if unknown:
+        raise ConfigError('%s: unknown tracker.preview setting(s) %s' % (path, ', '.join(unknown)))
+    values = {key: require(preview, key, 'tracker.preview in %s' % path, **options)
+              for key, options in _PREVIEW_SETTINGS.items()}
+    smoothness = require_list(preview, 'smoothness', 'tracker.preview in %s' % path, length=2)
+    if min(smoothness) < 0.0:
+        raise ConfigError('%s: tracker.preview.smoothness must be >= 0, got %r' % (
+            path, smoothness))
+    return PreviewSettings(smoothness=tuple(smoothness), **values)
+
+
 def load_tracker_settings(path=None, **overrides):
     """Read config/tracker.yaml; keyword arguments override single settings. An unknown key
     (in the file or the overrides) is refused, so a misspelt or retired setting is never
     silently ignored."""
     path = path or config_path('tracker.yaml')
     section = dict(require_section(load_yaml(path), 'tracker', path), **overrides)
-    unknown = sorted(set(section) - set(_SETTINGS) - {'controller_file'})
+    unknown = sorted(set(section) - set(_SETTINGS) - {'controller_file', 'preview'})
     if unknown:
         raise ConfigError('%s: unknown tracker setting(s) %s (known: %s)' % (
-            path, ', '.join(unknown), ', '.join(sorted(_SETTINGS))))
+            path, ', '.join(unknown), ', '.join(sorted(set(_SETTINGS) | {'preview'}))))
     values = {key: require(section, key, path, **options) for key, options in _SETTINGS.items()}
+    if values['feedforward'] not in FEEDFORWARDS:
+        raise ConfigError('%s: feedforward must be one of %s, got %r' % (
+            path, ', '.join(FEEDFORWARDS), values['feedforward']))
+    values['preview'] = _preview_settings(section, path)
     if 'controller_file' in section:
         values['controller_file'] = _controller_files(section['controller_file'], path)
     settings = TrackerSettings(**values)
@@ -195,6 +241,17 @@ class HinfTracker(TrackingController):
         # velocity [s] (both from the robot file; bench/bench_ablation.py varies them)
         self._preview = self._lag + float(limits.command_delay)
         self._command_horizon = max(self._lag, self.sample_time)
+        # feedforward 'preview': the commands the base can follow, planned over a receding
+        # horizon of a timed reference (control/preview.py); 'lag' samples the reference's own
+        # velocities self._preview ahead (also the warm start of the plan, and untimed paths)
+        preview = settings.preview
+        self._planner = (PreviewPlanner(limits, self.sample_time, preview.horizon,
+                                        substeps=preview.substeps,
+                                        smoothness=preview.smoothness,
+                                        iterations=preview.iterations,
+                                        acceleration_weight=preview.acceleration_weight)
+                         if settings.feedforward == 'preview' else None)
+        self._planning = False
         self._reset_on_arrival = True
         self.mode = 'idle'
         self.last_command = (0.0, 0.0)
@@ -248,6 +305,10 @@ class HinfTracker(TrackingController):
                 self._path_headings = np.unwrap(trajectory.theta).tolist()
                 self._path_heading_linear = True
         self._corner_times = self._find_corners(trajectory) if trajectory.timed else []
+        self._planning = self._planner is not None and trajectory.timed
+        if self._planning:
+            self._start_plan((x, y, float(pose[2])), keep_state and self.fault is None,
+                             last_command, base_velocity)
         self._final = trajectory.final_pose()
         self._arc = trajectory.project(x, y)[0] if not trajectory.timed else 0.0
         self._end_time = None
@@ -262,12 +323,46 @@ class HinfTracker(TrackingController):
         self._base_velocity = base_velocity
         self.last_error = None
 
+    def _start_plan(self, pose, keep_state, last_command, base_velocity):
+        """Start the preview's nominal base at the robot's pose (the plan approaches the path
+        from where the robot is) and velocity, the plan warm-started with the reference's own
+        velocities one lag ahead (the 'lag' feed-forward)."""
+        planner = self._planner
+        self._plan_time = float(self.trajectory.t[0])
+        times = self._plan_time + self.sample_time * np.arange(planner.steps) + self._preview
+        _, _, _, vr, wr = self.trajectory.sample(times)
+        in_flight = np.tile(last_command, (planner.past, 1)) if keep_state else None
+        planner.reset(pose, base_velocity, in_flight, np.stack([vr, wr], axis=1))
+
+    def _planned_reference(self, tau):
+        """The preview's (nominal x, y, heading, aim x, aim y, first command V, W, ended) at
+        trajectory time ``tau``: the nominal base is moved on to ``tau`` (whole periods, so a
+        late or missed call keeps the plan on the reference's clock) and re-planned against the
+        reference positions of the next N samples. Ended once the reference has ended and the
+        nominal base rests (or a horizon later)."""
+        planner, period = self._planner, self.sample_time
+        while self._plan_time + 0.5 * period < tau:
+            planner.advance()
+            self._plan_time += period
+        times = self._plan_time + period * np.arange(1, planner.steps + 1)
+        ref_x, ref_y, _, _, _ = self.trajectory.sample(times)
+        vr, wr = planner.plan(ref_x, ref_y)
+        xr, yr, thr = planner.pose
+        aim = planner.poses[min(self.settings.aim_samples, planner.steps) - 1]
+        end = self._times[-1]
+        resting = max(abs(planner.velocity[0]), abs(planner.velocity[1]), abs(vr), abs(wr)) < \
+            self.settings.goal_speed
+        ended = tau >= end and (resting or tau >= end + planner.steps * period)
+        return xr, yr, wrap_angle(thr), aim[0], aim[1], vr, wr, ended
+
     def _reference(self, time, x, y):
         """(ref x, ref y, ref heading, aim x, aim y, feed-forward v, feed-forward w, ended)."""
         trajectory = self.trajectory
         settings = self.settings
         if trajectory.timed:
             tau = time - self._time_origin
+            if self._planning:
+                return self._planned_reference(tau)
             xr, yr, thr, _, _ = trajectory.sample(tau)
             if settings.error_frame == 'bearing':
                 aim = trajectory.sample(tau + settings.aim_samples * self.sample_time)
@@ -405,7 +500,7 @@ class HinfTracker(TrackingController):
             error = (distance * c0, distance * s0, heading_error)
         else:
             heading_error = wrap_angle(thr - theta)
-            feedforward = ((vr * math.cos(heading_error), wr) if settings.feedforward
+            feedforward = ((vr * math.cos(heading_error), wr) if settings.feedforward != 'none'
                            else (0.0, 0.0))
             if settings.error_frame == 'bearing':
                 # eq. (54): distance to the reference at n; eq. (55): orientation towards n+1
