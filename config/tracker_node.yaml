@@ -8,7 +8,7 @@
     # controller_file: /path/to/controller.yaml   # K_rd and its sample time T0 (design_controller)
     # robot_file: /path/to/pioneer2dx.yaml        # speed and acceleration limits
     # tracker_file: /path/to/tracker.yaml         # arrival, virtual-time path speed, ...
-    feedforward: true            # add the reference velocities to the H-infinity feedback
+    feedforward: ''              # preview | lag | none; '' = tracker_file's (preview: the planned commands the base can follow)
     odom_timeout: 0.5            # [s] odometry older than this stops the robot (0.01 .. 10)
     use_stamped_cmd_vel: false   # true: geometry_msgs/TwistStamped (Jazzy diff_drive_controller)
     cmd_vel_frame_id: base_link  # header.frame_id of TwistStamped commands

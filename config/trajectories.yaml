@@ -59,6 +59,28 @@ line_step:                       # a straight line with the same speed step (the
   speed_step: 0.1                # m/s, added to the path speed at step_time
   step_time: 20.0                # s, time of the step (4 m along the line)
 
+stops:                           # a polyline with stops (bench/bench_tracking.py): the reference halts at
+                                 #    waypoints and goes on straight or after a turn on the spot
+  speed: 0.25                    # m/s along the path between the stops
+  waypoints:                     # m, [x, y] in driving order; turns: 0, +90, +135, -135 deg
+    - [0.0, 0.0]
+    - [1.5, 0.0]
+    - [3.0, 0.0]
+    - [3.0, 1.5]
+    - [1.5, 0.0]
+    - [0.0, 1.5]
+  dwell: [0.0, 2.0, 3.0, 3.0, 2.0, 0.0]  # s standing still at each waypoint
+
+sharp_corners:                   # a zig-zag of 150 deg turns (bench/bench_tracking.py)
+  speed: 0.25                    # m/s along the path
+  waypoints:                     # m, [x, y] in driving order; turns +150, -150, +150, -150 deg
+    - [0.0, 0.0]
+    - [1.5, 0.0]
+    - [0.2, 0.75]
+    - [1.7, 0.75]
+    - [0.4, 1.5]
+    - [1.9, 1.5]
+
 projection:                      # robust_tracker.trajectories.project_onto_polyline
   window_m: 1.0                  # m, with a hint: search only this much path ahead of the hint
 

@@ -81,16 +81,17 @@ def test_fig12_sinusoid_converges_to_the_path(builtin_runs):
     assert np.max(cross[late]) < 0.05 * start
 
 
-def test_feedforward_removes_the_pure_feedback_lag():
+@pytest.mark.parametrize('feedforward', ['lag', 'preview'])
+def test_feedforward_removes_the_pure_feedback_lag(feedforward):
     trajectory = _line(0.2, length=4.0)
     lags = {}
-    for feedforward in (False, True):
-        run = run_closed_loop(_tracker(feedforward=feedforward), trajectory, LIMITS)
+    for mode in ('none', feedforward):
+        run = run_closed_loop(_tracker(feedforward=mode), trajectory, LIMITS)
         steady = (run.times > 8.0) & (run.times < trajectory.t[-1])
         ref_x = trajectory.sample(run.times[steady])[0]
-        lags[feedforward] = float(np.mean(ref_x - run.poses[steady, 0]))
-    assert lags[False] > 0.1          # pure feedback trails the reference by over 10 cm
-    assert abs(lags[True]) < 0.5 * lags[False]
+        lags[mode] = float(np.mean(ref_x - run.poses[steady, 0]))
+    assert lags['none'] > 0.1          # pure feedback trails the reference by over 10 cm
+    assert abs(lags[feedforward]) < 0.5 * lags['none']
 
 
 @pytest.mark.parametrize('speed', [0.1, 0.3, 0.5, 0.7, 0.9])

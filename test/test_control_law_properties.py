@@ -27,7 +27,7 @@ from hypothesis import strategies as st
 from robust_tracker.config import ConfigError, config_path, load_yaml, require_section
 from robust_tracker.control.baselines import load_baseline_config
 from robust_tracker.control.controller_file import load_controller
-from robust_tracker.control.hinf import ERROR_FRAMES, HinfTracker, load_tracker_settings
+from robust_tracker.control.hinf import ERROR_FRAMES, FEEDFORWARDS, HinfTracker, load_tracker_settings
 from robust_tracker.control.interface import TrackingInputError
 from robust_tracker.control.kanayama import KanayamaController
 from robust_tracker.control.pure_pursuit import PurePursuitController
@@ -441,8 +441,11 @@ BAD_NUMBER = st.one_of(NON_FINITE, NOT_A_NUMBER)
 
 def _setting(key):
     """(valid values, invalid values) of one tracker.yaml setting."""
-    if key in ('feedforward', 'heading_gate'):
+    if key == 'heading_gate':
         return st.booleans(), st.sampled_from([0, 1, 'yes', None, math.nan, 1.0])
+    if key == 'feedforward':
+        return st.sampled_from(FEEDFORWARDS), st.sampled_from([True, False, 'Preview', '', 1,
+                                                                None])
     if key == 'error_frame':
         return st.sampled_from(ERROR_FRAMES), st.sampled_from(['world', '', 'Robot', 1, None])
     if key == 'aim_samples':

@@ -160,7 +160,7 @@ def test_parameter_change_while_tracking_is_bumpless(start_tracker):
     assert h.spin_until(h.moving, 5.0), why(h, proc, 'not moving')
     h.spin_for(1.5)
     mark = time.monotonic()
-    [result] = call_set_parameters(h, [Parameter('feedforward', Parameter.Type.BOOL, False)])
+    [result] = call_set_parameters(h, [Parameter('feedforward', Parameter.Type.STRING, 'lag')])
     assert result.successful, result.reason
     h.spin_for(1.0)
     text = output(proc)

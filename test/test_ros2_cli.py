@@ -158,7 +158,7 @@ def test_launch_tracking_sim_param_set_goal_and_clean_sigint(launch, sourced_env
     # a good value that rebuilds the tracker while it tracks: taken, and bumpless (no command
     # change beyond the acceleration limits: the command in force is carried over)
     mark = time.monotonic()
-    done = param_set(sourced_env, '/tracker_node', 'feedforward', 'false')
+    done = param_set(sourced_env, '/tracker_node', 'feedforward', 'none')
     assert done.returncode == 0 and 'Set parameter successful' in done.stdout, done.stdout + done.stderr
     h.spin_until(lambda: False, 1.0)
     window = [v for t, v, w in h.cmds if mark - 0.5 < t]

@@ -19,7 +19,8 @@ The method is single shooting with exact forward sensitivities, solved by
   :class:`PioneerSimulator`: an achievable run of the true plant, so an upper bound on the true
   optimum, and a lower bound on what any controller can do, up to the solver's optimality gap.
 - **How close it is:** the solver status and the cost change when the solver is restarted from
-  its own solution with a small perturbation.
+  its own solution with a small perturbation, repeated while a restart still gains 1 % or more
+  (the change reported is the last one: above -1 %, converged to 1 %).
 
 The error window is the reference's duration plus ``hold_time`` (the same 5 s a controller gets
 after declaring its goal in the evaluator).
@@ -63,7 +64,11 @@ class _Model:
         self.decay = math.exp(-self.h / lag) if lag > 0.0 else 0.0
         # mean of v over a substep: u + (v0 - u) * mean_factor
         self.mean_factor = (lag * (1.0 - self.decay) / self.h) if lag > 0.0 else 0.0
-        self.delay_substeps = int(round(delay / self.h))
+        # a delay of (D + f) substeps: each substep follows (1 - f) of the command D substeps
+        # back and f of the one before (exact for f = 0, first order in h otherwise)
+        whole = math.floor(delay / self.h + 1e-9)
+        self.delay_substeps = int(whole)
+        self.delay_fraction = max(0.0, delay / self.h - whole)
         self.scale = np.array([v_scale, w_scale])
         self.start = np.array(start_pose, dtype=float)
 
@@ -72,9 +77,13 @@ class _Model:
         ``sensitivities`` the Jacobians d pose_k / d u (N, 3, 2N) and d vel_k / d u (N, 2, 2N)."""
         n = commands.shape[0]
         applied = np.repeat(commands * self.scale, self.substeps, axis=0)
+        fraction = self.delay_fraction
         if self.delay_substeps:
             applied = np.vstack([np.zeros((self.delay_substeps, 2)),
                                  applied[:-self.delay_substeps]])
+        if fraction:
+            applied = (1.0 - fraction) * applied + fraction * np.vstack([np.zeros((1, 2)),
+                                                                         applied[:-1]])
         x, y, theta = self.start
         v = np.zeros(2)
         poses = np.empty((n, 3))
@@ -102,13 +111,18 @@ class _Model:
             heading = theta + half
             c, s = math.cos(heading), math.sin(heading)
             if sensitivities:
+                # the commands this substep follows: (column, weight)
+                sources = []
                 source = j - self.delay_substeps
+                if source >= 0:
+                    sources.append((source // self.substeps, 1.0 - fraction))
+                if fraction and source - 1 >= 0:
+                    sources.append(((source - 1) // self.substeps, fraction))
                 # d mean / d v = mean_factor; d mean / d u (this substep's command) = 1 - mean_factor
                 dmean = mean_factor * dvel
-                if source >= 0:
-                    column = source // self.substeps
-                    dmean[0, 2 * column] += (1.0 - mean_factor) * self.scale[0]
-                    dmean[1, 2 * column + 1] += (1.0 - mean_factor) * self.scale[1]
+                for column, weight in sources:
+                    dmean[0, 2 * column] += weight * (1.0 - mean_factor) * self.scale[0]
+                    dmean[1, 2 * column + 1] += weight * (1.0 - mean_factor) * self.scale[1]
                 # d sinc / d half
                 if abs(half) < 1e-4:
                     dsinc = -half / 3.0
@@ -121,9 +135,9 @@ class _Model:
                 dpose[1] += s * dchord + chord * c * dheading
                 dpose[2] += h * dmean[1]
                 dnew = decay * dvel
-                if source >= 0:
-                    dnew[0, 2 * column] += (1.0 - decay) * self.scale[0]
-                    dnew[1, 2 * column + 1] += (1.0 - decay) * self.scale[1]
+                for column, weight in sources:
+                    dnew[0, 2 * column] += weight * (1.0 - decay) * self.scale[0]
+                    dnew[1, 2 * column + 1] += weight * (1.0 - decay) * self.scale[1]
                 dvel = dnew
             chord = distance * sinc
             x, y, theta = x + chord * c, y + chord * s, theta + rotation
@@ -135,7 +149,8 @@ class _Model:
 
 def physical_limit(trajectory, limits, warm_starts, variation=None, start_pose=None,
                    hold_time=5.0, period=0.1, substeps=5, model_substeps=1, max_evaluations=200,
-                   acceleration_weight=100.0, lsmr_iterations=60):
+                   acceleration_weight=100.0, lsmr_iterations=60, max_restarts=6,
+                   converged=0.01):
     """The best RMS position error found for ``trajectory`` on the (varied) plant.
 
     ``warm_starts``: (N, 2) command sequences at ``period`` (controllers' runs), each cut or
@@ -143,7 +158,10 @@ def physical_limit(trajectory, limits, warm_starts, variation=None, start_pose=N
     the result is never worse than any of them (the plant is deterministic: replaying a
     controller's commands reproduces its run). The optimisation model takes ``model_substeps`` steps per
     sample (its small discretisation error does not enter the result: the commands are replayed
-    in the real simulator with ``substeps``). Returns a :class:`LimitResult`.
+    in the real simulator with ``substeps``). The solver is restarted from its best solution,
+    perturbed, until a restart gains less than ``converged`` (relative RMS) or ``max_restarts``
+    restarts; :attr:`LimitResult.restart_change` is the last restart's change. Returns a
+    :class:`LimitResult`.
     """
     from scipy.optimize import least_squares
     from scipy.sparse import csr_matrix
@@ -159,7 +177,9 @@ def physical_limit(trajectory, limits, warm_starts, variation=None, start_pose=N
     times = t0 + period * np.arange(n)
     ref_x, ref_y, _, _, _ = trajectory.sample(times)
     pose0 = start_pose or trajectory.initial_pose()
-    model = _Model(period, model_substeps, lag, delay, v_scale, w_scale, pose0)
+    # the robot file's gains act in the model as in the simulator (the replay applies them itself)
+    model = _Model(period, model_substeps, lag, delay, v_scale * limits.linear_gain,
+                   w_scale * limits.angular_gain, pose0)
     low = np.tile([-limits.max_linear_velocity, -limits.max_angular_velocity], n)
     high = -low
 
@@ -187,14 +207,16 @@ def physical_limit(trajectory, limits, warm_starts, variation=None, start_pose=N
         poses, velocities, jac_pose, jac_vel = model.simulate(commands, sensitivities=True)
         position = np.concatenate([(poses[:, 0] - ref_x), (poses[:, 1] - ref_y)]) * scale
         jac_position = np.concatenate([jac_pose[:, 0, :], jac_pose[:, 1, :]]) * scale
-        excess = np.abs(commands - velocities) - a_tau          # (n, 2)
+        # the applied command (gain x command) within gain x a tau of the base's velocity
+        applied = commands * model.scale
+        excess = np.abs(applied - velocities) - a_tau * model.scale     # (n, 2)
         active = excess > 0.0
         penalty = np.where(active, excess, 0.0).ravel() * acceleration_weight * scale
-        sign = np.sign(commands - velocities)
-        jac_penalty = -(sign[:, :, None] * jac_vel)              # d|u - v| / du, -dv part
+        sign = np.sign(applied - velocities)
+        jac_penalty = -(sign[:, :, None] * jac_vel)              # d|k u - v| / du, -dv part
         rows = np.arange(n)
-        jac_penalty[rows, 0, 2 * rows] += sign[:, 0]
-        jac_penalty[rows, 1, 2 * rows + 1] += sign[:, 1]
+        jac_penalty[rows, 0, 2 * rows] += sign[:, 0] * model.scale[0]
+        jac_penalty[rows, 1, 2 * rows + 1] += sign[:, 1] * model.scale[1]
         jac_penalty = (jac_penalty * active[:, :, None]).reshape(2 * n, 2 * n) * \
             acceleration_weight * scale
         return np.concatenate([position, penalty]), np.vstack([jac_position, jac_penalty])
@@ -222,21 +244,29 @@ def physical_limit(trajectory, limits, warm_starts, variation=None, start_pose=N
     rms, poses = replay(commands)
     if best_start_rms < rms:        # the solver made the best start worse in the true plant
         rms, poses, commands = best_start_rms, replay(best_start)[1], best_start
-    # restart from the solution, slightly perturbed: how much further does the solver get?
+    # restart from the best solution, slightly perturbed: how much further does the solver get?
+    # Again while a restart gains more than `converged` (up to `max_restarts`); the change
+    # reported is the last restart's (> -converged: converged to that tolerance)
     rng = np.random.default_rng(0)
-    perturbed = np.clip(solution.x + rng.normal(0.0, 0.01, solution.x.shape), low, high)
-    again = least_squares(fun, perturbed, jac=jac, bounds=(low, high), method='trf',
-                          max_nfev=max(10, max_evaluations // 3), x_scale='jac',
-                          tr_solver='lsmr', tr_options={'maxiter': lsmr_iterations})
-    rms_again, poses_again = replay(again.x.reshape(n, 2))
-    change = (rms_again - rms) / rms if rms > 0 else 0.0
-    if rms_again < rms:
-        rms, poses, commands = rms_again, poses_again, again.x.reshape(n, 2)
+    evaluations = solution.nfev
+    change = 0.0
+    for _ in range(max_restarts):
+        perturbed = np.clip(commands.ravel() + rng.normal(0.0, 0.01, commands.size), low, high)
+        again = least_squares(fun, perturbed, jac=jac, bounds=(low, high), method='trf',
+                              max_nfev=max(10, max_evaluations // 3), x_scale='jac',
+                              tr_solver='lsmr', tr_options={'maxiter': lsmr_iterations})
+        evaluations += again.nfev
+        rms_again, poses_again = replay(again.x.reshape(n, 2))
+        change = (rms_again - rms) / rms if rms > 0 else 0.0
+        if rms_again < rms:
+            rms, poses, commands = rms_again, poses_again, again.x.reshape(n, 2)
+        if change > -converged:
+            break
     model_poses, _ = model.simulate(commands)
     rms_model = float(np.sqrt(np.mean((model_poses[:, 0] - ref_x) ** 2 +
                                       (model_poses[:, 1] - ref_y) ** 2)))
     return LimitResult(rms, rms_model, commands, times, poses, int(solution.status),
-                       str(solution.message), int(solution.nfev + again.nfev), float(change),
+                       str(solution.message), int(evaluations), float(change),
                        _time.perf_counter() - started)
 
 

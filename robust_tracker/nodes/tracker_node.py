@@ -33,7 +33,7 @@ Parameters (declared with descriptions and ranges; see config/tracker_node.yaml)
   ``controller_file``, ``robot_file``, ``tracker_file`` (paths, default the packaged
   tracker.yaml's controller, pioneer2dx.yaml, tracker.yaml; an unusable file makes configure fail,
   an unusable file set at run time is rejected with the reason, in every lifecycle state),
-  ``feedforward`` (bool), ``odom_timeout`` (s, 0.01-10), ``use_stamped_cmd_vel`` (bool,
+  ``feedforward`` ('preview', 'lag', 'none'; '' = the tracker_file's), ``odom_timeout`` (s, 0.01-10), ``use_stamped_cmd_vel`` (bool,
   read-only), ``cmd_vel_frame_id``, ``check_frame_id`` (bool), ``frame_id`` ('' = the odometry's
   frame), ``ignore_path_stamps`` (bool), ``shutdown_ack_timeout`` (s, 0-10), ``autostart`` (bool,
   read-only), ``diagnostics_file`` ('' = config/diagnostics.yaml), ``hardware_id`` (of the
@@ -246,8 +246,10 @@ PARAMETERS = {
         'robot YAML with the speed and acceleration limits the commands are saturated to')),
     'tracker_file': (config_path('tracker.yaml'), _descriptor(
         'run-time settings of the tracker (feed-forward, arrival, virtual-time speed)')),
-    'feedforward': (True, _descriptor(
-        'add the reference velocities (v_r cos(e_theta), w_r) to the H-infinity feedback')),
+    'feedforward': ('', _descriptor(
+        "feed-forward added to the H-infinity feedback: preview (the commands the base can "
+        "follow, planned over a receding horizon), lag (the reference velocities one lag "
+        "ahead) or none; '' = the tracker_file's setting")),
     'odom_timeout': (0.5, _descriptor(
         'odometry older than this [s] stops the robot', 0.01, 10.0)),
     'use_stamped_cmd_vel': (False, _descriptor(
@@ -506,7 +508,8 @@ class TrackerNode(LifecycleNode):
     def _build(self, params):
         """(controller, limits, settings) from parameter values; raises ConfigError (with the
         file and the reason) when one of the files is unusable."""
-        settings = load_tracker_settings(params['tracker_file'], feedforward=params['feedforward'])
+        overrides = {'feedforward': params['feedforward']} if params['feedforward'] else {}
+        settings = load_tracker_settings(params['tracker_file'], **overrides)
         controller_file = resolve_controller_file(settings, params['controller_file'])
         controller = load_controller(controller_file)
         limits = load_robot_limits(params['robot_file'])

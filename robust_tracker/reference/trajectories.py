@@ -25,7 +25,7 @@ from ..config import ConfigError, config_path, load_yaml, require, require_list,
 BUILTIN_TRAJECTORIES = ('abrupt', 'sinusoid', 'line_offset', 'circle', 'figure_eight')
 # Built-ins outside the benchmark set above (which benchmarks, tuning and launch files enumerate):
 # references for particular experiments, e.g. the convoy's leader speed step.
-EXTRA_TRAJECTORIES = ('figure_eight_step', 'line_step')
+EXTRA_TRAJECTORIES = ('figure_eight_step', 'line_step', 'stops', 'sharp_corners')
 CSV_HEADERS = (('t', 'x', 'y'), ('t', 'x', 'y', 'theta'))
 _PROJECTION_CHUNK = 1 << 14  # points x segments per block of the batch projection (cache-sized)
 # Above this many point-segment pairs the batch projection prunes with a k-d tree instead of
@@ -524,19 +524,32 @@ def _pair(section, key, path):
     return require_list(section, key, path, length=2)
 
 
-def _abrupt(cfg, period, path):
+def _abrupt(cfg, period, path, name='abrupt'):
+    """A polyline driven at ``speed``, standing still ``dwell[i]`` seconds at waypoint i if the
+    section has a ``dwell`` list (one per waypoint)."""
     speed = require(cfg, 'speed', path, positive=True)
     points = cfg.get('waypoints')
     if not isinstance(points, list) or len(points) < 2:
-        raise ConfigError('%s: abrupt.waypoints must be a list of at least 2 [x, y] points' % path)
+        raise ConfigError('%s: %s.waypoints must be a list of at least 2 [x, y] points'
+                          % (path, name))
     corners = np.array([require_list({'p': point}, 'p', path, length=2) for point in points])
     arc = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(corners, axis=0).T))))
     if np.any(np.diff(arc) <= 0.0):
-        raise ConfigError('%s: abrupt.waypoints has repeated consecutive points' % path)
-    corner_times = arc / speed
-    t = _time_grid(corner_times[-1], period, corner_times)
-    s = np.minimum(t * speed, arc[-1])
-    return Trajectory('abrupt', t, np.interp(s, arc, corners[:, 0]), np.interp(s, arc, corners[:, 1]))
+        raise ConfigError('%s: %s.waypoints has repeated consecutive points' % (path, name))
+    dwell = (np.array(require_list(cfg, 'dwell', '%s: %s' % (path, name), length=len(points)))
+             if 'dwell' in cfg else np.zeros(len(points)))
+    if np.any(dwell < 0.0):
+        raise ConfigError('%s: %s.dwell must be >= 0 s' % (path, name))
+    # (time, arc) knots: arrival at each waypoint, and departure after its dwell
+    arrival = arc / speed + np.concatenate(([0.0], np.cumsum(dwell[:-1])))
+    departure = arrival + dwell
+    knot_t = np.ravel(np.column_stack([arrival, departure]))
+    knot_s = np.repeat(arc, 2)
+    keep = np.concatenate(([True], np.diff(knot_t) > 0.0))
+    knot_t, knot_s = knot_t[keep], knot_s[keep]
+    t = _time_grid(knot_t[-1], period, knot_t)
+    s = np.interp(t, knot_t, knot_s)
+    return Trajectory(name, t, np.interp(s, arc, corners[:, 0]), np.interp(s, arc, corners[:, 1]))
 
 
 def _sinusoid(cfg, period, path):
@@ -640,7 +653,9 @@ def _line_step(cfg, period, path):
                       np.full(t.shape, heading))
 
 
-_BUILDERS = {'abrupt': _abrupt, 'sinusoid': _sinusoid, 'line_offset': _line_offset,
+_BUILDERS = {'stops': lambda *a: _abrupt(*a, name='stops'),
+             'sharp_corners': lambda *a: _abrupt(*a, name='sharp_corners'),
+             'abrupt': _abrupt, 'sinusoid': _sinusoid, 'line_offset': _line_offset,
              'circle': _circle, 'figure_eight': _figure_eight,
              'figure_eight_step': _figure_eight_step, 'line_step': _line_step}
 

@@ -22,6 +22,11 @@ class RobotLimits:
     wheel_base: float                # m
     footprint_radius: float          # m
     command_delay: float = 0.0       # s, pure transport delay before a command takes effect
+    # applied V, W = gain x command (an identified base's steady gains; the speed and
+    # acceleration limits above are on the command and scale with it, as PioneerSimulator's
+    # v_scale/w_scale do)
+    linear_gain: float = 1.0         # -
+    angular_gain: float = 1.0        # -
 
 
 @dataclass(frozen=True)
@@ -75,6 +80,9 @@ def load_robot_limits(path=None):
         'wheel_base', 'footprint_radius')}
     if 'command_delay' in section:
         fields['command_delay'] = require(section, 'command_delay', path, minimum=0.0)
+    for key in ('linear_gain', 'angular_gain'):
+        if key in section:
+            fields[key] = require(section, key, path, positive=True)
     return RobotLimits(name=name, **fields)
 
 

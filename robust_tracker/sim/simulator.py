@@ -164,8 +164,11 @@ class PioneerSimulator:
             raise SimulatorError('odom_noise must be an OdometryNoise or None, got %r'
                                  % (type(odom_noise).__name__,))
         self._noise = None if odom_noise is None or odom_noise.is_zero else odom_noise
-        self._v_scale = _finite(v_scale, 'v_scale')
-        self._w_scale = _finite(w_scale, 'w_scale')
+        # the robot file's own gains (an identified base) times the plant variation's
+        self._v_scale = _finite(v_scale, 'v_scale') * _finite(
+            getattr(limits, 'linear_gain', 1.0), 'linear_gain')
+        self._w_scale = _finite(w_scale, 'w_scale') * _finite(
+            getattr(limits, 'angular_gain', 1.0), 'angular_gain')
         self._slip = _finite(slip, 'slip')
         if self._v_scale <= 0.0 or self._w_scale <= 0.0:
             raise SimulatorError('v_scale and w_scale must be > 0, got %r and %r'

@@ -1,0 +1,156 @@
+"""The preview feed-forward's planner (robust_tracker.control.preview): pure numpy, no rclpy."""
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from robust_tracker.config import config_path
+from robust_tracker.control.preview import PreviewError, PreviewPlanner
+from robust_tracker.reference.trajectories import Trajectory, builtin_trajectory
+from robust_tracker.sim.robot import load_robot_limits
+from robust_tracker.sim.simulator import PioneerSimulator
+
+PIONEER = load_robot_limits()
+P2OS = load_robot_limits(config_path('pioneer3dx_p2os.yaml'))
+
+
+def _references(trajectory, time, planner):
+    times = time + planner.period * np.arange(1, planner.steps + 1)
+    x, y, _, _, _ = trajectory.sample(times)
+    return x, y
+
+
+def _open_loop(limits, trajectory, horizon=2.0, settle=5.0):
+    """The plan's first commands alone drive the simulator (no feedback): the true poses and
+    the planner's nominal poses at every period, the commands and the reference."""
+    planner = PreviewPlanner(limits, 0.1, horizon)
+    planner.reset(trajectory.initial_pose())
+    simulator = PioneerSimulator(limits, pose=trajectory.initial_pose())
+    t0 = float(trajectory.t[0])
+    true, nominal, commands, reference = [], [], [], []
+    for k in range(int((trajectory.duration + settle) / 0.1)):
+        time = t0 + 0.1 * k
+        v, w = planner.plan(*_references(trajectory, time, planner))
+        true.append(simulator.pose)
+        nominal.append(planner.pose)
+        commands.append((v, w))
+        reference.append(trajectory.sample(time)[:2])
+        simulator.command(v, w, simulator.time)
+        for _ in range(5):
+            simulator.step(0.02)
+        planner.advance()
+    return (np.array(true), np.array(nominal), np.array(commands), np.array(reference),
+            planner)
+
+
+@pytest.mark.parametrize('limits', [PIONEER, P2OS], ids=['pioneer2dx', 'pioneer3dx_p2os'])
+def test_the_nominal_base_is_the_simulated_base(limits):
+    """The planner's model (lag, fractional delay, gains, limits) predicts the simulator: its
+    first commands alone, replayed in PioneerSimulator, keep the real robot within a millimetre
+    of the planner's nominal pose over the whole abrupt path, corners included."""
+    true, nominal, commands, _, _ = _open_loop(limits, builtin_trajectory('abrupt'))
+    gap = np.hypot(true[:, 0] - nominal[:, 0], true[:, 1] - nominal[:, 1])
+    assert gap.max() < 1e-3, gap.max()
+    assert np.all(commands[:, 0] >= 0.0)
+    assert np.all(commands[:, 0] <= limits.max_linear_velocity + 1e-12)
+    assert np.all(np.abs(commands[:, 1]) <= limits.max_angular_velocity + 1e-12)
+
+
+def test_the_plan_tracks_the_abrupt_path_far_better_than_the_reference_allows():
+    """Open loop (no feedback at all) the plan follows the abrupt path of Figs. 10-11, whose
+    corners no base can follow, within 20 mm RMS (the physical limit is 14.7 mm; the H-infinity
+    tracker with the one-lag feed-forward 36 mm) and ends within 15 mm of the goal (planning
+    forward only it cannot back up the last centimetre: the tracker's arrival does that)."""
+    trajectory = builtin_trajectory('abrupt')
+    true, _, _, reference, _ = _open_loop(PIONEER, trajectory)
+    error = np.hypot(true[:, 0] - reference[:, 0], true[:, 1] - reference[:, 1])
+    assert math.sqrt(np.mean(error ** 2)) < 0.020
+    xf, yf, _ = trajectory.final_pose()
+    assert math.hypot(true[-1, 0] - xf, true[-1, 1] - yf) < 0.015
+
+
+def test_a_line_at_constant_speed_is_followed_exactly_once_settled():
+    """A straight line at 0.3 m/s from rest on its start: after the start-up the nominal base
+    is on the reference (lag and acceleration planned for, no steady lag)."""
+    t = np.arange(0.0, 12.0 + 1e-9, 0.05)
+    trajectory = Trajectory('line', t, 0.3 * t, 0.0 * t)
+    true, _, commands, reference, _ = _open_loop(PIONEER, trajectory, settle=0.0)
+    steady = slice(50, 95)          # 5-9.5 s: before the horizon sees the stop at 12 s
+    error = np.hypot(true[steady, 0] - reference[steady, 0], true[steady, 1] - reference[steady, 1])
+    assert error.max() < 2e-3, error.max()
+    np.testing.assert_allclose(commands[steady, 0], 0.3, atol=5e-3)
+
+
+def test_the_first_command_stays_in_the_band_the_base_follows():
+    """From rest, a reference far ahead: the first command is at most a_max x tau (the robot
+    file's gain times it, applied) above the base's velocity, so the base lags instead of
+    ramping, and the planner's nominal base stays the linear model's."""
+    planner = PreviewPlanner(P2OS, 0.1, 2.0)
+    planner.reset((0.0, 0.0, 0.0))
+    far = 2.0 + 0.0 * np.arange(planner.steps)
+    v, _ = planner.plan(far, 0.0 * far)
+    band = P2OS.max_linear_acceleration * P2OS.velocity_time_constant
+    assert 0.5 * band < v <= band + 1e-12
+
+
+def test_position_jacobian_matches_finite_differences():
+    limits = dataclasses.replace(PIONEER, command_delay=0.189, linear_gain=0.9, angular_gain=1.1)
+    planner = PreviewPlanner(limits, 0.1, 1.0)
+    planner.reset((0.3, 0.2, 0.5), velocity=(0.2, 0.3), in_flight=[[0.25, 0.1], [0.3, 0.2]])
+    n = planner.steps
+    rng = np.random.default_rng(1)
+    commands = np.stack([0.2 + 0.1 * rng.random(n), 0.5 * rng.standard_normal(n)], axis=1)
+    ref_x, ref_y = np.linspace(0.4, 1.0, n), np.linspace(0.3, 0.8, n)
+    _, (position, jacobian, _, _) = planner._cost(commands, ref_x, ref_y, True)
+    flat = commands.T.ravel()
+    for column in (0, 3, n + 1, 2 * n - 1):
+        bumped = flat.copy()
+        bumped[column] += 1e-6
+        _, (moved, _, _, _) = planner._cost(np.stack([bumped[:n], bumped[n:]], axis=1),
+                                            ref_x, ref_y, True)
+        np.testing.assert_allclose((moved - position) / 1e-6, jacobian[:, column], atol=1e-6)
+
+
+def test_a_late_call_keeps_the_plan_on_the_reference_clock():
+    """Two advances without a plan between them (a missed control period) move the nominal base
+    two periods on with the planned commands."""
+    planner = PreviewPlanner(PIONEER, 0.1, 2.0)
+    planner.reset((0.0, 0.0, 0.0))
+    x = 0.05 * np.arange(1, planner.steps + 1)
+    planner.plan(x, 0.0 * x)
+    planned = planner.poses[1].copy()
+    planner.advance()
+    planner.advance()
+    np.testing.assert_allclose(planner.pose, planned, atol=1e-12)
+
+
+def test_reversing_is_only_a_matter_of_the_speed_bounds():
+    """With min_speed = -max_linear_velocity (not the tracker's setting: it plans forward only)
+    a reference behind the robot is reached driving backwards, facing the same way."""
+    planner = PreviewPlanner(PIONEER, 0.1, 2.0, min_speed=-PIONEER.max_linear_velocity)
+    planner.reset((0.0, 0.0, 0.0))
+    behind = -0.3 + 0.0 * np.arange(planner.steps)
+    for _ in range(60):
+        planner.plan(behind, 0.0 * behind)
+        planner.advance()
+    x, y, theta = planner.pose
+    assert abs(x + 0.3) < 0.01 and abs(y) < 0.01 and abs(theta) < 0.05
+    forward = PreviewPlanner(PIONEER, 0.1, 2.0)
+    forward.reset((0.0, 0.0, 0.0))
+    v, _ = forward.plan(behind, 0.0 * behind)
+    assert v >= 0.0
+
+
+def test_bad_input_is_refused_with_a_clear_error():
+    with pytest.raises(PreviewError, match='at least one period'):
+        PreviewPlanner(PIONEER, 0.1, 0.05)
+    with pytest.raises(PreviewError, match='at least one period'):
+        PreviewPlanner(PIONEER, 0.1, math.nan)
+    planner = PreviewPlanner(PIONEER, 0.1, 1.0)
+    with pytest.raises(PreviewError, match='needs 10 reference positions'):
+        planner.plan(np.zeros(9), np.zeros(9))
+    x = np.zeros(10)
+    x[3] = math.nan
+    with pytest.raises(PreviewError, match='not finite'):
+        planner.plan(x, np.zeros(10))
