@@ -27,6 +27,9 @@ tracker:
     smoothness: [0.05, 0.02]
     # [s] weight of a command beyond the base's acceleration band (m/s or rad/s over it)
     acceleration_weight: 10.0
+    # [-] the position error across the reference's heading counts 1 + this times the error
+    # along it: corners cut less (max cross-track), for a little more lag along the path
+    cross_weight: 1.5
   # How the error is put in the model frame of eq. (7) (theta0 = 45 deg):
   #   robot      the world error in the frame of the robot's own heading, rotated so that heading
   #              lies at theta0: the point eq. (3) is linearised at, whatever the heading error.

@@ -56,6 +56,7 @@ class PreviewSettings:
     substeps: int                   # kinematics substeps per period
     smoothness: tuple               # (V, W) weights of a command change
     acceleration_weight: float      # weight of the acceleration-limit penalty
+    cross_weight: float             # extra weight of the error across the reference heading
 
 
 _PREVIEW_SETTINGS = {
@@ -63,6 +64,7 @@ _PREVIEW_SETTINGS = {
     'iterations': dict(kind=int, minimum=1, maximum=20),
     'substeps': dict(kind=int, minimum=1, maximum=20),
     'acceleration_weight': dict(positive=True),
+    'cross_weight': dict(minimum=0.0),
 }
 
 
@@ -249,7 +251,8 @@ class HinfTracker(TrackingController):
                                         substeps=preview.substeps,
                                         smoothness=preview.smoothness,
                                         iterations=preview.iterations,
-                                        acceleration_weight=preview.acceleration_weight)
+                                        acceleration_weight=preview.acceleration_weight,
+                                        cross_weight=preview.cross_weight)
                          if settings.feedforward == 'preview' else None)
         self._planning = False
         self._reset_on_arrival = True
@@ -345,8 +348,16 @@ class HinfTracker(TrackingController):
             planner.advance()
             self._plan_time += period
         times = self._plan_time + period * np.arange(1, planner.steps + 1)
-        ref_x, ref_y, _, _, _ = self.trajectory.sample(times)
-        vr, wr = planner.plan(ref_x, ref_y)
+        ref_x, ref_y, ref_heading, _, _ = self.trajectory.sample(times)
+        # the second warm start: the 'lag' feed-forward over the horizon
+        _, _, _, ff_v, ff_w = self.trajectory.sample(times - period + self._preview)
+        # the cross-track weight only once on the path (within max_cross_error of the
+        # reference now): an approach from afar is planned on the position error alone
+        xn, yn, _ = planner.pose
+        x0, y0, _, _, _ = self.trajectory.sample(self._plan_time)
+        on_path = math.hypot(xn - x0, yn - y0) <= self.settings.max_cross_error
+        vr, wr = planner.plan(ref_x, ref_y, ref_heading if on_path else None,
+                              np.stack([ff_v, ff_w], axis=1))
         xr, yr, thr = planner.pose
         aim = planner.poses[min(self.settings.aim_samples, planner.steps) - 1]
         end = self._times[-1]

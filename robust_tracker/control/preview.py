@@ -51,7 +51,7 @@ class PreviewPlanner:
     """
 
     def __init__(self, limits, period, horizon, substeps=5, smoothness=(0.05, 0.02),
-                 iterations=2, min_speed=0.0, acceleration_weight=10.0):
+                 iterations=2, min_speed=0.0, acceleration_weight=10.0, cross_weight=0.0):
         if not (period > 0.0 and math.isfinite(horizon) and horizon >= period):
             raise PreviewError('the preview horizon must be at least one period (%g s), got %r'
                                % (period, horizon))
@@ -76,6 +76,10 @@ class PreviewPlanner:
         self.band = band * self.gains
         self.smooth = np.sqrt(np.asarray(smoothness, dtype=float))
         self.acceleration_weight = float(acceleration_weight)
+        # the position error across the reference's heading counts 1 + cross_weight times the
+        # error along it (a corner is cut less, at the price of lagging more along the path)
+        self.cross_scale = math.sqrt(1.0 + float(cross_weight))
+        self._frame = None
         # columns: [v now, c_-past .. c_-1, u_0 .. u_{N-1}]; rows: the mean velocity of each
         # substep, the velocity when each u_k takes effect, the velocity after one period
         ends = h * np.arange(1, n * s + 1)
@@ -186,6 +190,11 @@ class PreviewPlanner:
         x, y, _, heading, dx, dy = self._poses(mean)
         ends = self._ends
         position = np.concatenate([x[ends] - ref_x, y[ends] - ref_y])
+        frame = self._frame
+        if frame is not None:
+            cos, sin = frame
+            position = np.concatenate([cos * position[:n] + sin * position[n:],
+                                       self.cross_scale * (cos * position[n:] - sin * position[:n])])
         change = self._difference @ commands
         change[0] -= self.last_issued
         excess_value = (commands * self.gains - active).T.ravel()
@@ -204,6 +213,10 @@ class PreviewPlanner:
         jac[n:, :n] = (mask * (h * np.sin(heading))) @ mv
         jac[:n, n:] = (mask * (-h * (y[ends][:, None] - ymid))) @ mw
         jac[n:, n:] = (mask * (h * (x[ends][:, None] - xmid))) @ mw
+        if frame is not None:
+            jac_x, jac_y = jac[:n].copy(), jac[n:].copy()
+            jac[:n] = cos[:, None] * jac_x + sin[:, None] * jac_y
+            jac[n:] = self.cross_scale * (cos[:, None] * jac_y - sin[:, None] * jac_x)
         smooth_gradient = np.concatenate([self.smooth[0] ** 2 * (self._difference.T @ change[:, 0]),
                                           self.smooth[1] ** 2 * (self._difference.T @ change[:, 1])])
         return cost, (position, jac, smooth_gradient, excess_value)
@@ -260,27 +273,14 @@ class PreviewPlanner:
             binding = new_binding | binding
         return step
 
-    # -- plan --------------------------------------------------------------------------------
-    def plan(self, ref_x, ref_y):
-        """Plan against the reference positions of the next N samples (``ref_x``, ``ref_y``
-        (N,), the k-th one period k after now); returns the first command (V, W). Afterwards
-        :attr:`commands` (N, 2) is the plan and :attr:`poses` (N, 3) its nominal poses at the
-        samples 1 .. N."""
-        ref_x = np.asarray(ref_x, dtype=float)
-        ref_y = np.asarray(ref_y, dtype=float)
-        if ref_x.shape != (self.steps,) or ref_y.shape != (self.steps,):
-            raise PreviewError('the preview needs %d reference positions, got %s and %s' % (
-                self.steps, ref_x.shape, ref_y.shape))
-        if not np.all(np.isfinite(ref_x + ref_y)):
-            raise PreviewError('the preview reference is not finite')
+    def _refine(self, commands, ref_x, ref_y, damping):
+        """``iterations`` Levenberg-Marquardt steps from ``commands``: (commands, cost, damping)."""
         n = self.steps
-        commands = self.commands
         cost, linear = self._cost(commands, ref_x, ref_y, True)
-        damping = self._damping
         for iteration in range(self.iterations):
             flat = commands.T.ravel()
             last = iteration == self.iterations - 1
-            # Levenberg-Marquardt: a step that does not lower the cost is retried shorter
+            # a step that does not lower the cost is retried shorter
             for _ in range(3):
                 step = self._step(flat, linear, damping)
                 trial = np.clip(flat + step, self._low_flat, self._high_flat)
@@ -293,7 +293,70 @@ class PreviewPlanner:
             else:
                 break
             commands, cost, linear = trial, trial_cost, trial_linear
-        self._damping = damping
+        return commands, cost, damping
+
+    def _turn_first(self, commands, ref_x, ref_y):
+        """(turn [rad], ``commands`` delayed by a turn on the spot at half the W limit that
+        faces the reference at the horizon's end; no turn while that lies within one period's
+        travel at the speed limit, where its bearing means nothing)."""
+        x, y, theta = self.pose
+        dx, dy = ref_x[-1] - x, ref_y[-1] - y
+        if math.hypot(dx, dy) < self.high[0] * self.period:
+            return 0.0, commands
+        turn = math.atan2(dy, dx) - theta
+        turn = math.atan2(math.sin(turn), math.cos(turn))
+        rate = 0.5 * self.high[1]
+        steps = min(self.steps, int(math.ceil(abs(turn) / (rate * self.period))))
+        seeded = np.vstack([np.zeros((steps, 2)), commands[:self.steps - steps]])
+        if steps:
+            seeded[:steps, 1] = turn / (steps * self.period)
+        return turn, seeded
+
+    # -- plan --------------------------------------------------------------------------------
+    def plan(self, ref_x, ref_y, ref_heading=None, alternative=None):
+        """Plan against the reference positions of the next N samples (``ref_x``, ``ref_y``
+        (N,), the k-th one period k after now; ``ref_heading`` their headings, for the
+        cross-track weight), refined from the better of the shifted previous plan and
+        ``alternative`` ((N, 2) commands); returns the first command (V, W). Afterwards
+        :attr:`commands` (N, 2) is the plan and :attr:`poses` (N, 3) its nominal poses at the
+        samples 1 .. N."""
+        ref_x = np.asarray(ref_x, dtype=float)
+        self._frame = None
+        if ref_heading is not None and self.cross_scale != 1.0:
+            ref_heading = np.asarray(ref_heading, dtype=float)
+            self._frame = (np.cos(ref_heading), np.sin(ref_heading))
+        ref_y = np.asarray(ref_y, dtype=float)
+        if ref_x.shape != (self.steps,) or ref_y.shape != (self.steps,):
+            raise PreviewError('the preview needs %d reference positions, got %s and %s' % (
+                self.steps, ref_x.shape, ref_y.shape))
+        if not np.all(np.isfinite(ref_x + ref_y)):
+            raise PreviewError('the preview reference is not finite')
+        commands = self.commands
+        starts = []
+        if alternative is not None:
+            # more warm starts: ``alternative`` (e.g. the reference's own velocities), the
+            # better of the two refined
+            alternative = np.clip(np.asarray(alternative, dtype=float).reshape(self.steps, 2),
+                                  self.low, self.high)
+            if self._cost(alternative, ref_x, ref_y, False)[0] < \
+                    self._cost(commands, ref_x, ref_y, False)[0]:
+                commands = alternative
+        starts.append(commands)
+        turn, seeded = self._turn_first(alternative if alternative is not None else commands,
+                                        ref_x, ref_y)
+        if abs(turn) > 0.25 * math.pi or np.all(commands[:, 0] < 0.01 * self.high[0]):
+            # a plan at rest has no gradient in W (a turn on the spot does not move the robot),
+            # so alone it never starts the turn that a stop before a corner needs, and one
+            # that drives on while the reference is far round a corner may be a poorer local
+            # optimum than turning first: refine a turn on the spot first too, keep the better
+            starts.append(seeded)
+        damping = self._damping
+        best = None
+        for start in starts:
+            result = self._refine(start, ref_x, ref_y, damping)
+            if best is None or result[1] < best[1]:
+                best = result
+        commands, cost, self._damping = best
         # the first command within the band around the base's velocity when it takes effect
         # (exact: the commands in flight were held to it too), so the nominal base never ramps
         # and stays the linear model's
