@@ -9,6 +9,7 @@ robustness family of config/robustness.yaml (its quick: section with --quick) th
 RMS and the goals the tracker did not declare in noise-free runs. Feeds docs/hinf_tuning.md.
 """
 import argparse
+import dataclasses
 import math
 import multiprocessing
 import os
@@ -19,7 +20,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 import numpy as np  # noqa: E402
 
-from robust_tracker.control.hinf import make_hinf_tracker  # noqa: E402
+from robust_tracker.control.hinf import load_tracker_settings, make_hinf_tracker  # noqa: E402
 from robust_tracker.evaluate.closed_loop import run_closed_loop, run_metrics  # noqa: E402
 from robust_tracker.evaluate.variation import (family_draws, load_robustness_config,  # noqa: E402
                                                sweep_corners)
@@ -27,27 +28,36 @@ from robust_tracker.reference.trajectories import BUILTIN_TRAJECTORIES, builtin_
 from robust_tracker.sim.robot import load_odometry_noise, load_robot_limits  # noqa: E402
 
 # (name, settings overrides, attributes set on the tracker after construction)
+_PREVIEW = load_tracker_settings().preview
+
+
+def _preview(**changes):
+    return dict(preview=dataclasses.replace(_PREVIEW, **changes))
+
+
 VARIANTS = [
     ('default', {}, {}),
+    ("feed-forward one lag ahead (feedforward: lag, the previous default)",
+     dict(feedforward='lag'), {}),
+    ('no feed-forward', dict(feedforward='none'), {}),
+    ('preview horizon 2 s (was 4)', _preview(horizon=2.0, fine=2.0), {}),
+    ('preview without move blocking (every command free over 4 s)', _preview(fine=4.0), {}),
+    ('preview without the cross-track weight', _preview(cross_weight=0.0), {}),
+    ('preview without command smoothing', _preview(smoothness=(0.0, 0.0)), {}),
+    ('preview, 2 Gauss-Newton steps per period (was 1)', _preview(iterations=2), {}),
+    ('preview, no corner window and slow-down', dict(turn_window=0.0, corner_slowdown=0.0), {}),
+    ('lag, no corner window and slow-down', dict(feedforward='lag', turn_window=0.0,
+                                                 corner_slowdown=0.0), {}),
     ('paper K_rd (controller.yaml), eqs. (54)-(55) bearing frame', dict(
         controller_file='controller.yaml', error_frame='bearing'), {}),
-    ('lag-aware K_rd, eq. (45) weights (controller_lagaware.yaml)', dict(
-        controller_file='controller_lagaware.yaml'), {}),
-    ('speed schedule (controller_robust + _fast)', dict(
-        controller_file=['controller_robust.yaml', 'controller_robust_fast.yaml']), {}),
-    ('command limit a_max T0 per sample (not a_max tau)', {}, dict(_command_horizon=0.1)),
-    ('feed-forward not sampled one lag ahead', {}, dict(_preview=0.0)),
-    ('no feed-forward', dict(feedforward=False), {}),
     ('error frame: robot', dict(error_frame='robot'), {}),
-    ('error frame: bearing (eqs. (54)-(55))', dict(error_frame='bearing'), {}),
     ('no cross-error limit (max_cross_error 2 m)', dict(max_cross_error=2.0), {}),
-    ('no corner handling (turn_window 0)', dict(turn_window=0.0), {}),
-    ('no corner slow-down (corner_slowdown 0)', dict(corner_slowdown=0.0), {}),
     ('no heading gate', dict(heading_gate=False), {}),
     ('K_rd state kept on arrival', {}, dict(_reset_on_arrival=False)),
-    ('goal tolerance 8 mm (was 5)', dict(goal_tolerance=0.008), {}),
 ]
 
+# nominal runs: the built-ins and our paths with stops and sharp corners (the family: built-ins)
+NOMINAL = BUILTIN_TRAJECTORIES + ('stops', 'sharp_corners')
 _CACHE = {}
 
 
@@ -55,7 +65,7 @@ def _limits():
     if 'limits' not in _CACHE:
         _CACHE['limits'] = load_robot_limits()
         _CACHE['noise'] = load_odometry_noise()
-        _CACHE['trajectories'] = {name: builtin_trajectory(name) for name in BUILTIN_TRAJECTORIES}
+        _CACHE['trajectories'] = {name: builtin_trajectory(name) for name in NOMINAL}
     return _CACHE['limits']
 
 
@@ -98,7 +108,7 @@ def main(argv=None):
     plants = list(family_draws(config)) + [corner[2] for corner in sweep_corners(config)]
     tasks = []
     for index in range(len(VARIANTS)):
-        tasks += [(index, None, name) for name in BUILTIN_TRAJECTORIES]
+        tasks += [(index, None, name) for name in NOMINAL]
         tasks += [(index, draw, name) for draw in plants for name in BUILTIN_TRAJECTORIES]
     started = time.perf_counter()
     processes = options.processes or os.cpu_count() or 1
@@ -111,21 +121,22 @@ def main(argv=None):
                     len(results), len(tasks), time.perf_counter() - started), file=sys.stderr,
                     flush=True)
     print('Ablation of the H-infinity tracker (each row: the default with one change)')
-    print('nominal: mean RMS over the %d built-in trajectories; abrupt: max cross-track / final '
+    print('nominal: mean RMS over the %d built-in trajectories (stops, sharp_corners: ours, not in '
+          'the mean); abrupt: max cross-track / final '
           'error; family: %d plants (%s) x %d trajectories' % (
               len(BUILTIN_TRAJECTORIES), len(plants), 'quick' if options.quick else 'full',
               len(BUILTIN_TRAJECTORIES)))
-    print('| variant | nominal RMS [mm] | ' + ' | '.join(BUILTIN_TRAJECTORIES) +
+    print('| variant | nominal RMS [mm] | ' + ' | '.join(NOMINAL) +
           ' | abrupt max xtrk / final [mm] | family mean / worst [mm] | goals not declared |')
-    print('|---|' + '---|' * (len(BUILTIN_TRAJECTORIES) + 4))
+    print('|---|' + '---|' * (len(NOMINAL) + 4))
     for index, (name, _, _) in enumerate(VARIANTS):
         nominal = {r['trajectory']: r for r in results if r['variant'] == index and not r['family']}
         family = [r for r in results if r['variant'] == index and r['family']]
         free = [r for r in family if r['noise_free']] + list(nominal.values())
         missed = sum(1 for r in free if not r['declared'])
         print('| %s | %.1f | %s | %.1f / %.1f | %.1f / %.1f | %d of %d |' % (
-            name, 1000 * np.mean([r['rms'] for r in nominal.values()]),
-            ' | '.join('%.1f' % (1000 * nominal[t]['rms']) for t in BUILTIN_TRAJECTORIES),
+            name, 1000 * np.mean([nominal[t]['rms'] for t in BUILTIN_TRAJECTORIES]),
+            ' | '.join('%.1f' % (1000 * nominal[t]['rms']) for t in NOMINAL),
             1000 * nominal['abrupt']['max_cross'], 1000 * nominal['abrupt']['final'],
             1000 * np.mean([r['rms'] for r in family]), 1000 * max(r['rms'] for r in family),
             missed, len(free)), flush=True)

@@ -19,8 +19,12 @@ tracker:
   # Ablated in docs/hinf_tuning.md (bench/bench_ablation.py).
   feedforward: preview
   preview:
-    horizon: 2.0                    # [s] receding horizon of the plan
-    iterations: 2                   # [-] Gauss-Newton steps per control period (warm-started)
+    horizon: 4.0                    # [s] receding horizon of the plan
+    # [s] every period's command is free this far ahead; beyond, one command per block (move
+    # blocking: a long horizon with few unknowns)
+    fine: 1.0
+    block: 0.3
+    iterations: 1                   # [-] Gauss-Newton steps per control period (warm-started)
     substeps: 2                     # [-] kinematics substeps per period in the plan's model
     # [s^2] weights of a command change (V in m/s, W in rad/s) against a metre of position
     # error per sample: keeps the plan from chattering where the position error is flat
@@ -92,13 +96,9 @@ tracker:
   wait_stop: 0.4                    # [m] error at which it stops and waits
 
 # H-infinity settings search (robust_tracker.control_law.tune, docs/hinf_tuning.md): the same
-# harness, score and budget as the baselines (config/baselines.yaml tuning.budget = 24).
+# harness, score and budget as the baselines (config/baselines.yaml tuning.budget = 24). The
+# corner window and slow-down are no axes: with the preview they act on no timed path.
 tuning:
   axes:
     error_frame: [robot, reference]
-    corners:                        # [s], [-]
-      - {turn_window: 1.0, corner_slowdown: 0.5}
-      - {turn_window: 1.0, corner_slowdown: 0.8}
-      - {turn_window: 1.5, corner_slowdown: 0.5}
-      - {turn_window: 1.5, corner_slowdown: 0.8}
     max_cross_error: [0.15, 0.2, 0.3]   # [m] (max_along_error 2.0)

@@ -269,7 +269,9 @@ def test_robot_frame_measures_the_error_along_the_robots_heading():
     reference frame it is the cross error."""
     trajectory = _line(0.3, length=3.0)
     for frame, expected in (('robot', (0.5, 1.0)), ('reference', (1.0, -0.5))):
-        tracker = _tracker(error_frame=frame, max_along_error=2.0, max_cross_error=2.0)
+        # against the reference itself ('lag': the preview holds the robot to its plan)
+        tracker = _tracker(error_frame=frame, max_along_error=2.0, max_cross_error=2.0,
+                           feedforward='lag')
         tracker.reset(trajectory, (0.0, 0.5, -0.5 * math.pi), 0.0)
         tracker._time_origin = -1.0 / 0.3        # the reference is at x = 1 m
         tracker.step(0.0, (0.0, 0.5, -0.5 * math.pi))
@@ -308,7 +310,7 @@ def test_commands_stay_within_what_the_base_can_follow():
 
 def test_feed_forward_is_sampled_one_lag_ahead_on_smooth_curves():
     circle = builtin_trajectory('circle')
-    tracker = _tracker()
+    tracker = _tracker(feedforward='lag')
     tracker.reset(circle, circle.initial_pose(), 0.0)
     for tau in (2.0, 5.0, 11.0):
         exact = circle.sample(tau + LIMITS.velocity_time_constant)[3:]
@@ -320,7 +322,7 @@ def test_feed_forward_is_sampled_one_lag_ahead_on_smooth_curves():
 def test_turn_window_spreads_a_corner_and_integrates_to_the_turn():
     path = builtin_trajectory('abrupt')
     settings = load_tracker_settings(turn_window=2.0)
-    tracker = _tracker(corner_slowdown=0.0, turn_window=2.0)
+    tracker = _tracker(corner_slowdown=0.0, turn_window=2.0, feedforward='lag')
     tracker.reset(path, path.initial_pose(), 0.0)
     assert len(tracker._corner_times) >= 5            # the five corners (each one or two samples)
     rates = []
@@ -455,8 +457,12 @@ def test_configured_settings_are_the_winner_of_the_hinf_search():
     rows = tune_hinf(grid, limits=LIMITS)
     assert rows[0].failures == 0
     settings = load_tracker_settings()
-    for key, value in rows[0].overrides.items():
-        assert getattr(settings, key) == value, (key, getattr(settings, key), value)
+    # the configured point of the grid scores the best (with the preview the nominal plant
+    # leaves the feedback nothing to do, so points tie to 0.1 mm: the configured one among them)
+    mine = [row for row in rows if all(getattr(settings, key) == value
+                                       for key, value in row.overrides.items())]
+    assert len(mine) == 1, 'the configured settings are not a point of the grid'
+    assert mine[0].failures == 0 and mine[0].score <= rows[0].score + 1e-4, (mine[0], rows[0])
 
 
 def test_the_feedforward_previews_the_robot_files_command_delay_too():

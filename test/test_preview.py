@@ -94,21 +94,29 @@ def test_the_first_command_stays_in_the_band_the_base_follows():
     assert 0.5 * band < v <= band + 1e-12
 
 
-def test_position_jacobian_matches_finite_differences():
+@pytest.mark.parametrize('blocking', [{}, dict(fine=0.4, block=0.3)], ids=['free', 'blocked'])
+def test_position_jacobian_matches_finite_differences(blocking):
+    """d position / d unknowns, every command free or held over blocks (u = B z), with a
+    fractional delay, gains and the cross-track weight."""
     limits = dataclasses.replace(PIONEER, command_delay=0.189, linear_gain=0.9, angular_gain=1.1)
-    planner = PreviewPlanner(limits, 0.1, 1.0)
+    planner = PreviewPlanner(limits, 0.1, 1.0, cross_weight=1.5, **blocking)
     planner.reset((0.3, 0.2, 0.5), velocity=(0.2, 0.3), in_flight=[[0.25, 0.1], [0.3, 0.2]])
-    n = planner.steps
+    n, m = planner.steps, planner.blocks
+    assert m == (n if not blocking else 6)      # 4 free periods, then blocks of 3, 3
     rng = np.random.default_rng(1)
-    commands = np.stack([0.2 + 0.1 * rng.random(n), 0.5 * rng.standard_normal(n)], axis=1)
+    z = np.concatenate([0.2 + 0.1 * rng.random(m), 0.5 * rng.standard_normal(m)])
     ref_x, ref_y = np.linspace(0.4, 1.0, n), np.linspace(0.3, 0.8, n)
-    _, (position, jacobian, _, _) = planner._cost(commands, ref_x, ref_y, True)
-    flat = commands.T.ravel()
-    for column in (0, 3, n + 1, 2 * n - 1):
-        bumped = flat.copy()
+    planner._frame = (np.cos(np.linspace(0.0, 1.0, n)), np.sin(np.linspace(0.0, 1.0, n)))
+    planner._free_now = planner._free()
+
+    def commands(flat):
+        return np.stack([planner._blocking @ flat[:m], planner._blocking @ flat[m:]], axis=1)
+    _, (position, jacobian, _, _) = planner._cost(commands(z), ref_x, ref_y, True)
+    assert jacobian.shape == (2 * n, 2 * m)
+    for column in (0, 3, m + 1, 2 * m - 1):
+        bumped = z.copy()
         bumped[column] += 1e-6
-        _, (moved, _, _, _) = planner._cost(np.stack([bumped[:n], bumped[n:]], axis=1),
-                                            ref_x, ref_y, True)
+        _, (moved, _, _, _) = planner._cost(commands(bumped), ref_x, ref_y, True)
         np.testing.assert_allclose((moved - position) / 1e-6, jacobian[:, column], atol=1e-6)
 
 

@@ -52,6 +52,8 @@ class PreviewSettings:
     """The ``tracker.preview:`` section of config/tracker.yaml (:class:`.preview.PreviewPlanner`)."""
 
     horizon: float                  # s
+    fine: float                     # s, every period's command free this far ahead
+    block: float                    # s, beyond: one command per block
     iterations: int                 # Gauss-Newton steps per period
     substeps: int                   # kinematics substeps per period
     smoothness: tuple               # (V, W) weights of a command change
@@ -61,6 +63,8 @@ class PreviewSettings:
 
 _PREVIEW_SETTINGS = {
     'horizon': dict(positive=True),
+    'fine': dict(positive=True),
+    'block': dict(positive=True),
     'iterations': dict(kind=int, minimum=1, maximum=20),
     'substeps': dict(kind=int, minimum=1, maximum=20),
     'acceleration_weight': dict(positive=True),
@@ -252,7 +256,8 @@ class HinfTracker(TrackingController):
                                         smoothness=preview.smoothness,
                                         iterations=preview.iterations,
                                         acceleration_weight=preview.acceleration_weight,
-                                        cross_weight=preview.cross_weight)
+                                        cross_weight=preview.cross_weight,
+                                        fine=preview.fine, block=preview.block)
                          if settings.feedforward == 'preview' else None)
         self._planning = False
         self._reset_on_arrival = True
@@ -347,14 +352,18 @@ class HinfTracker(TrackingController):
         while self._plan_time + 0.5 * period < tau:
             planner.advance()
             self._plan_time += period
-        times = self._plan_time + period * np.arange(1, planner.steps + 1)
-        ref_x, ref_y, ref_heading, _, _ = self.trajectory.sample(times)
-        # the second warm start: the 'lag' feed-forward over the horizon
-        _, _, _, ff_v, ff_w = self.trajectory.sample(times - period + self._preview)
+        # one sample() call: the reference now, at the next N samples, and the 'lag'
+        # feed-forward over the horizon (the second warm start)
+        n = planner.steps
+        times = self._plan_time + period * np.arange(n + 1)
+        x, y, heading, v, w = self.trajectory.sample(np.concatenate([times,
+                                                                     times[:n] + self._preview]))
+        ref_x, ref_y, ref_heading = x[1:n + 1], y[1:n + 1], heading[1:n + 1]
+        ff_v, ff_w = v[n + 1:], w[n + 1:]
         # the cross-track weight only once on the path (within max_cross_error of the
         # reference now): an approach from afar is planned on the position error alone
         xn, yn, _ = planner.pose
-        x0, y0, _, _, _ = self.trajectory.sample(self._plan_time)
+        x0, y0 = x[0], y[0]
         on_path = math.hypot(xn - x0, yn - y0) <= self.settings.max_cross_error
         vr, wr = planner.plan(ref_x, ref_y, ref_heading if on_path else None,
                               np.stack([ff_v, ff_w], axis=1))

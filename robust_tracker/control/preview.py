@@ -47,11 +47,14 @@ class PreviewPlanner:
     ``period`` T0 [s]; ``horizon`` [s] (rounded to whole periods); ``substeps`` per period for the
     kinematics; ``smoothness`` [m s / m, m s / rad]: weight of a command change against a metre
     of position error; ``iterations``: Gauss-Newton steps per period; ``min_speed`` [m/s]: lower
-    bound of the planned V (0: forward only).
+    bound of the planned V (0: forward only); ``fine`` [s]: the first stretch of the horizon
+    where every period's command is free (default: all of it), beyond which a command is held
+    ``block`` [s] (move blocking: fewer unknowns for a long horizon).
     """
 
     def __init__(self, limits, period, horizon, substeps=5, smoothness=(0.05, 0.02),
-                 iterations=2, min_speed=0.0, acceleration_weight=10.0, cross_weight=0.0):
+                 iterations=2, min_speed=0.0, acceleration_weight=10.0, cross_weight=0.0,
+                 fine=None, block=None):
         if not (period > 0.0 and math.isfinite(horizon) and horizon >= period):
             raise PreviewError('the preview horizon must be at least one period (%g s), got %r'
                                % (period, horizon))
@@ -80,6 +83,7 @@ class PreviewPlanner:
         # error along it (a corner is cut less, at the price of lagging more along the path)
         self.cross_scale = math.sqrt(1.0 + float(cross_weight))
         self._frame = None
+        self._free_now = None
         # columns: [v now, c_-past .. c_-1, u_0 .. u_{N-1}]; rows: the mean velocity of each
         # substep, the velocity when each u_k takes effect, the velocity after one period
         ends = h * np.arange(1, n * s + 1)
@@ -119,18 +123,31 @@ class PreviewPlanner:
         # u_k - u_{k-1} weighted by smoothness (a constant quadratic form)
         difference = np.eye(n) - np.eye(n, k=-1)
         self._difference = difference
-        self._smooth_hessian = np.zeros((2 * n, 2 * n))
+        # move blocking: the unknowns z (M per channel) give the commands u = B z
+        fine_steps = n if fine is None else min(n, max(1, int(round(fine / self.period))))
+        block_steps = 1 if block is None else max(1, int(round(block / self.period)))
+        sizes = [1] * fine_steps
+        while sum(sizes) < n:
+            sizes.append(min(block_steps, n - sum(sizes)))
+        self.blocks = m = len(sizes)
+        blocking = np.zeros((n, m))
+        blocking[np.arange(n), np.repeat(np.arange(m), sizes)] = 1.0
+        self._blocking = blocking
+        self._block_mean = blocking.T / blocking.sum(axis=0)[:, None]
+        self._mean_z = self._mean_u @ blocking
+        self._difference_z = difference @ blocking
+        self._smooth_hessian = np.zeros((2 * m, 2 * m))
         for channel in range(2):
-            block = slice(channel * n, (channel + 1) * n)
-            self._smooth_hessian[block, block] = self.smooth[channel] ** 2 * (
-                difference.T @ difference)
+            unknowns = slice(channel * m, (channel + 1) * m)
+            self._smooth_hessian[unknowns, unknowns] = self.smooth[channel] ** 2 * (
+                self._difference_z.T @ self._difference_z)
         # the acceleration band is linear in the commands: gain u_k - v(when u_k acts)
-        self._band_map = [self.gains[channel] * (np.eye(n) - self._active_u)
+        self._band_map = [self.gains[channel] * (np.eye(n) - self._active_u) @ blocking
                           for channel in range(2)]
         self._band_flat = np.concatenate([np.full(n, self.band[0]), np.full(n, self.band[1])])
-        self._diagonal = np.diag_indices(2 * n)
-        self._low_flat = np.repeat(self.low, n)
-        self._high_flat = np.repeat(self.high, n)
+        self._diagonal = np.diag_indices(2 * m)
+        self._low_flat = np.repeat(self.low, m)
+        self._high_flat = np.repeat(self.high, m)
         self.reset((0.0, 0.0, 0.0))
 
     # -- state -------------------------------------------------------------------------------
@@ -159,13 +176,18 @@ class PreviewPlanner:
         return self.in_flight[-1] if self.past else self._issued
 
     # -- model -------------------------------------------------------------------------------
-    def _velocities(self, commands):
+    def _free(self):
+        """The base's response to its velocity now and the commands in flight: mean (V, W) over
+        every substep (N S, 2) and (V, W) when each planned command takes effect (N, 2)."""
+        in_flight = self.in_flight * self.gains
+        return (self._mean[:, 0:1] * self.velocity + self._mean[:, 1:1 + self.past] @ in_flight,
+                self._active[:, 0:1] * self.velocity +
+                self._active[:, 1:1 + self.past] @ in_flight)
+
+    def _velocities(self, commands, free=None):
         """Mean (V, W) over every substep (N S, 2) and (V, W) when each command takes effect
-        (N, 2) for ``commands`` (N, 2)."""
-        free_mean = self._mean[:, 0:1] * self.velocity + \
-            self._mean[:, 1:1 + self.past] @ (self.in_flight * self.gains)
-        free_active = self._active[:, 0:1] * self.velocity + \
-            self._active[:, 1:1 + self.past] @ (self.in_flight * self.gains)
+        (N, 2) for ``commands`` (N, 2); ``free``: :meth:`_free` if already computed."""
+        free_mean, free_active = free or self._free()
         applied = commands * self.gains
         return free_mean + self._mean_u @ applied, free_active + self._active_u @ applied
 
@@ -184,9 +206,9 @@ class PreviewPlanner:
     def _cost(self, commands, ref_x, ref_y, jacobian):
         """The plan's cost (position error at the samples, command changes, acceleration
         band excess) and, with ``jacobian``, the position residuals (2N,) and their Jacobian
-        (2N, 2N) with respect to the flat commands, and the band excess map (value (2N,))."""
+        (2N, 2M) with respect to the flat unknowns z, and the band excess (2N,)."""
         n = self.steps
-        mean, active = self._velocities(commands)
+        mean, active = self._velocities(commands, self._free_now)
         x, y, _, heading, dx, dy = self._poses(mean)
         ends = self._ends
         position = np.concatenate([x[ends] - ref_x, y[ends] - ref_y])
@@ -206,19 +228,21 @@ class PreviewPlanner:
         h, mask = self.h, self._mask
         # d position_k / d mean velocity of substep i (i up to the end of sample k): eq. (1)
         xmid, ymid = x - 0.5 * dx, y - 0.5 * dy
-        jac = np.empty((2 * n, 2 * n))
-        mv = self._mean_u * self.gains[0]
-        mw = self._mean_u * self.gains[1]
-        jac[:n, :n] = (mask * (h * np.cos(heading))) @ mv
-        jac[n:, :n] = (mask * (h * np.sin(heading))) @ mv
-        jac[:n, n:] = (mask * (-h * (y[ends][:, None] - ymid))) @ mw
-        jac[n:, n:] = (mask * (h * (x[ends][:, None] - xmid))) @ mw
+        m = self.blocks
+        jac = np.empty((2 * n, 2 * m))
+        mv = self._mean_z * self.gains[0]
+        mw = self._mean_z * self.gains[1]
+        jac[:n, :m] = (mask * (h * np.cos(heading))) @ mv
+        jac[n:, :m] = (mask * (h * np.sin(heading))) @ mv
+        jac[:n, m:] = (mask * (-h * (y[ends][:, None] - ymid))) @ mw
+        jac[n:, m:] = (mask * (h * (x[ends][:, None] - xmid))) @ mw
         if frame is not None:
             jac_x, jac_y = jac[:n].copy(), jac[n:].copy()
             jac[:n] = cos[:, None] * jac_x + sin[:, None] * jac_y
             jac[n:] = self.cross_scale * (cos[:, None] * jac_y - sin[:, None] * jac_x)
-        smooth_gradient = np.concatenate([self.smooth[0] ** 2 * (self._difference.T @ change[:, 0]),
-                                          self.smooth[1] ** 2 * (self._difference.T @ change[:, 1])])
+        smooth_gradient = np.concatenate([
+            self.smooth[0] ** 2 * (self._difference_z.T @ change[:, 0]),
+            self.smooth[1] ** 2 * (self._difference_z.T @ change[:, 1])])
         return cost, (position, jac, smooth_gradient, excess_value)
 
     def _step(self, flat, linear, damping):
@@ -228,7 +252,7 @@ class PreviewPlanner:
         until they settle; the band is linear in the commands, so its rows are exact), with
         Levenberg-Marquardt ``damping`` (eq. (1) is far from linear over a large turn)."""
         position, jac, smooth_gradient, excess_value = linear
-        n = self.steps
+        n, m = self.steps, self.blocks
         weight = self.acceleration_weight ** 2
         hessian0 = jac.T @ jac + self._smooth_hessian
         hessian0[self._diagonal] *= 1.0 + damping
@@ -237,19 +261,20 @@ class PreviewPlanner:
         binding = np.abs(excess_value) > band
         # the side of the band a row binds on (from the step that crossed it)
         sides = np.sign(excess_value)
-        fixed = np.zeros(2 * n, dtype=bool)
-        target = np.zeros(2 * n)
+        fixed = np.zeros(2 * m, dtype=bool)
+        target = np.zeros(2 * m)
         for _ in range(4):
             hessian, gradient = hessian0.copy(), gradient0.copy()
             for channel in range(2):
                 rows = binding[channel * n:(channel + 1) * n]
                 if rows.any():
-                    block = slice(channel * n, (channel + 1) * n)
+                    band_rows = slice(channel * n, (channel + 1) * n)
+                    unknowns = slice(channel * m, (channel + 1) * m)
                     a = maps[channel][rows]
-                    side = sides[block][rows]
-                    residual = side * excess_value[block][rows] - band[block][rows]
-                    hessian[block, block] += weight * (a.T @ a)
-                    gradient[block] += weight * (a.T @ (side * residual))
+                    side = sides[band_rows][rows]
+                    residual = side * excess_value[band_rows][rows] - band[band_rows][rows]
+                    hessian[unknowns, unknowns] += weight * (a.T @ a)
+                    gradient[unknowns] += weight * (a.T @ (side * residual))
             # fixed commands: their rows and columns replaced by the identity, the step = target
             if fixed.any():
                 gradient += hessian[:, fixed] @ target[fixed]
@@ -261,7 +286,7 @@ class PreviewPlanner:
             step = np.linalg.solve(hessian, -gradient)
             trial = flat + step
             leaving = ~fixed & ((trial < self._low_flat) | (trial > self._high_flat))
-            new_excess = excess_value + np.concatenate([maps[0] @ step[:n], maps[1] @ step[n:]])
+            new_excess = excess_value + np.concatenate([maps[0] @ step[:m], maps[1] @ step[m:]])
             new_binding = np.abs(new_excess) > band
             if not leaving.any() and np.array_equal(new_binding, binding):
                 break
@@ -274,17 +299,19 @@ class PreviewPlanner:
         return step
 
     def _refine(self, commands, ref_x, ref_y, damping):
-        """``iterations`` Levenberg-Marquardt steps from ``commands``: (commands, cost, damping)."""
-        n = self.steps
+        """``iterations`` Levenberg-Marquardt steps from ``commands`` (first held to the blocks:
+        the block means): (commands, cost, damping)."""
+        m, blocking = self.blocks, self._blocking
+        flat = np.clip((self._block_mean @ commands).T.ravel(), self._low_flat, self._high_flat)
+        commands = np.stack([blocking @ flat[:m], blocking @ flat[m:]], axis=1)
         cost, linear = self._cost(commands, ref_x, ref_y, True)
         for iteration in range(self.iterations):
-            flat = commands.T.ravel()
             last = iteration == self.iterations - 1
             # a step that does not lower the cost is retried shorter
             for _ in range(3):
                 step = self._step(flat, linear, damping)
-                trial = np.clip(flat + step, self._low_flat, self._high_flat)
-                trial = np.stack([trial[:n], trial[n:]], axis=1)
+                trial_flat = np.clip(flat + step, self._low_flat, self._high_flat)
+                trial = np.stack([blocking @ trial_flat[:m], blocking @ trial_flat[m:]], axis=1)
                 trial_cost, trial_linear = self._cost(trial, ref_x, ref_y, not last)
                 if trial_cost < cost:
                     damping = max(damping / 3.0, 1e-4)
@@ -292,7 +319,7 @@ class PreviewPlanner:
                 damping = min(damping * 10.0, 1e4)
             else:
                 break
-            commands, cost, linear = trial, trial_cost, trial_linear
+            commands, cost, linear, flat = trial, trial_cost, trial_linear, trial_flat
         return commands, cost, damping
 
     def _turn_first(self, commands, ref_x, ref_y):
@@ -331,6 +358,7 @@ class PreviewPlanner:
                 self.steps, ref_x.shape, ref_y.shape))
         if not np.all(np.isfinite(ref_x + ref_y)):
             raise PreviewError('the preview reference is not finite')
+        self._free_now = self._free()
         commands = self.commands
         starts = []
         if alternative is not None:
@@ -342,14 +370,14 @@ class PreviewPlanner:
                     self._cost(commands, ref_x, ref_y, False)[0]:
                 commands = alternative
         starts.append(commands)
-        turn, seeded = self._turn_first(alternative if alternative is not None else commands,
-                                        ref_x, ref_y)
-        if abs(turn) > 0.25 * math.pi or np.all(commands[:, 0] < 0.01 * self.high[0]):
+        if np.all(commands[:, 0] < 0.01 * self.high[0]):
             # a plan at rest has no gradient in W (a turn on the spot does not move the robot),
-            # so alone it never starts the turn that a stop before a corner needs, and one
-            # that drives on while the reference is far round a corner may be a poorer local
-            # optimum than turning first: refine a turn on the spot first too, keep the better
-            starts.append(seeded)
+            # so alone it never starts the turn that a stop before a corner needs: refine a
+            # turn on the spot towards the reference too (if it has moved off), keep the better
+            turn, seeded = self._turn_first(
+                alternative if alternative is not None else commands, ref_x, ref_y)
+            if turn:
+                starts.append(seeded)
         damping = self._damping
         best = None
         for start in starts:
