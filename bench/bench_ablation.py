@@ -1,6 +1,6 @@
 """Ablation of the H-infinity tracker: each design choice and run-time setting removed in turn.
 
-    python bench/bench_ablation.py [--quick] [--processes N]
+    python bench/bench_ablation.py [--quick] [--draws N] [--processes N]
 
 Every variant is the default tracker (config/tracker.yaml and the controller it names) with one
 thing changed. Per variant the script prints the mean RMS position error over the built-in
@@ -103,9 +103,12 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--quick', action='store_true', help="the robustness config's quick: draws")
     parser.add_argument('--processes', type=int, default=None)
+    parser.add_argument('--draws', type=int, default=None,
+                        help="family draws: a Latin hypercube of N (default: the config's)")
     options = parser.parse_args(argv)
     config = load_robustness_config(quick=options.quick)
-    plants = list(family_draws(config)) + [corner[2] for corner in sweep_corners(config)]
+    plants = list(family_draws(config, options.draws)) + [corner[2]
+                                                          for corner in sweep_corners(config)]
     tasks = []
     for index in range(len(VARIANTS)):
         tasks += [(index, None, name) for name in NOMINAL]

@@ -162,3 +162,38 @@ def test_bad_input_is_refused_with_a_clear_error():
     x[3] = math.nan
     with pytest.raises(PreviewError, match='not finite'):
         planner.plan(x, np.zeros(10))
+
+
+def test_the_tracker_with_the_preview_meets_the_abrupt_paths_targets():
+    """The default tracker (feedforward: preview) on the abrupt path of Figs. 10-11, Pioneer 2DX:
+    max cross-track within 30 mm, final error within 5 mm (issue 22's targets; the one-lag
+    feed-forward gives 47 mm and 1.8 mm), and under half the one-lag feed-forward's RMS."""
+    from robust_tracker.control.hinf import make_hinf_tracker
+    from robust_tracker.evaluate.closed_loop import run_closed_loop, run_metrics
+    trajectory = builtin_trajectory('abrupt')
+    figures = {}
+    for mode in ('preview', 'lag'):
+        run = run_closed_loop(make_hinf_tracker(PIONEER, feedforward=mode), trajectory, PIONEER)
+        figures[mode] = run_metrics(run, trajectory)
+    preview = figures['preview']
+    assert math.isfinite(preview['controller_goal_time_s'])
+    assert preview['max_cross_track_error_m'] <= 0.030
+    assert preview['final_position_error_m'] <= 0.005
+    assert preview['rms_position_error_m'] < 0.5 * figures['lag']['rms_position_error_m']
+
+
+def test_a_reference_taken_over_mid_way_is_planned_from_the_robot_then():
+    """reset() knows the trajectory's origin, not the time now: a tracker reset with the
+    reference 10 s under way plans from the robot's pose at its first step, not from a nominal
+    base that ran blind since the origin."""
+    from robust_tracker.control.hinf import make_hinf_tracker
+    t = np.arange(0.0, 20.0 + 1e-9, 0.05)
+    trajectory = Trajectory('line', t, 0.2 * t, 0.0 * t)
+    tracker = make_hinf_tracker(PIONEER)
+    pose = (2.0, 0.05, 0.0)                    # where the reference is at 10 s, 5 cm aside
+    tracker.reset(trajectory, pose, 0.0)
+    tracker.step(10.0, pose)
+    assert np.allclose(tracker._planner.pose, pose)
+    # one period later the nominal base has moved one period on, not 100
+    tracker.step(10.1, pose)
+    assert math.hypot(tracker._planner.pose[0] - 2.0, tracker._planner.pose[1] - 0.05) < 0.05

@@ -2,11 +2,18 @@
 
 Every sample T0 the tracker
 
-1. takes the reference at this sample (by time for a timed trajectory, by "virtual time" progress
-   along an untimed path, §1) and the feed-forward velocities one velocity-lag time constant
-   ahead, so that they act through the base's lag on time. Only where the reference turns faster
-   than the base can (a corner of the abrupt path; every vertex of an untimed polyline) is the
-   feed-forward turn rate the mean over a window and the speed slowed into the turn;
+1. takes the reference at this sample and a feed-forward command (``feedforward``):
+   ``preview`` (default, timed references): :class:`.preview.PreviewPlanner` plans, over a
+   receding horizon of the timed path, the commands the base can execute (the robot file's lag,
+   delay, gains, speed and acceleration limits) from its own nominal state, started where the
+   robot is; the reference handed to K_rd is the plan's nominal pose and the feed-forward its
+   first command, so K_rd only rejects what the plan did not foresee. ``lag`` (and every untimed
+   path): the reference at this sample (by time, or by "virtual time" progress along an untimed
+   path, §1) and its velocities one velocity-lag time constant (+ the command delay) ahead, so
+   that they act through the base's lag on time; only where the reference turns faster than
+   the base can (a corner of the abrupt path; every vertex of an untimed polyline) is the
+   feed-forward turn rate the mean over a window and the speed slowed into the turn.
+   ``none``: no feed-forward;
 2. translates and rotates the error so that the controller sees the operating point theta0 it was
    designed for (eq. (7)). ``error_frame: robot`` (default) rotates the world so that the robot's
    own heading lies at theta0, the point the model of eq. (3) is linearised at, whatever the
@@ -41,7 +48,7 @@ from ..reference.angles import wrap_angle
 from ..reference.trajectories import TrajectoryError
 from .controller_file import ControllerFileError, load_controller
 from .interface import TrackingController, TrackingInputError, check_pose, check_time, clamp
-from .preview import PreviewPlanner
+from .preview import PreviewError, PreviewPlanner
 
 ERROR_FRAMES = ('robot', 'reference', 'bearing')
 FEEDFORWARDS = ('preview', 'lag', 'none')
@@ -336,8 +343,11 @@ class HinfTracker(TrackingController):
         from where the robot is) and velocity, the plan warm-started with the reference's own
         velocities one lag ahead (the 'lag' feed-forward)."""
         planner = self._planner
-        self._plan_time = float(self.trajectory.t[0])
-        times = self._plan_time + self.sample_time * np.arange(planner.steps) + self._preview
+        # the plan's clock starts at the first step (None until then): reset() does not know
+        # the time now, only the trajectory's origin
+        self._plan_time = None
+        start = float(self.trajectory.t[0])
+        times = start + self.sample_time * np.arange(planner.steps) + self._preview
         _, _, _, vr, wr = self.trajectory.sample(times)
         in_flight = np.tile(last_command, (planner.past, 1)) if keep_state else None
         planner.reset(pose, base_velocity, in_flight, np.stack([vr, wr], axis=1))
@@ -349,6 +359,8 @@ class HinfTracker(TrackingController):
         reference positions of the next N samples. Ended once the reference has ended and the
         nominal base rests (or a horizon later)."""
         planner, period = self._planner, self.sample_time
+        if self._plan_time is None:
+            self._plan_time = tau
         while self._plan_time + 0.5 * period < tau:
             planner.advance()
             self._plan_time += period
@@ -471,7 +483,8 @@ class HinfTracker(TrackingController):
         settings = self.settings
         try:
             xr, yr, thr, xa, ya, vr, wr, ended = self._reference(time, x, y)
-        except TrajectoryError as error:      # e.g. a path whose projection overflowed
+        except (TrajectoryError, PreviewError, np.linalg.LinAlgError) as error:
+            # e.g. a path whose projection overflowed, a plan on a non-finite reference
             return self._fail('the reference is unusable at t = %.3f s: %s' % (time, error))
         # one sum: NaN and inf propagate (a sum that overflows is refused too: no reference
         # near 1e308 m is usable)
