@@ -16,7 +16,9 @@ horizon is tuned; the batch is Nav2's 1000 in both), on the figure-eight.
 controller's RMS over its window with the ratio to it, and how far the limit's solver is from
 converged (the last restart's change; above -1 %: converged to 1 %).
 --offsets: per robot and trajectory, every controller's RMS from six start offsets (0.3 m ahead,
-behind, left, right; 30 deg left and right of the initial pose), and the offsets a peer wins.
+behind, left, right; 30 deg left and right of the initial pose) over the limit's window (the
+main table's RMS runs until each controller's goal + 5 s, so a late goal dilutes it), and the
+offsets a peer wins.
 --cost: the H-infinity tracker's cost per control period on every trajectory (the first robot):
 wall time and this thread's CPU time (the machine is shared: CPU time is what the step costs,
 wall time adds what other processes took), and K_rd's own step (output + state update) alone.
@@ -36,6 +38,7 @@ from robust_tracker.config import config_path  # noqa: E402
 from robust_tracker.control.mppi import load_mppi_params  # noqa: E402
 from robust_tracker.evaluate.closed_loop import (CONTROLLERS, evaluate, limit_metrics,  # noqa: E402
                                                  make_controller, run_closed_loop)
+from robust_tracker.evaluate.limit import window_rms  # noqa: E402
 from robust_tracker.evaluate.variation import PlantVariation  # noqa: E402
 from robust_tracker.reference.trajectories import BUILTIN_TRAJECTORIES, builtin_trajectory  # noqa: E402
 from robust_tracker.sim.robot import load_robot_limits  # noqa: E402
@@ -127,11 +130,13 @@ def print_limits(robots, processes=None):
 
 
 def _offset_run(task):
+    """RMS position error over the limit's window (the reference's duration + 5 s: the same
+    samples for every controller, whenever it declares its goal) from one start offset."""
     robot, name, offset, controller = task
-    _, metrics = evaluate(controller, builtin_trajectory(name),
-                          load_robot_limits(_robot_path(robot)),
-                          variation=PlantVariation(start_offset=offset))
-    return task, metrics['rms_position_error_m']
+    trajectory = builtin_trajectory(name)
+    run, _ = evaluate(controller, trajectory, load_robot_limits(_robot_path(robot)),
+                      variation=PlantVariation(start_offset=offset))
+    return task, window_rms(run, trajectory)
 
 
 def print_offsets(robots, processes=None):
@@ -142,8 +147,8 @@ def print_offsets(robots, processes=None):
     with multiprocessing.Pool(processes or os.cpu_count() or 1) as pool:
         results = dict(pool.map(_offset_run, tasks, chunksize=4))
     print('start offsets (0.3 m ahead / behind / left / right, 30 deg left / right): mean RMS '
-          'position error [mm]; peer ahead: offsets where a peer beats hinf (peer, its RMS / '
-          "hinf's)")
+          'position error over the reference + 5 s [mm]; peer ahead: offsets where a peer beats '
+          "hinf (peer, its RMS / hinf's)")
     print('| robot | trajectory | ' + ' | '.join(CONTROLLERS) + ' | peer ahead |')
     print('|---|---|' + '---|' * len(CONTROLLERS) + '---|')
     for robot in robots:
@@ -206,7 +211,7 @@ def print_cost(robot):
     print('cost per control period, hinf (%s): step = HinfTracker.step with the preview; K_rd = '
           'its output + state update [us]' % _label(robot))
     print('| trajectory | step wall mean | step wall p99 | step CPU mean | step CPU p99 | '
-          'K_rd p99 | K_rd max |')
+          'K_rd mean | K_rd p99 |')
     print('|---|---|---|---|---|---|---|')
     every = {'wall': [], 'cpu': [], 'krd': []}
     for name in TRAJECTORIES:
@@ -218,11 +223,11 @@ def print_cost(robot):
             every[key].append(values)
         print('| %s | %.0f | %.0f | %.0f | %.0f | %.1f | %.1f |' % (
             name, wall.mean(), np.percentile(wall, 99), cpu.mean(), np.percentile(cpu, 99),
-            np.percentile(krd, 99), krd.max()), flush=True)
+            krd.mean(), np.percentile(krd, 99)), flush=True)
     wall, cpu, krd = (np.concatenate(every[key]) for key in ('wall', 'cpu', 'krd'))
     print('| all (%d periods) | %.0f | %.0f | %.0f | %.0f | %.1f | %.1f |' % (
         wall.size, wall.mean(), np.percentile(wall, 99), cpu.mean(), np.percentile(cpu, 99),
-        np.percentile(krd, 99), krd.max()))
+        krd.mean(), np.percentile(krd, 99)))
     print()
 
 

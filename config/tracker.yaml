@@ -25,7 +25,7 @@ tracker:
     fine: 1.0
     block: 0.3
     iterations: 1                   # [-] Gauss-Newton steps per control period (warm-started)
-    substeps: 2                     # [-] kinematics substeps per period in the plan's model
+    substeps: 1                     # [-] kinematics substeps per period in the plan's model (2: the same to 0.1 mm)
     # [s^2] weights of a command change (V in m/s, W in rad/s) against a metre of position
     # error per sample: keeps the plan from chattering where the position error is flat
     smoothness: [0.05, 0.02]

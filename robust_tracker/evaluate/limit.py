@@ -12,8 +12,9 @@ varied plant (lag, delay, V and W gain errors).
 The method is single shooting with exact forward sensitivities, solved by
 ``scipy.optimize.least_squares`` (trust region with bounds).
 - **Speed limits** are bounds on the commands.
-- **The acceleration limit** |u - v| <= a tau (below it the base's rate limit never acts) is a
-  penalty residual.
+- **The acceleration limit** |k u - v| <= k a tau (below it the base's rate limit never acts;
+  v the base's velocity when the command takes effect, the delay rounded to samples; k the gain)
+  is a penalty residual.
 - **Warm start:** the commands of a controller's run (the H-infinity tracker's by default).
 - **The figure reported** is the RMS of those commands replayed in the real
   :class:`PioneerSimulator`: an achievable run of the true plant, so an upper bound on the true
@@ -201,10 +202,16 @@ def physical_limit(trajectory, limits, warm_starts, variation=None, start_pose=N
     scale = 1.0 / math.sqrt(n)
     a_tau = np.array([limits.max_linear_acceleration, limits.max_angular_acceleration]) * \
         max(lag, period)
+    # the band binds when a command takes effect: delay (rounded to samples) after it is issued
+    act_shift = int(round(delay / period))
 
     def residuals_and_jacobian(flat):
         commands = flat.reshape(n, 2)
         poses, velocities, jac_pose, jac_vel = model.simulate(commands, sensitivities=True)
+        if act_shift:
+            # the base's velocity when each command takes effect (the delay rounded to samples)
+            index = np.minimum(np.arange(n) + act_shift, n - 1)
+            velocities, jac_vel = velocities[index], jac_vel[index]
         position = np.concatenate([(poses[:, 0] - ref_x), (poses[:, 1] - ref_y)]) * scale
         jac_position = np.concatenate([jac_pose[:, 0, :], jac_pose[:, 1, :]]) * scale
         # the applied command (gain x command) within gain x a tau of the base's velocity
