@@ -70,13 +70,17 @@ def test_limit_is_no_worse_than_its_warm_starts_and_respects_the_speed_limits():
     assert rms == pytest.approx(result.rms_position_error_m)
 
 
-def test_a_slower_plant_has_a_higher_limit():
+def test_a_delayed_plant_has_a_higher_limit():
+    """A plant with a 0.3 s command delay can do nothing the nominal one cannot (its motions
+    are the nominal's, 0.3 s later), and it cannot start before the delay. (A longer lag alone
+    is no such ordering: with the acceleration limit both follow every velocity profile within
+    a_max, and the solver finds as much.)"""
     trajectory = _arc()
     warm = [run_closed_loop(make_controller('hinf', LIMITS), trajectory, LIMITS).commands]
     nominal = physical_limit(trajectory, LIMITS, warm, max_evaluations=40)
-    slow = physical_limit(trajectory, LIMITS, warm, variation=PlantVariation(lag=0.8),
-                          max_evaluations=40)
-    assert slow.rms_position_error_m > nominal.rms_position_error_m
+    delayed = physical_limit(trajectory, LIMITS, warm, variation=PlantVariation(delay=0.3),
+                             max_evaluations=40)
+    assert delayed.rms_position_error_m > nominal.rms_position_error_m
 
 
 def test_window_rms_holds_a_short_run_at_its_last_pose():
