@@ -48,8 +48,6 @@ VARIANTS = [
     ('preview, no corner window and slow-down', dict(turn_window=0.0, corner_slowdown=0.0), {}),
     ('lag, no corner window and slow-down', dict(feedforward='lag', turn_window=0.0,
                                                  corner_slowdown=0.0), {}),
-    ('paper K_rd (controller.yaml), eqs. (54)-(55) bearing frame', dict(
-        controller_file='controller.yaml', error_frame='bearing'), {}),
     ('error frame: robot', dict(error_frame='robot'), {}),
     ('no cross-error limit (max_cross_error 2 m)', dict(max_cross_error=2.0), {}),
     ('no heading gate', dict(heading_gate=False), {}),
@@ -104,11 +102,12 @@ def main(argv=None):
     parser.add_argument('--quick', action='store_true', help="the robustness config's quick: draws")
     parser.add_argument('--processes', type=int, default=None)
     parser.add_argument('--draws', type=int, default=None,
-                        help="family draws: a Latin hypercube of N (default: the config's)")
+                        help="family draws: a Latin hypercube of N (default: the config's; 0: "
+                             'the one-factor sweep corners alone)')
     options = parser.parse_args(argv)
     config = load_robustness_config(quick=options.quick)
-    plants = list(family_draws(config, options.draws)) + [corner[2]
-                                                          for corner in sweep_corners(config)]
+    family = list(family_draws(config, options.draws)) if options.draws != 0 else []
+    plants = family + [corner[2] for corner in sweep_corners(config)]
     tasks = []
     for index in range(len(VARIANTS)):
         tasks += [(index, None, name) for name in NOMINAL]

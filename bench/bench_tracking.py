@@ -228,6 +228,18 @@ def print_cost(robot):
     print('| all (%d periods) | %.0f | %.0f | %.0f | %.0f | %.1f | %.1f |' % (
         wall.size, wall.mean(), np.percentile(wall, 99), cpu.mean(), np.percentile(cpu, 99),
         krd.mean(), np.percentile(krd, 99)))
+    # the same periods with feedforward: lag, timed alike: what a step costs on this machine
+    # now without the preview (a yardstick for the load other processes put on it)
+    lag = {'wall': [], 'cpu': [], 'krd': []}
+    for name in TRAJECTORIES:
+        timed = _Timed(make_controller('hinf', limits, feedforward='lag'))
+        run_closed_loop(timed, builtin_trajectory(name), limits)
+        for key in lag:
+            lag[key].append(1e6 * np.array(getattr(timed, key)))
+    wall, cpu, krd = (np.concatenate(lag[key]) for key in ('wall', 'cpu', 'krd'))
+    print('| all, feedforward: lag (%d periods) | %.0f | %.0f | %.0f | %.0f | %.1f | %.1f |' % (
+        wall.size, wall.mean(), np.percentile(wall, 99), cpu.mean(), np.percentile(cpu, 99),
+        krd.mean(), np.percentile(krd, 99)))
     print()
 
 
