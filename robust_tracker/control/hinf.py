@@ -359,7 +359,9 @@ class HinfTracker(TrackingController):
         reference positions of the next N samples. Ended once the reference has ended and the
         nominal base rests (or a horizon later)."""
         planner, period = self._planner, self.sample_time
-        if self._plan_time is None:
+        if self._plan_time is None or tau - self._plan_time > planner.steps * period:
+            # the first step, or a jump in time beyond the horizon (a stalled clock): the
+            # plan goes on from where its nominal base is
             self._plan_time = tau
         while self._plan_time + 0.5 * period < tau:
             planner.advance()
