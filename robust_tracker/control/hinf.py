@@ -320,14 +320,11 @@ class HinfTracker(TrackingController):
                 self._path_headings = np.unwrap(trajectory.theta).tolist()
                 self._path_heading_linear = True
         self._corner_times = self._find_corners(trajectory) if trajectory.timed else []
-        carried = keep_state and self.fault is None and getattr(self, '_planning', False)
-        self._planning = self._planner is not None and trajectory.timed
-        if self._planning and carried and trajectory.timed:
-            # a new reference replaces the current one (every scan while following a leader):
-            # the nominal base and its plan go on (bumpless, as K_rd's state), on the new
-            # reference's clock from the next step
-            self._plan_time = None
-        elif self._planning:
+        # a reference that replaces the current one while tracking (every scan while following
+        # a leader: short paths, each a few samples long) keeps the 'lag' feed-forward: the
+        # preview plans a whole timed path given at once
+        self._planning = self._planner is not None and trajectory.timed and not keep_state
+        if self._planning:
             self._start_plan((x, y, float(pose[2])), keep_state and self.fault is None,
                              last_command, base_velocity)
         self._final = trajectory.final_pose()
