@@ -104,10 +104,13 @@ def main(argv=None):
     parser.add_argument('--draws', type=int, default=None,
                         help="family draws: a Latin hypercube of N (default: the config's; 0: "
                              'the one-factor sweep corners alone)')
+    parser.add_argument('--nominal-only', action='store_true',
+                        help='the nominal runs alone (with --draws 0: no off-nominal plant)')
     options = parser.parse_args(argv)
     config = load_robustness_config(quick=options.quick)
     family = list(family_draws(config, options.draws)) if options.draws != 0 else []
-    plants = family + [corner[2] for corner in sweep_corners(config)]
+    plants = family + ([corner[2] for corner in sweep_corners(config)]
+                       if not options.nominal_only else [])
     tasks = []
     for index in range(len(VARIANTS)):
         tasks += [(index, None, name) for name in NOMINAL]
@@ -140,7 +143,8 @@ def main(argv=None):
             name, 1000 * np.mean([nominal[t]['rms'] for t in BUILTIN_TRAJECTORIES]),
             ' | '.join('%.1f' % (1000 * nominal[t]['rms']) for t in NOMINAL),
             1000 * nominal['abrupt']['max_cross'], 1000 * nominal['abrupt']['final'],
-            1000 * np.mean([r['rms'] for r in family]), 1000 * max(r['rms'] for r in family),
+            1000 * np.mean([r['rms'] for r in family]) if family else math.nan,
+            1000 * max(r['rms'] for r in family) if family else math.nan,
             missed, len(free)), flush=True)
     print('%d runs in %.0f s on %d processes' % (len(results), time.perf_counter() - started,
                                                    processes))
