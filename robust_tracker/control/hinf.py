@@ -2,11 +2,18 @@
 
 Every sample T0 the tracker
 
-1. takes the reference at this sample (by time for a timed trajectory, by "virtual time" progress
-   along an untimed path, §1) and the feed-forward velocities one velocity-lag time constant
-   ahead, so that they act through the base's lag on time. Only where the reference turns faster
-   than the base can (a corner of the abrupt path; every vertex of an untimed polyline) is the
-   feed-forward turn rate the mean over a window and the speed slowed into the turn;
+1. takes the reference at this sample and a feed-forward command (``feedforward``):
+   ``preview`` (default, timed references): :class:`.preview.PreviewPlanner` plans, over a
+   receding horizon of the timed path, the commands the base can execute (the robot file's lag,
+   delay, gains, speed and acceleration limits) from its own nominal state, started where the
+   robot is; the reference handed to K_rd is the plan's nominal pose and the feed-forward its
+   first command, so K_rd only rejects what the plan did not foresee. ``lag`` (and every untimed
+   path): the reference at this sample (by time, or by "virtual time" progress along an untimed
+   path, §1) and its velocities one velocity-lag time constant (+ the command delay) ahead, so
+   that they act through the base's lag on time; only where the reference turns faster than
+   the base can (a corner of the abrupt path; every vertex of an untimed polyline) is the
+   feed-forward turn rate the mean over a window and the speed slowed into the turn.
+   ``none``: no feed-forward;
 2. translates and rotates the error so that the controller sees the operating point theta0 it was
    designed for (eq. (7)). ``error_frame: robot`` (default) rotates the world so that the robot's
    own heading lies at theta0, the point the model of eq. (3) is linearised at, whatever the
@@ -35,20 +42,48 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..config import ConfigError, config_path, load_yaml, require, require_section
+from ..config import (ConfigError, config_path, load_yaml, require, require_list,
+                      require_section)
 from ..reference.angles import wrap_angle
 from ..reference.trajectories import TrajectoryError
 from .controller_file import ControllerFileError, load_controller
 from .interface import TrackingController, TrackingInputError, check_pose, check_time, clamp
+from .preview import PreviewError, PreviewPlanner
 
 ERROR_FRAMES = ('robot', 'reference', 'bearing')
+FEEDFORWARDS = ('preview', 'lag', 'none')
+
+
+@dataclass(frozen=True)
+class PreviewSettings:
+    """The ``tracker.preview:`` section of config/tracker.yaml (:class:`.preview.PreviewPlanner`)."""
+
+    horizon: float                  # s
+    fine: float                     # s, every period's command free this far ahead
+    block: float                    # s, beyond: one command per block
+    iterations: int                 # Gauss-Newton steps per period
+    substeps: int                   # kinematics substeps per period
+    smoothness: tuple               # (V, W) weights of a command change
+    acceleration_weight: float      # weight of the acceleration-limit penalty
+    cross_weight: float             # extra weight of the error across the reference heading
+
+
+_PREVIEW_SETTINGS = {
+    'horizon': dict(positive=True),
+    'fine': dict(positive=True),
+    'block': dict(positive=True),
+    'iterations': dict(kind=int, minimum=1, maximum=20),
+    'substeps': dict(kind=int, minimum=1, maximum=20),
+    'acceleration_weight': dict(positive=True),
+    'cross_weight': dict(minimum=0.0),
+}
 
 
 @dataclass(frozen=True)
 class TrackerSettings:
     """The ``tracker:`` section of config/tracker.yaml (SI units)."""
 
-    feedforward: bool
+    feedforward: str
     error_frame: str
     aim_samples: int
     max_position_error: float
@@ -65,12 +100,13 @@ class TrackerSettings:
     path_speed: float
     wait_start: float
     wait_stop: float
+    preview: PreviewSettings
     # K_rd file (or files: a speed schedule) make_hinf_tracker loads ('' = controller.yaml)
     controller_file: object = ''
 
 
 _SETTINGS = {
-    'feedforward': dict(kind=bool),
+    'feedforward': dict(kind=str),
     'error_frame': dict(kind=str),
     'aim_samples': dict(kind=int, minimum=1, maximum=50),
     'max_position_error': dict(positive=True),
@@ -101,17 +137,40 @@ def _controller_files(value, path):
                       'names, got %r' % (path, value))
 
 
+def _preview_settings(section, path):
+    """The ``preview:`` mapping of the tracker section (a :class:`PreviewSettings` passes as is)."""
+    preview = section.get('preview')
+    if isinstance(preview, PreviewSettings):
+        return preview
+    if not isinstance(preview, dict):
+        raise ConfigError('%s: tracker.preview must be a mapping, got %r' % (path, preview))
+    unknown = sorted(set(preview) - set(_PREVIEW_SETTINGS) - {'smoothness'})
+    if unknown:
+        raise ConfigError('%s: unknown tracker.preview setting(s) %s' % (path, ', '.join(unknown)))
+    values = {key: require(preview, key, 'tracker.preview in %s' % path, **options)
+              for key, options in _PREVIEW_SETTINGS.items()}
+    smoothness = require_list(preview, 'smoothness', 'tracker.preview in %s' % path, length=2)
+    if min(smoothness) < 0.0:
+        raise ConfigError('%s: tracker.preview.smoothness must be >= 0, got %r' % (
+            path, smoothness))
+    return PreviewSettings(smoothness=tuple(smoothness), **values)
+
+
 def load_tracker_settings(path=None, **overrides):
     """Read config/tracker.yaml; keyword arguments override single settings. An unknown key
     (in the file or the overrides) is refused, so a misspelt or retired setting is never
     silently ignored."""
     path = path or config_path('tracker.yaml')
     section = dict(require_section(load_yaml(path), 'tracker', path), **overrides)
-    unknown = sorted(set(section) - set(_SETTINGS) - {'controller_file'})
+    unknown = sorted(set(section) - set(_SETTINGS) - {'controller_file', 'preview'})
     if unknown:
         raise ConfigError('%s: unknown tracker setting(s) %s (known: %s)' % (
-            path, ', '.join(unknown), ', '.join(sorted(_SETTINGS))))
+            path, ', '.join(unknown), ', '.join(sorted(set(_SETTINGS) | {'preview'}))))
     values = {key: require(section, key, path, **options) for key, options in _SETTINGS.items()}
+    if values['feedforward'] not in FEEDFORWARDS:
+        raise ConfigError('%s: feedforward must be one of %s, got %r' % (
+            path, ', '.join(FEEDFORWARDS), values['feedforward']))
+    values['preview'] = _preview_settings(section, path)
     if 'controller_file' in section:
         values['controller_file'] = _controller_files(section['controller_file'], path)
     settings = TrackerSettings(**values)
@@ -195,6 +254,19 @@ class HinfTracker(TrackingController):
         # velocity [s] (both from the robot file; bench/bench_ablation.py varies them)
         self._preview = self._lag + float(limits.command_delay)
         self._command_horizon = max(self._lag, self.sample_time)
+        # feedforward 'preview': the commands the base can follow, planned over a receding
+        # horizon of a timed reference (control/preview.py); 'lag' samples the reference's own
+        # velocities self._preview ahead (also the warm start of the plan, and untimed paths)
+        preview = settings.preview
+        self._planner = (PreviewPlanner(limits, self.sample_time, preview.horizon,
+                                        substeps=preview.substeps,
+                                        smoothness=preview.smoothness,
+                                        iterations=preview.iterations,
+                                        acceleration_weight=preview.acceleration_weight,
+                                        cross_weight=preview.cross_weight,
+                                        fine=preview.fine, block=preview.block)
+                         if settings.feedforward == 'preview' else None)
+        self._planning = False
         self._reset_on_arrival = True
         self.mode = 'idle'
         self.last_command = (0.0, 0.0)
@@ -248,6 +320,13 @@ class HinfTracker(TrackingController):
                 self._path_headings = np.unwrap(trajectory.theta).tolist()
                 self._path_heading_linear = True
         self._corner_times = self._find_corners(trajectory) if trajectory.timed else []
+        # a reference that replaces the current one while tracking (every scan while following
+        # a leader: short paths, each a few samples long) keeps the 'lag' feed-forward: the
+        # preview plans a whole timed path given at once
+        self._planning = self._planner is not None and trajectory.timed and not keep_state
+        if self._planning:
+            self._start_plan((x, y, float(pose[2])), keep_state and self.fault is None,
+                             last_command, base_velocity)
         self._final = trajectory.final_pose()
         self._arc = trajectory.project(x, y)[0] if not trajectory.timed else 0.0
         self._end_time = None
@@ -262,12 +341,65 @@ class HinfTracker(TrackingController):
         self._base_velocity = base_velocity
         self.last_error = None
 
+    def _start_plan(self, pose, keep_state, last_command, base_velocity):
+        """Start the preview's nominal base at the robot's pose (the plan approaches the path
+        from where the robot is) and velocity, the plan warm-started with the reference's own
+        velocities one lag ahead (the 'lag' feed-forward)."""
+        planner = self._planner
+        # the plan's clock starts at the first step (None until then): reset() does not know
+        # the time now, only the trajectory's origin
+        self._plan_time = None
+        start = float(self.trajectory.t[0])
+        times = start + self.sample_time * np.arange(planner.steps) + self._preview
+        _, _, _, vr, wr = self.trajectory.sample(times)
+        in_flight = np.tile(last_command, (planner.past, 1)) if keep_state else None
+        planner.reset(pose, base_velocity, in_flight, np.stack([vr, wr], axis=1))
+
+    def _planned_reference(self, tau):
+        """The preview's (nominal x, y, heading, aim x, aim y, first command V, W, ended) at
+        trajectory time ``tau``: the nominal base is moved on to ``tau`` (whole periods, so a
+        late or missed call keeps the plan on the reference's clock) and re-planned against the
+        reference positions of the next N samples. Ended once the reference has ended and the
+        nominal base rests (or a horizon later)."""
+        planner, period = self._planner, self.sample_time
+        if self._plan_time is None or tau - self._plan_time > planner.steps * period:
+            # the first step, or a jump in time beyond the horizon (a stalled clock): the
+            # plan goes on from where its nominal base is
+            self._plan_time = tau
+        while self._plan_time + 0.5 * period < tau:
+            planner.advance()
+            self._plan_time += period
+        # one sample() call: the reference now, at the next N samples, and the 'lag'
+        # feed-forward over the horizon (the second warm start)
+        n = planner.steps
+        times = self._plan_time + period * np.arange(n + 1)
+        x, y, heading, v, w = self.trajectory.sample(np.concatenate([times,
+                                                                     times[:n] + self._preview]))
+        ref_x, ref_y, ref_heading = x[1:n + 1], y[1:n + 1], heading[1:n + 1]
+        ff_v, ff_w = v[n + 1:], w[n + 1:]
+        # the cross-track weight only once on the path (within max_cross_error of the
+        # reference now): an approach from afar is planned on the position error alone
+        xn, yn, _ = planner.pose
+        x0, y0 = x[0], y[0]
+        on_path = math.hypot(xn - x0, yn - y0) <= self.settings.max_cross_error
+        vr, wr = planner.plan(ref_x, ref_y, ref_heading if on_path else None,
+                              np.stack([ff_v, ff_w], axis=1))
+        xr, yr, thr = planner.pose
+        aim = planner.poses[min(self.settings.aim_samples, planner.steps) - 1]
+        end = self._times[-1]
+        resting = max(abs(planner.velocity[0]), abs(planner.velocity[1]), abs(vr), abs(wr)) < \
+            self.settings.goal_speed
+        ended = tau >= end and (resting or tau >= end + planner.steps * period)
+        return xr, yr, wrap_angle(thr), aim[0], aim[1], vr, wr, ended
+
     def _reference(self, time, x, y):
         """(ref x, ref y, ref heading, aim x, aim y, feed-forward v, feed-forward w, ended)."""
         trajectory = self.trajectory
         settings = self.settings
         if trajectory.timed:
             tau = time - self._time_origin
+            if self._planning:
+                return self._planned_reference(tau)
             xr, yr, thr, _, _ = trajectory.sample(tau)
             if settings.error_frame == 'bearing':
                 aim = trajectory.sample(tau + settings.aim_samples * self.sample_time)
@@ -356,7 +488,8 @@ class HinfTracker(TrackingController):
         settings = self.settings
         try:
             xr, yr, thr, xa, ya, vr, wr, ended = self._reference(time, x, y)
-        except TrajectoryError as error:      # e.g. a path whose projection overflowed
+        except (TrajectoryError, PreviewError, np.linalg.LinAlgError) as error:
+            # e.g. a path whose projection overflowed, a plan on a non-finite reference
             return self._fail('the reference is unusable at t = %.3f s: %s' % (time, error))
         # one sum: NaN and inf propagate (a sum that overflows is refused too: no reference
         # near 1e308 m is usable)
@@ -405,7 +538,7 @@ class HinfTracker(TrackingController):
             error = (distance * c0, distance * s0, heading_error)
         else:
             heading_error = wrap_angle(thr - theta)
-            feedforward = ((vr * math.cos(heading_error), wr) if settings.feedforward
+            feedforward = ((vr * math.cos(heading_error), wr) if settings.feedforward != 'none'
                            else (0.0, 0.0))
             if settings.error_frame == 'bearing':
                 # eq. (54): distance to the reference at n; eq. (55): orientation towards n+1
