@@ -24,7 +24,7 @@ Bags (mcap, rosbag2 metadata version 9, Jazzy message types):
   ahead + ``leader_follower_node`` + ``tracker_node`` following ``leader_reference``; ``odom``,
   ``scan``, ``leader_reference``, ``leader_distance``, ``leader_pose``, ``cmd_vel``,
   ``leader/odom``. Needs ``robust_tracker.nodes.leader_follower_node``.
-* ``convoy_3_robots``: the convoy of ``config/convoy.yaml`` (issue 14): one ``pioneer_sim_node``
+* ``convoy_3_robots``: the cooperative convoy of ``config/convoy.yaml`` (issues 14, 21), in its lab: one ``pioneer_sim_node``
   with robot_0..robot_2, robot_0 tracking ``figure_eight_step``, robot_1 and robot_2 each
   following the robot ahead with its own laser; every robot's ``ground_truth``, the followers'
   ``leader_pose`` and robot_0's ``path``.
@@ -292,9 +292,10 @@ def convoy_topics(names):
 
 def record_convoy(session, bag):
     """config/convoy.yaml's convoy: one pioneer_sim_node with robot_0..robot_2 in a column,
-    robot_0's tracker_node + reference_publisher (figure_eight_step), leader_follower_node +
-    tracker_node (leader_reference) in robot_1 and robot_2; recorded from the reference's
-    publication to just after its end."""
+    robot_0's tracker_node + reference_publisher (figure_eight_step), leader_follower_node
+    (cooperative: the robot ahead's odom and cmd_vel as its predecessor/odom and
+    predecessor/cmd_vel) + tracker_node (leader_reference) in robot_1 and robot_2, in the lab of
+    config/convoy.yaml's rooms; recorded from the reference's publication to just after its end."""
     if not leader_follower_available():
         raise RecordingError('robust_tracker.nodes.leader_follower_node does not exist yet')
     from robust_tracker.evaluate.convoy import load_convoy_config
@@ -304,17 +305,22 @@ def record_convoy(session, bag):
     trackers, followers = [], []
     for k, name in enumerate(names):
         ns = ['-r', '__ns:=/%s' % name]
-        if k:
+        if k:                       # cooperative: the robot ahead's odometry and command over the network
+            link = ['-r', 'predecessor/odom:=/%s/odom' % names[k - 1],
+                    '-r', 'predecessor/cmd_vel:=/%s/cmd_vel' % names[k - 1]]
             followers.append(session.start('%s_leader_follower_node' % name,
                                            'robust_tracker.nodes.leader_follower_node',
-                                           *(node_args('leader_follower_node.yaml') + ns)))
+                                           *(node_args('leader_follower_node.yaml', cooperative=True) + ns + link)))
         remap = ['-r', 'path:=leader_reference'] if k else []
         trackers.append(session.start('%s_tracker_node' % name, 'robust_tracker.nodes.tracker_node',
                                       *(node_args('tracker_node.yaml') + ns + remap)))
+    walls = {}
+    if config.walls():              # the lab of config/convoy.yaml's rooms
+        walls['walls'] = '[%s]' % ', '.join('%r' % v for segment in config.walls() for v in segment)
     sim = session.start('pioneer_sim_node', 'robust_tracker.nodes.pioneer_sim_node',
                         *node_args('pioneer_sim_node.yaml', robots='[%s]' % ', '.join(names),
                                    start_at_trajectory=config.trajectory,
-                                   robot_spacing=config.spacing, seed=1))
+                                   robot_spacing=config.spacing, seed=1, **walls))
     sim.wait_for('simulating', timeout=30.0)
     for child in trackers:
         child.wait_for('waiting for a path', timeout=30.0)
