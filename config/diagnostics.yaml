@@ -9,9 +9,10 @@ diagnostics:
 
 # tracker_node (robust_tracker.nodes.tracker_node)
 tracker:
-  # level of each state; a state not listed is OK (tracking, arriving, goal_reached, waiting_for_path,
-  # waiting_for_odom, stopped (empty path), starting)
-  warn_states: [unconfigured, inactive, stale_odom, invalid_odom, rejected_path, gave_up, clock_stopped]
+  # level of each state; a state not listed is OK (tracking, arriving, turning (to the goal heading),
+  # goal_reached, waiting_for_path, waiting_for_odom, stopped (empty path), starting)
+  warn_states: [unconfigured, inactive, stale_odom, invalid_odom, rejected_path, gave_up, clock_stopped,
+                waiting_for_localization, slowed, safety_stop]
   error_states: [configure_failed, not_configured, fault]
   # the checks below apply while the node is active (commanding)
   odom_age_warn: 0.25         # [s] newest valid odometry older than this

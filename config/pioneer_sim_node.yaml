@@ -49,3 +49,13 @@
     leader_file: ''               # '' = config/leader_follower.yaml (leader: footprint_length/width)
     leader_visible: true          # false: the leader vanishes from the scan (leader lost)
     leader_frame_id: leader/base_link
+    # navigation (docs/navigation.md); both can be set at run time (ros2 param set)
+    # obstacles: [x, y, width, length, ...]         [m] boxes in the world (odom) frame: centre, extent
+    #                                              along x, extent along y; seen by the laser and hit by
+    #                                              the robot (default: []: none)
+    # localization_offset: [x, y, theta]           [m, m, rad] the map->odom transform of a simulated
+    #                                              localiser publishing localization (PoseWithCovariance-
+    #                                              Stamped, frame map); default []: no localiser. A change
+    #                                              at run time is a one-off relocalisation jump.
+    localization_noise: [0.02, 0.02, 0.01]   # [m, m, rad] std of the localization pose (AMCL-like)
+    localization_rate: 10.0       # Hz, localization publication rate

@@ -36,6 +36,19 @@ circle:                          # counter-clockwise circle starting at its lowe
   speed: 0.3                     # m/s
   laps: 1.0                      # turns (1 = once around)
 
+parking:                         # a parking manoeuvre with two cusps (docs/navigation.md): forward, back round
+                                 #    a quarter circle into a spot, a short pull forward. Pose headings oppose
+                                 #    the travel on the backward legs; one constant speed, so the reference
+                                 #    reverses at once at a cusp (a planner stamping poses at a constant speed)
+  start: [0.0, 0.0, 0.0]         # [m, m, rad] first pose
+  speed: 0.2                     # m/s along the path (the abrupt path's)
+  legs:                          # driving order: [direction (1 forward, -1 backwards), length m, heading turn rad]
+    - [1, 1.0, 0.0]              # forward 1 m
+    - [-1, 0.5, 0.0]             # cusp; back 0.5 m
+    - [-1, 0.7853981633974483, -1.5707963267948966]   # backwards round a 0.5 m quarter circle
+    - [-1, 0.3, 0.0]             # straight back into the spot (heading -90 deg)
+    - [1, 0.2, 0.0]              # cusp; pull forward 0.2 m
+
 figure_eight:                    # lemniscate of Gerono: x = a sin(w t), y = (a / 2) sin(2 w t)
   center: [0.0, 0.0]             # m, [x, y], also the self-crossing point and the start
   half_width: 1.5                # m, a

@@ -33,9 +33,10 @@ def test_parameter_file_mirrors_the_code_defaults():
         data = yaml.safe_load(handle)
     params = data['/**']['ros__parameters']
     defaults = sim_node.default_parameters()
-    # walls, robots and robot_poses default to [] which a ROS parameter file cannot express
-    # (documented in the file)
-    assert set(params) == set(defaults) - {'walls', 'robots', 'robot_poses'}
+    # walls, robots, robot_poses, obstacles and localization_offset default to [] which a ROS
+    # parameter file cannot express (documented in the file)
+    assert set(params) == set(defaults) - {'walls', 'robots', 'robot_poses', 'obstacles',
+                                           'localization_offset'}
     for name, value in params.items():
         assert value == defaults[name], name
         assert sim_node.check_parameter(name, value) is None, name

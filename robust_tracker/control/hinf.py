@@ -196,6 +196,7 @@ class HinfTracker(TrackingController):
         self._preview = self._lag + float(limits.command_delay)
         self._command_horizon = max(self._lag, self.sample_time)
         self._reset_on_arrival = True
+        self._speed_scale = 1.0
         self.mode = 'idle'
         self.last_command = (0.0, 0.0)
         self.last_error = None
@@ -292,7 +293,7 @@ class HinfTracker(TrackingController):
         error = math.hypot(xr - x, yr - y)
         keep_up = clamp((settings.wait_stop - error) / (settings.wait_stop - settings.wait_start),
                         1.0)
-        speed = settings.path_speed * max(0.0, keep_up)
+        speed = settings.path_speed * max(0.0, keep_up) * self._speed_scale
         if settings.turn_window > 0.0:
             # every vertex of a polyline turns faster than any base can: the path's turn over
             # the stretch the reference covers in turn_window at path_speed, centred one lag
@@ -346,7 +347,14 @@ class HinfTracker(TrackingController):
         return i < len(corners) and corners[i] <= centre + half
 
     # -- control -----------------------------------------------------------------------------
-    def step(self, time, pose):
+    def step(self, time, pose, speed_scale=1.0):
+        """One sample; ``speed_scale`` in [0, 1] (a safety stop's, control.safety) scales the
+        whole command, so its curvature holds, and an untimed path's virtual-time speed; the
+        controller state is conditioned on the scaled command (a timed path's clock is the
+        caller's to slow, control.navigation)."""
+        if not 0.0 <= speed_scale <= 1.0:
+            raise TrackingInputError('speed_scale must be in [0, 1], got %r' % (speed_scale,))
+        self._speed_scale = float(speed_scale)
         x, y, theta = check_pose(pose)
         if self.trajectory is None:
             raise TrackingInputError('step() before reset(): no trajectory to track')
@@ -434,6 +442,10 @@ class HinfTracker(TrackingController):
         # the heading gate holds back the feedback's forward speed while the robot faces away
         v = wanted[0] * gate + feedforward[0]
         w = wanted[1] + feedforward[1]
+        if speed_scale != 1.0:
+            feedforward = (feedforward[0] * speed_scale, feedforward[1] * speed_scale)
+            v *= speed_scale
+            w *= speed_scale
         if v > 0.0:
             v = min(v, self._stopping_speed(time, x, y, xr, yr, to_goal))
         if not (math.isfinite(v) and math.isfinite(w)):
@@ -530,6 +542,14 @@ class HinfTracker(TrackingController):
             return arcs[-1]
         i = bisect_right(times, tau) - 1
         return arcs[i] + (tau - times[i]) * (arcs[i + 1] - arcs[i]) / (times[i + 1] - times[i])
+
+    def follow(self, v, w):
+        """(v, w) limited to what the base can follow (:meth:`_limit`), the base's predicted
+        velocity advanced by it: for a caller that commands the base itself for a sample (a turn
+        on the spot to the goal heading, control.navigation)."""
+        v, w = self._limit(v, w)
+        self.last_command = (v, w)
+        return v, w
 
     def _limit(self, v, w, rate_limited=True):
         """The command the base can follow, and the base's predicted velocity after this sample.

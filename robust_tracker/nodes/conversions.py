@@ -35,7 +35,8 @@ def seconds_to_stamp(seconds):
 
 
 def pose_from_odometry(msg):
-    """(x, y, theta) of a nav_msgs/Odometry message (not validated: the core checks finiteness)."""
+    """(x, y, theta) of a nav_msgs/Odometry message, or of any message with its ``pose.pose``
+    (geometry_msgs/PoseWithCovarianceStamped); not validated: the core checks finiteness."""
     pose = msg.pose.pose
     return pose.position.x, pose.position.y, yaw_from_quaternion(pose.orientation)
 
@@ -309,21 +310,30 @@ def tracking_error_message(stamp, frame_id, position_error, cross_track_error, h
     return msg
 
 
-def odometry_problem(msg, quaternion_tolerance):
-    """Why a nav_msgs/Odometry cannot be used as the robot's state, or None when it can: a
-    NaN/inf in the pose or twist, or an orientation quaternion whose norm is not 1 within
-    ``quaternion_tolerance`` (a zero quaternion: a driver that never fills the orientation;
-    its yaw would be atan2(0, 1) = 0 whatever the robot's heading)."""
-    pose, twist = msg.pose.pose, msg.twist.twist
+def pose_problem(pose, quaternion_tolerance):
+    """Why a geometry_msgs/Pose cannot be used as a planar pose, or None when it can: a NaN/inf,
+    or an orientation quaternion whose norm is not 1 within ``quaternion_tolerance`` (a zero
+    quaternion: a driver that never fills the orientation; its yaw would be atan2(0, 1) = 0
+    whatever the robot's heading)."""
     q = pose.orientation
     values = (pose.position.x, pose.position.y, pose.position.z, q.x, q.y, q.z, q.w)
     if not all(math.isfinite(v) for v in values):
         return 'pose holds NaN/inf (position %r, %r, %r; orientation %r, %r, %r, %r)' % values
-    rates = (twist.linear.x, twist.angular.z)
-    if not all(math.isfinite(v) for v in rates):
-        return 'twist holds NaN/inf (linear.x %r, angular.z %r)' % rates
     norm = math.sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w)
     if not abs(norm - 1.0) <= quaternion_tolerance:
         return ('orientation quaternion (%g, %g, %g, %g) has norm %g, not 1 within %g'
                 % (q.x, q.y, q.z, q.w, norm, quaternion_tolerance))
+    return None
+
+
+def odometry_problem(msg, quaternion_tolerance):
+    """Why a nav_msgs/Odometry cannot be used as the robot's state, or None when it can: its
+    pose (:func:`pose_problem`), or a NaN/inf in its twist."""
+    problem = pose_problem(msg.pose.pose, quaternion_tolerance)
+    if problem is not None:
+        return problem
+    twist = msg.twist.twist
+    rates = (twist.linear.x, twist.angular.z)
+    if not all(math.isfinite(v) for v in rates):
+        return 'twist holds NaN/inf (linear.x %r, angular.z %r)' % rates
     return None

@@ -50,7 +50,7 @@ from rclpy.node import Node  # noqa: E402
 from rclpy.qos import qos_profile_sensor_data  # noqa: E402
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange,  # noqa: E402
                                 ParameterDescriptor, SetParametersResult)
-from geometry_msgs.msg import Twist, TwistStamped  # noqa: E402
+from geometry_msgs.msg import PoseWithCovarianceStamped, Twist, TwistStamped  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from sensor_msgs.msg import LaserScan  # noqa: E402
 
@@ -60,7 +60,10 @@ from ..sim.robot import load_odometry_noise, load_robot_limits  # noqa: E402
 from .conversions import quaternion_from_yaw, seconds_to_stamp  # noqa: E402
 from ..sim.multi_robot import (MultiRobotWorld, RobotSpec, TrajectoryDriver,  # noqa: E402
                                check_namespace, lineup_poses)
-from ..reference.angles import wrap_angle  # noqa: E402
+from ..reference.frames import compose, relative_pose  # noqa: E402,F401 (part of this module's API)
+from ..sim.localizer import localization_pose  # noqa: E402
+from ..sim.obstacles import obstacle_rows  # noqa: E402
+from ..sim.simulator import SimulatorError  # noqa: E402
 from ..reference.trajectories import (BUILTIN_TRAJECTORIES, EXTRA_TRAJECTORIES,  # noqa: E402
                                       builtin_trajectory)
 _IMPORTS.done()
@@ -79,22 +82,6 @@ class SimParameterError(ValueError):
 # ---------------------------------------------------------------------------------------------
 # Pure helpers (no ROS graph needed)
 # ---------------------------------------------------------------------------------------------
-def compose(pose, offset):
-    """World pose of ``offset`` = (x, y, theta) given in the frame of ``pose`` = (x, y, theta)."""
-    x, y, theta = pose
-    ox, oy, oth = offset
-    c, s = math.cos(theta), math.sin(theta)
-    return x + c * ox - s * oy, y + s * ox + c * oy, wrap_angle(theta + oth)
-
-
-def relative_pose(reference, pose):
-    """``pose`` expressed in the frame of ``reference`` (the inverse of :func:`compose`)."""
-    rx, ry, rth = reference
-    dx, dy = pose[0] - rx, pose[1] - ry
-    c, s = math.cos(rth), math.sin(rth)
-    return c * dx + s * dy, -s * dx + c * dy, wrap_angle(pose[2] - rth)
-
-
 # The leader robot moving along a timed trajectory: the multi-robot world's trajectory driver.
 TrajectoryLeader = TrajectoryDriver
 
@@ -307,9 +294,50 @@ PARAMETERS = (
     ParamSpec('leader_visible', True, 'false removes the leader from the scan (leader lost)',
               read_only=False),
     ParamSpec('leader_frame_id', 'leader/base_link', 'child_frame_id of leader/odom'),
+    # navigation (docs/navigation.md)
+    ParamSpec('obstacles', [], 'boxes in the world (odom) frame, flat [x, y, width, length, ...] '
+              '[m] (centre, extent along x, extent along y): seen by the lasers, hit by the robots; '
+              'set at run time to add, move or remove them', read_only=False, numeric_list=4),
+    ParamSpec('localization_offset', [], 'the map->odom transform [x, y, theta] [m, m, rad] of a '
+              'simulated localiser publishing localization (PoseWithCovarianceStamped, frame map); '
+              '[] = none; a change at run time is a one-off relocalisation jump',
+              read_only=False, numeric_list=3),
+    ParamSpec('localization_noise', [0.02, 0.02, 0.01], 'standard deviations of the localization '
+              'pose (x, y, theta) [m, m, rad]', read_only=False, numeric_list=3),
+    ParamSpec('localization_rate', 10.0, 'localization publication rate [Hz]', 0.1, 100.0,
+              read_only=False),
 )
 PARAMETER_SPECS = {spec.name: spec for spec in PARAMETERS}
 _FRAME_PARAMETERS = ('odom_frame_id', 'base_frame_id', 'laser_frame_id', 'leader_frame_id')
+_NAVIGATION_PARAMETERS = ('obstacles', 'localization_offset', 'localization_noise')
+MAP_FRAME = 'map'   # header.frame_id of localization
+
+
+def navigation_problem(name, value):
+    """Why ``value`` is not acceptable for ``obstacles``, ``localization_offset`` or
+    ``localization_noise``, or ``None`` if it is."""
+    if isinstance(value, (str, bytes)) or not hasattr(value, '__len__') or any(
+            isinstance(v, (bool, str, bytes)) for v in value):
+        return '%s must be a list of numbers, got %r' % (name, value)
+    if name == 'obstacles':
+        try:
+            obstacle_rows(value)
+        except SimulatorError as error:
+            return str(error)
+        return None
+    try:
+        flat = [float(v) for v in value]
+    except (TypeError, ValueError):
+        return '%s must be a list of numbers, got %r' % (name, value)
+    if name == 'localization_offset' and len(flat) not in (0, 3):
+        return 'localization_offset must be [] or [x, y, theta], got %r' % (flat,)
+    if name == 'localization_noise' and len(flat) != 3:
+        return 'localization_noise must be [sigma_x, sigma_y, sigma_theta], got %r' % (flat,)
+    if not all(math.isfinite(v) for v in flat):
+        return '%s must be finite, got %r' % (name, flat)
+    if name == 'localization_noise' and min(flat) < 0.0:
+        return 'localization_noise must be >= 0, got %r' % (flat,)
+    return None
 
 
 def check_parameter(name, value):
@@ -317,6 +345,8 @@ def check_parameter(name, value):
     spec = PARAMETER_SPECS.get(name)
     if spec is None:
         return None     # e.g. use_sim_time: checked by rclpy
+    if name in _NAVIGATION_PARAMETERS:
+        return navigation_problem(name, value)
     default = spec.default
     if spec.string_list:
         return robots_problem(value)
@@ -424,14 +454,15 @@ def default_parameters():
 class _Robot:
     """The ROS side of one simulated robot: its world index, frames and publishers."""
 
-    __slots__ = ('index', 'name', 'base_frame', 'laser_frame', 'odom_pub', 'truth_pub', 'scan_pub')
+    __slots__ = ('index', 'name', 'base_frame', 'laser_frame', 'odom_pub', 'truth_pub', 'scan_pub',
+                 'localization_pub')
 
     def __init__(self, index, name, base_frame, laser_frame):
         self.index = index
         self.name = name
         self.base_frame = base_frame
         self.laser_frame = laser_frame
-        self.odom_pub = self.truth_pub = self.scan_pub = None
+        self.odom_pub = self.truth_pub = self.scan_pub = self.localization_pub = None
 
 
 def _topic(namespace, name):
@@ -482,7 +513,9 @@ class PioneerSimNode(Node):
         self._odom_frame = p['odom_frame_id']
         self._stamped = p['use_stamped_cmd_vel']
         self._apply_dynamic(p)
-        self._world = MultiRobotWorld(specs, limits, self._laser, self._walls)
+        self._localization_rng = np.random.default_rng(None if seed < 0 else [seed, 1])
+        self._world = MultiRobotWorld(specs, limits, self._laser, self._walls, self._obstacles)
+        self._collisions = 0
 
         qos = qos_profile_sensor_data
         cmd_type = TwistStamped if self._stamped else Twist
@@ -493,6 +526,8 @@ class PioneerSimNode(Node):
             robot.odom_pub = self.create_publisher(Odometry, _topic(name, 'odom'), qos)
             robot.truth_pub = self.create_publisher(Odometry, _topic(name, 'ground_truth'), qos)
             robot.scan_pub = self.create_publisher(LaserScan, _topic(name, 'scan'), qos)
+            # created once a localization_offset is set (also at run time)
+            robot.localization_pub = None
             self.create_subscription(cmd_type, _topic(name, 'cmd_vel'), self._command_callback(
                 i, _topic(name, 'cmd_vel')), qos)
             self._robots.append(robot)
@@ -509,6 +544,8 @@ class PioneerSimNode(Node):
         self._sim_timer = self.create_timer(self._dt, self._advance)
         self._odom_timer = self.create_timer(1.0 / self._odom_rate, self._publish_odometry)
         self._scan_timer = self.create_timer(1.0 / self._scan_rate, self._publish_scan)
+        self._localization_timer = self.create_timer(1.0 / self._localization_rate,
+                                                     self._publish_localization)
         self.add_post_set_parameters_callback(self._on_parameters_set)
         where = ', '.join('%s(%.3f, %.3f, %.3f)' % ((name + ' ') if name else '', *pose)
                           for name, pose in zip(names, poses))
@@ -542,6 +579,13 @@ class PioneerSimNode(Node):
         if getattr(self, '_world', None) is not None:
             self._world.walls = self._walls
         self._leader_visible = p['leader_visible']
+        self._obstacles = obstacle_rows(p['obstacles'])
+        if getattr(self, '_world', None) is not None:
+            self._world.set_obstacles(self._obstacles)
+        offset = [float(v) for v in p['localization_offset']]
+        self._localization_offset = tuple(offset) if offset else None
+        self._localization_noise = [float(v) for v in p['localization_noise']]
+        self._localization_rate = p['localization_rate']
 
     def _on_parameters_set(self, parameters):
         p = {spec.name: self.get_parameter(spec.name).value for spec in PARAMETERS}
@@ -549,6 +593,7 @@ class PioneerSimNode(Node):
         self._sim_timer.timer_period_ns = int(round(self._dt * 1e9))
         self._odom_timer.timer_period_ns = int(round(1e9 / self._odom_rate))
         self._scan_timer.timer_period_ns = int(round(1e9 / self._scan_rate))
+        self._localization_timer.timer_period_ns = int(round(1e9 / self._localization_rate))
         self.get_logger().info('parameters updated: %s' % ', '.join(
             '%s=%r' % (param.name, param.value) for param in parameters))
 
@@ -578,6 +623,8 @@ class PioneerSimNode(Node):
             world.step(bridge)
         for _ in range(steps):
             world.step(self._dt)
+        if steps and self._obstacles.shape[0]:
+            self._report_collisions()
         return True
 
     def _twist_of(self, msg):
@@ -642,6 +689,42 @@ class PioneerSimNode(Node):
             msg.header.frame_id = robot.laser_frame
             msg.ranges = ranges.astype(np.float32).tolist()
             robot.scan_pub.publish(msg)
+
+
+    def _publish_localization(self):
+        """Each robot's pose in the map frame as a localiser would give it (with
+        ``localization_offset`` set): the map->odom transform composed with the true pose, plus
+        ``localization_noise``; the covariance holds the noise's variances."""
+        if self._localization_offset is None or not self._advance():
+            return
+        world = self._world
+        stamp = seconds_to_stamp(self._t0 + world.time)
+        sx, sy, sth = self._localization_noise
+        covariance = covariance_matrix([sx * sx, sy * sy, 1e6, 1e6, 1e6, sth * sth])
+        for robot in self._robots:
+            if robot.localization_pub is None:
+                robot.localization_pub = self.create_publisher(
+                    PoseWithCovarianceStamped, _topic(robot.name, 'localization'),
+                    qos_profile_sensor_data)
+            x, y, theta = localization_pose(world.state(robot.index)[:3],
+                                            self._localization_offset, self._localization_noise,
+                                            self._localization_rng)
+            msg = PoseWithCovarianceStamped()
+            msg.header.stamp = stamp
+            msg.header.frame_id = MAP_FRAME
+            msg.pose.pose.position.x = float(x)
+            msg.pose.pose.position.y = float(y)
+            msg.pose.pose.orientation = quaternion_from_yaw(theta)
+            msg.pose.covariance = covariance
+            robot.localization_pub.publish(msg)
+
+    def _report_collisions(self):
+        """One warning (throttled) while a robot pushes against an obstacle."""
+        total = sum(self._world.collisions)
+        if total > self._collisions:
+            self._collisions = total
+            self.get_logger().warning('collision: a robot hit an obstacle (%d blocked steps so '
+                                      'far)' % total, throttle_duration_sec=_WARN_PERIOD_S)
 
 
 def main(args=None):

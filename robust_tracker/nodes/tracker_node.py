@@ -67,7 +67,7 @@ import time  # noqa: E402
 
 import numpy as np  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-from geometry_msgs.msg import Twist, TwistStamped, Vector3Stamped  # noqa: E402
+from geometry_msgs.msg import PoseWithCovarianceStamped, Twist, TwistStamped, Vector3Stamped  # noqa: E402
 from nav_msgs.msg import Odometry, Path  # noqa: E402
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor  # noqa: E402
 from rcl_interfaces.msg import SetParametersResult  # noqa: E402
@@ -79,14 +79,20 @@ from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn  # noqa: E40
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from rclpy.qos import qos_profile_sensor_data  # noqa: E402
 from rclpy.serialization import deserialize_message  # noqa: E402
+from sensor_msgs.msg import LaserScan  # noqa: E402
 
 from ..config import ConfigError, config_path  # noqa: E402
 from ..control.controller_file import load_controller  # noqa: E402
 from ..control.hinf import HinfTracker, load_tracker_settings, resolve_controller_file  # noqa: E402
+from ..control.localization import load_localization_settings  # noqa: E402
+from ..control.navigation import (NavigationInputs, NavigationTracker,  # noqa: E402
+                                  load_navigation_settings)
+from ..control import safety  # noqa: E402
+from ..perception.segmentation import check_scan  # noqa: E402
 from ..design.loop import check_controller_loop  # noqa: E402
 from ..sim.robot import load_robot_limits  # noqa: E402
 from .conversions import (PathArrays, odometry_problem, path_to_trajectory,  # noqa: E402
-                          pose_from_odometry)
+                          pose_from_odometry, pose_problem)
 from .conversions import stamp_to_seconds, tracking_error_message, velocity_command  # noqa: E402
 from . import diagnostics  # noqa: E402
 from ..sim.simulator import arc_step  # noqa: E402
@@ -99,8 +105,10 @@ PATH_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 WATCHDOG_PERIOD = 0.5     # s (steady clock), period of the /clock check
+LOCALIZATION_TYPES = {'pose': PoseWithCovarianceStamped, 'odometry': Odometry}
 STOP_STATES = ('not_configured', 'configure_failed', 'waiting_for_path', 'waiting_for_odom',
                'invalid_odom', 'stale_odom', 'goal_reached', 'gave_up', 'stopped',
+               'waiting_for_localization', 'safety_stop',
                'rejected_path', 'fault', 'clock_stopped', 'unconfigured', 'inactive', 'finalized')
 
 
@@ -142,11 +150,16 @@ def odometry_stale(now, received, timeout):
     return not odometry_age(now, received) <= timeout
 
 
-def frame_problem(path_frame, odom_frame, check, expected=''):
+def frame_problem(path_frame, odom_frame, check, expected='', map_frame=None):
     """Why a path in ``path_frame`` cannot be tracked with odometry in ``odom_frame`` (no tf2 in
-    this node: both must be the same frame), or None when it can. ``expected`` non-empty fixes
-    the frame both must be in."""
+    this node: both must be the same frame, or the path in ``map_frame``, the frame of the
+    localisation in use, when there is one), or None when it can. ``expected`` non-empty fixes
+    the frame the odometry (and a path not in the map frame) must be in."""
     if not check:
+        return None
+    if map_frame and path_frame == map_frame:
+        if expected and odom_frame != expected:
+            return 'odometry frame %r is not the expected frame %r' % (odom_frame, expected)
         return None
     if expected:
         if path_frame != expected:
@@ -154,10 +167,14 @@ def frame_problem(path_frame, odom_frame, check, expected=''):
         if odom_frame != expected:
             return 'odometry frame %r is not the expected frame %r' % (odom_frame, expected)
         return None
-    if path_frame != odom_frame:
-        return ('path frame %r differs from the odometry frame %r (no tf2 here: publish the '
-                'path in the odometry frame or set check_frame_id false)' % (path_frame, odom_frame))
-    return None
+    if path_frame == odom_frame:
+        return None
+    if map_frame:
+        return ('path frame %r is neither the odometry frame %r nor the localisation frame %r'
+                % (path_frame, odom_frame, map_frame))
+    return ('path frame %r differs from the odometry frame %r (no tf2 here: publish the path in '
+            'the odometry frame, set localization_topic to a localiser of the path\'s frame, or '
+            'set check_frame_id false)' % (path_frame, odom_frame))
 
 
 def control_state(configured, have_path, terminal, odom_received, odom_valid, now, timeout):
@@ -180,6 +197,11 @@ def control_state(configured, have_path, terminal, odom_received, odom_valid, no
     if odometry_stale(now, odom_received, timeout):
         return 'stale_odom'
     return 'tracking'
+
+
+def safety_state(scale):
+    """'clear', 'slowed' or 'stopped' for the safety stop's speed scale."""
+    return 'clear' if scale >= 1.0 else ('stopped' if scale <= 0.0 else 'slowed')
 
 
 def cross_track_error(trajectory, x, y, hint=None):
@@ -287,6 +309,31 @@ PARAMETERS = {
         "thresholds of the /diagnostics levels; '' = the packaged config/diagnostics.yaml")),
     'hardware_id': ('', _descriptor(
         "hardware_id of the node's /diagnostics status; '' = the node's namespace and name")),
+    'localization_topic': ('', _descriptor(
+        "a localiser's pose of the robot in the map frame (see localization_type): a path in that "
+        "frame is then tracked through the map->odom correction it gives; '' = none (a path "
+        "in another frame than the odometry's is refused); read-only", read_only=True)),
+    'localization_type': ('pose', _descriptor(
+        'message of localization_topic: pose (geometry_msgs/PoseWithCovarianceStamped, as AMCL '
+        'publishes it) or odometry (nav_msgs/Odometry in the map frame, as a fused localiser '
+        'publishes it); read-only', read_only=True)),
+    'goal_heading_tolerance': (0.0, _descriptor(
+        "after the last pose is reached, turn on the spot to its heading within this [rad] (and "
+        "the acceleration limits); the goal is declared only then. 0 = off", 0.0, 3.1416)),
+    'safety_scan_topic': ('', _descriptor(
+        "sensor_msgs/LaserScan of a laser on the robot (its mount in navigation_file): speed "
+        "scaled down for returns in the footprint swept along the plan, stop within "
+        "stop_distance; a stale scan stops the robot. '' = off; read-only", read_only=True)),
+    'slowdown_time': (2.0, _descriptor(
+        'the plan swept for laser returns covers this many seconds [s] (at least the stopping '
+        'distance); the speed falls so that the robot would reach the stop line in this time',
+        0.1, 30.0)),
+    'stop_distance': (0.2, _descriptor(
+        'the robot stops with laser returns this close [m] ahead of its footprint along the plan',
+        0.0, 5.0)),
+    'navigation_file': ('', _descriptor(
+        "settings of the localisation, cusps, goal heading and safety stop; '' = the packaged "
+        "config/navigation.yaml")),
     'clock_timeout': (1.0, _descriptor(
         'with use_sim_time: /clock standing still this long [s, wall time] stops the robot with a '
         'throttled warning (the control timer runs on /clock and would just fall silent)',
@@ -374,6 +421,15 @@ class TrackerNode(LifecycleNode):
         self._reason = None           # why the robot is stopped (the state's log line)
         self._last_path_data = None   # CDR bytes of the last path message handled
         self._errors = None           # last (position, cross-track, heading) tracking error
+        self._control = None          # last pose the law saw (the path's frame)
+        self._inputs = None           # odometry by stamp, map->odom correction, safety scan
+        self._correction = None       # the inputs' map->odom correction (localization_topic)
+        self._map_frame = None        # frame of the localisations received
+        self._use_correction = False  # the path is in the map frame: tracked through it
+        self._localization_problem = None   # why the last localisation was refused
+        self._last_tick = None
+        self._scan_problem = None     # why the last scan was refused
+        self._safety = (1.0, None)    # (speed scale, reason) of the last sample
         window = self._diagnostics_config.window
         self._odom_window = diagnostics.RollingWindow(window)    # valid odometry arrivals
         self._loop_window = diagnostics.RollingWindow(window)    # control samples, compute time
@@ -413,8 +469,21 @@ class TrackerNode(LifecycleNode):
             # large one neither stalls the control loop nor the shutdown; an identical
             # republish is skipped
             self.create_subscription(Path, 'path', self._on_path, PATH_QOS, raw=True)]
+        if self._params['localization_topic']:
+            self._subscriptions_made.append(self.create_subscription(
+                LOCALIZATION_TYPES[self._params['localization_type']],
+                self._params['localization_topic'], self._on_localization,
+                qos_profile_sensor_data))
+        if self._params['safety_scan_topic']:
+            self._subscriptions_made.append(self.create_subscription(
+                LaserScan, self._params['safety_scan_topic'], self._on_scan,
+                qos_profile_sensor_data))
         self._reset_run_state()
         self._install(built)
+        self._inputs = NavigationInputs(self._localization_settings, self._safety_settings,
+                                        localizing=bool(self._params['localization_topic']),
+                                        scanning=bool(self._params['safety_scan_topic']))
+        self._correction = self._inputs.correction
         self._lifecycle = 'inactive'
         self.get_logger().info('configured: controller %s (T0 = %g s)' % (
             self._controller_file(), self._controller.sample_time))
@@ -511,21 +580,34 @@ class TrackerNode(LifecycleNode):
         file and the reason) when one of the files is unusable, or when the controller's
         sampled loop with the robot file's plant is not stable with the margin of
         config/controller_limits.yaml (:func:`robust_tracker.design.loop.check_controller_loop`)."""
+        if params['localization_type'] not in LOCALIZATION_TYPES:
+            raise ConfigError('localization_type must be one of %s, got %r' % (
+                ', '.join(LOCALIZATION_TYPES), params['localization_type']))
         settings = load_tracker_settings(params['tracker_file'], feedforward=params['feedforward'])
         controller_file = resolve_controller_file(settings, params['controller_file'])
         controller = load_controller(controller_file)
         limits = load_robot_limits(params['robot_file'])
         check_controller_loop(controller, limits.velocity_time_constant, limits.command_delay,
                               controller_file)
+        navigation_file = params['navigation_file'] or None
+        navigation = (load_navigation_settings(navigation_file),
+                      load_localization_settings(navigation_file),
+                      safety.load_safety_settings(navigation_file))
         try:
-            tracker = HinfTracker(controller, limits, settings)
+            tracker = NavigationTracker(HinfTracker(controller, limits, settings), navigation[0],
+                                        params['goal_heading_tolerance'])
         except (ValueError, ArithmeticError, np.linalg.LinAlgError) as error:
             raise ConfigError('%s: controller unusable (%s)' % (controller_file, error)) from None
-        return controller, limits, settings, tracker
+        return controller, limits, settings, tracker, navigation
 
     def _install(self, built):
         previous = self._tracker
-        self._controller, self._limits, self._settings, self._tracker = built
+        self._controller, self._limits, self._settings, self._tracker, navigation = built
+        _, self._localization_settings, self._safety_settings = navigation
+        if self._inputs is not None:
+            self._inputs.safety = self._safety_settings
+        if self._correction is not None:
+            self._correction.settings = self._localization_settings
         self._config_error = None
         self._needs_reset = True
         # a new configuration while tracking continues from the command in force (the
@@ -561,6 +643,10 @@ class TrackerNode(LifecycleNode):
                     return SetParametersResult(successful=False, reason='%s must be an integer '
                                                'in [%d, %d], got %r' % (
                                                    parameter.name, low, high, value))
+            if parameter.name == 'localization_type' and value not in LOCALIZATION_TYPES:
+                return SetParametersResult(successful=False, reason='localization_type must be '
+                                           'one of %s, got %r' % (', '.join(LOCALIZATION_TYPES),
+                                                                  value))
             params[parameter.name] = value
         names = {p.name for p in parameters}
         self._candidate = None
@@ -569,7 +655,8 @@ class TrackerNode(LifecycleNode):
                 diagnostics.load_diagnostics_config(params['diagnostics_file'] or None)
             except ConfigError as error:
                 return SetParametersResult(successful=False, reason=str(error))
-        if names & {'controller_file', 'robot_file', 'tracker_file', 'feedforward'}:
+        if names & {'controller_file', 'robot_file', 'tracker_file', 'feedforward',
+                    'navigation_file', 'goal_heading_tolerance'}:
             try:
                 self._candidate = self._build(params)
             except ConfigError as error:
@@ -618,6 +705,48 @@ class TrackerNode(LifecycleNode):
         self._odom_frame = msg.header.frame_id
         self._odom_received = self._now()
         self._odom_window.add(self._odom_received)
+        problem = self._inputs.add_odometry(self._odom_stamp, self._pose)
+        if problem is not None:
+            self._refuse_localization(problem)
+
+    def _on_localization(self, msg):
+        """A localiser's map pose: the map->odom correction from it and the odometry at its
+        stamp (:class:`MapOdomCorrection`); an unusable one is refused with the reason."""
+        if self._correction is None:
+            return
+        problem = pose_problem(msg.pose.pose, self._params['odom_quaternion_tolerance'])
+        if problem is None and not msg.header.frame_id:
+            problem = 'no frame_id'
+        if problem is None and self._map_frame and msg.header.frame_id != self._map_frame:
+            problem = 'frame %r, the localisation so far was in %r' % (msg.header.frame_id,
+                                                                        self._map_frame)
+        if problem is None:
+            problem = self._correction.add_localization(
+                stamp_to_seconds(msg.header.stamp), pose_from_odometry(msg), self._now())
+        if problem is not None:
+            self._refuse_localization(problem)
+            return
+        self._map_frame = msg.header.frame_id
+
+    def _refuse_localization(self, problem):
+        self._localization_problem = problem
+        self.get_logger().warning('localisation on %s not used: %s' % (
+            self._params['localization_topic'], problem), throttle_duration_sec=2.0)
+
+    def _on_scan(self, msg):
+        """The safety laser's scan: its returns as points in the laser frame, with its stamp."""
+        try:
+            ranges, angle_min, increment, range_min, range_max = check_scan(
+                msg.ranges, msg.angle_min, msg.angle_increment, msg.range_min, msg.range_max)
+        except ValueError as error:
+            self._scan_problem = str(error)
+            self.get_logger().warning('scan on %s not used: %s' % (
+                self._params['safety_scan_topic'], error), throttle_duration_sec=2.0)
+            return
+        problem = self._inputs.add_scan(stamp_to_seconds(msg.header.stamp), safety.scan_points(
+            ranges, angle_min, increment, range_min, range_max))
+        if problem is not None:
+            self._scan_problem = problem
 
     def _on_path(self, data):
         """A path's CDR bytes: an identical republish costs one comparison; otherwise the poses
@@ -689,9 +818,19 @@ class TrackerNode(LifecycleNode):
         state = control_state(self._tracker is not None, self._trajectory is not None,
                               self._terminal, self._odom_received, self._odom_valid, now,
                               self._params['odom_timeout'])
+        if self._correction is not None and self._last_tick is not None and self._pose:
+            self._correction.advance(now - self._last_tick, self._pose)
+        self._last_tick = now
         if state == 'tracking':
-            problem = frame_problem(self._path_frame, self._odom_frame,
-                                    self._params['check_frame_id'], self._params['frame_id'])
+            localised = self._correction is not None and self._correction.available
+            if (self._correction is not None and not localised
+                    and self._path_frame != self._odom_frame):
+                state = 'waiting_for_localization'
+            problem = None if state != 'tracking' else frame_problem(
+                self._path_frame, self._odom_frame, self._params['check_frame_id'],
+                self._params['frame_id'], self._map_frame if localised else None)
+            self._use_correction = localised and self._path_frame == self._map_frame \
+                and self._path_frame != self._odom_frame
             if problem is not None:
                 self.get_logger().warning('rejected path: %s' % problem,
                                           throttle_duration_sec=2.0)
@@ -734,6 +873,8 @@ class TrackerNode(LifecycleNode):
     def _step(self, now):
         tracker, trajectory = self._tracker, self._trajectory
         pose = self._control_pose(now)
+        pose = self._inputs.control_pose(pose, self._use_correction)
+        self._control = pose
         if self._needs_reset:
             if self._start is None:
                 self._start = path_start_time(trajectory, now, replacing=self._bumpless)
@@ -744,25 +885,41 @@ class TrackerNode(LifecycleNode):
             self._enter('tracking')
         if not all(math.isfinite(value) for value in pose):
             raise ValueError('the control pose is not finite: %r' % (pose,))
-        v, w = tracker.step(now, pose)
+        self._update_safety(now, pose)
+        v, w = tracker.step(now, pose, self._safety[0])
         if not (math.isfinite(v) and math.isfinite(w)):
             raise ValueError('controller produced a non-finite command (%r, %r)' % (v, w))
         limits = self._limits
         if abs(v) > limits.max_linear_velocity or abs(w) > limits.max_angular_velocity:
             raise ValueError('controller produced a command beyond the limits (%r, %r)' % (v, w))
-        if trajectory.timed:
-            xr, yr, thr, _, _ = trajectory.sample(now - self._start + float(trajectory.t[0]))
-        else:
-            arc = tracker.reference_arc
-            if arc is None:
-                arc = trajectory.project(pose[0], pose[1], hint=self._hint)[0]
-            xr, yr, thr = trajectory.sample_arc(float(arc))
+        # timed: the reference at the path's clock (the node's, held back while the safety stop
+        # slowed the robot); untimed: the virtual-time reference; the goal while turning to it
+        xr, yr, thr = tracker.reference_pose(now)
         position, cross, heading, self._hint = tracking_errors(
             trajectory, pose, (xr, yr, thr), self._hint)
         self._errors = (position, cross, heading)
         self._error_pub.publish(tracking_error_message(
             self.get_clock().now().to_msg(), self._path_frame, position, cross, heading))
         return v, w
+
+    def _update_safety(self, now, pose):
+        """The safety stop's (speed scale, reason) for this sample (:mod:`..control.safety`):
+        the returns of the newest scan, placed by the odometry at its stamp (and the map->odom
+        correction for a map-frame path), in the footprint swept along the plan; a scan older
+        than scan_timeout (or none) stops the robot. Changes are logged and reported."""
+        if not self._params['safety_scan_topic']:
+            return
+        result = self._inputs.speed_scale(
+            self._tracker, pose, now, self._use_correction, self._params['slowdown_time'],
+            self._params['stop_distance'], self._limits,
+            self.resolve_topic_name(self._params['safety_scan_topic']))
+        previous, self._safety = self._safety, result
+        if safety_state(previous[0]) != safety_state(result[0]):
+            if result[1] is None:
+                self.get_logger().info('safety: clear, full speed again')
+            else:
+                self.get_logger().warning('safety: %s' % result[1])
+            self._publish_diagnostics()
 
     # -- output ------------------------------------------------------------------------------
     def _publish(self, v, w):
@@ -810,8 +967,14 @@ class TrackerNode(LifecycleNode):
         if self._lifecycle != 'active':
             return self._lifecycle
         state = self._state or 'starting'
-        if state == 'tracking' and self._tracker is not None and self._tracker.mode == 'arriving':
-            return 'arriving'
+        tracker = self._tracker
+        if state == 'tracking' and tracker is not None:
+            if self._params['safety_scan_topic'] and safety_state(self._safety[0]) != 'clear':
+                return 'safety_stop' if self._safety[0] <= 0.0 else 'slowed'
+            if tracker.turning:
+                return 'turning'
+            if tracker.mode == 'arriving':
+                return 'arriving'
         return state
 
     def diagnostic_status(self):
@@ -827,13 +990,14 @@ class TrackerNode(LifecycleNode):
         compute_mean, compute_max = self._loop_window.values(now)
         path_age = None if self._path_received is None else now - self._path_received
         sample_time = self._controller.sample_time if self._controller is not None else None
-        moving = state in ('tracking', 'arriving')
+        moving = state in ('tracking', 'arriving', 'turning', 'slowed')
         errors = self._errors if moving else None
         checks = []
         if self._lifecycle == 'active':
             checks = diagnostics.tracker_checks(
                 thresholds, sample_time, odom_age, odom_rate, path_age, period_mean, period_max,
                 compute_max, errors[0] if errors is not None else None)
+        checks += self._navigation_checks(now)
         level, message = diagnostics.summary(state, level, checks)
         values = [('lifecycle', self._lifecycle), ('state', state)]
         if state in STOP_STATES:
@@ -853,12 +1017,64 @@ class TrackerNode(LifecycleNode):
             ('cross-track error [m]', self._errors[1] if self._errors else None),
             ('heading error [rad]', self._errors[2] if self._errors else None),
             ('statistics window [s]', config.window)]
+        values += self._navigation_values(now)
         return diagnostics.status_message(
             diagnostics.status_name(self.get_fully_qualified_name()),
             self._params['hardware_id'] or self.get_fully_qualified_name(), level, message,
             values, digits=4)
 
+    def _navigation_values(self, now):
+        """The /diagnostics values of the localisation, the cusps and the safety stop (only
+        those switched on)."""
+        values = []
+        tracker = self._tracker
+        if tracker is not None and tracker.trajectory is not None:
+            values += [('path stretches', len(tracker._pieces)),
+                       ('stretch', tracker._index + 1),
+                       ('driving backwards', 'yes' if tracker.reversing else 'no')]
+        correction = self._correction
+        if correction is not None:
+            applied = correction.applied or (math.nan,) * 3
+            to_absorb = correction.offset(self._pose) if self._pose else (0.0, 0.0)
+            values += [('localization topic', self.resolve_topic_name(
+                self._params['localization_topic'])),
+                ('localization frame', self._map_frame or 'none yet'),
+                ('localization age [s]', correction.age(now)),
+                ('localizations used', correction.accepted),
+                ('localizations refused', correction.refused),
+                ('relocalisations', correction.jumps),
+                ('last localization refused', self._localization_problem or 'none'),
+                ('map->odom x [m]', applied[0]), ('map->odom y [m]', applied[1]),
+                ('map->odom theta [rad]', applied[2]),
+                ('correction to absorb [m]', to_absorb[0]),
+                ('correction to absorb [rad]', to_absorb[1]),
+                ('path tracked through the correction', 'yes' if self._use_correction else 'no')]
+        if self._params['safety_scan_topic']:
+            scan = self._inputs.scan if self._inputs is not None else None
+            scan_age = math.inf if scan is None else now - scan[0]
+            values += [('safety speed scale', self._safety[0]),
+                       ('safety', self._safety[1] or 'clear'),
+                       ('scan age [s]', scan_age),
+                       ('last scan refused', self._scan_problem or 'none')]
+        return values
+
+    def _navigation_checks(self, now):
+        """WARN while the localisation in use is older than its timeout (the correction holds
+        its last value) and while the safety stop slows or stops the robot (with its reason)."""
+        checks = []
+        if self._lifecycle != 'active':
+            return checks
+        correction = self._correction
+        if correction is not None and correction.available:
+            checks.append(diagnostics.above('localization age', correction.age(now),
+                                            correction.settings.timeout, math.inf, 's', 2))
+        if self._params['safety_scan_topic'] and self._safety[1] is not None:
+            checks.append((diagnostics.WARN, 'safety: %s' % self._safety[1]))
+        return checks
+
     def _stop_reason(self, state):
+        if state == 'safety_stop':
+            return self._safety[1]
         if state == 'configure_failed':
             return self._configure_error
         if state == 'unconfigured':
@@ -929,6 +1145,13 @@ class TrackerNode(LifecycleNode):
             return 'waiting for a path on %s' % self.resolve_topic_name('path')
         if state == 'waiting_for_odom':
             return 'waiting for odometry on %s' % self.resolve_topic_name('odom')
+        if state == 'waiting_for_localization':
+            return ('waiting for a localisation on %s to track the path in frame %r (the '
+                    'odometry is in %r)%s' % (
+                        self.resolve_topic_name(self._params['localization_topic']),
+                        self._path_frame, self._odom_frame,
+                        '; last refused: %s' % self._localization_problem
+                        if self._localization_problem else ''))
         if state == 'invalid_odom':
             return 'odometry refused (%s): zero velocity until a valid pose arrives' % (
                 self._odom_problem)
@@ -948,9 +1171,10 @@ class TrackerNode(LifecycleNode):
             return 'tracking untimed path: %d poses, %.2f m in frame %r' % (
                 len(trajectory), trajectory.length, self._path_frame)
         if state == 'goal_reached':
-            x, y, _ = self._trajectory.final_pose()
-            return 'goal reached: (%.3f, %.3f), robot %.3f m from it' % (
-                x, y, math.hypot(x - self._pose[0], y - self._pose[1]))
+            x, y, heading = self._trajectory.final_pose()
+            robot = self._control or self._pose
+            return 'goal reached: (%.3f, %.3f), robot %.3f m from it, heading %+.3f rad off' % (
+                x, y, math.hypot(x - robot[0], y - robot[1]), wrap_angle(robot[2] - heading))
         if state == 'gave_up':
             return 'reference ended and the goal was not reached within goal_timeout: stopped'
         return None

@@ -25,7 +25,7 @@ from ..config import ConfigError, config_path, load_yaml, require, require_list,
 BUILTIN_TRAJECTORIES = ('abrupt', 'sinusoid', 'line_offset', 'circle', 'figure_eight')
 # Built-ins outside the benchmark set above (which benchmarks, tuning and launch files enumerate):
 # references for particular experiments, e.g. the convoy's leader speed step.
-EXTRA_TRAJECTORIES = ('figure_eight_step', 'line_step')
+EXTRA_TRAJECTORIES = ('figure_eight_step', 'line_step', 'parking')
 CSV_HEADERS = (('t', 'x', 'y'), ('t', 'x', 'y', 'theta'))
 _PROJECTION_CHUNK = 1 << 14  # points x segments per block of the batch projection (cache-sized)
 # Above this many point-segment pairs the batch projection prunes with a k-d tree instead of
@@ -90,6 +90,7 @@ class Trajectory:
     _heading: np.ndarray = field(init=False, repr=False, compare=False)
     _seg_v: np.ndarray = field(init=False, repr=False, compare=False)
     _seg_w: np.ndarray = field(init=False, repr=False, compare=False)
+    _direction: np.ndarray = field(init=False, repr=False, compare=False)
     _lists: tuple = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
@@ -180,6 +181,7 @@ class Trajectory:
         setattr_(self, '_heading', _readonly(heading))
         setattr_(self, '_seg_v', _readonly(seg_v))
         setattr_(self, '_seg_w', _readonly(seg_w))
+        setattr_(self, '_direction', _readonly(direction))
         # plain-float copies for the scalar fast path of sample()
         setattr_(self, '_lists', (t.tolist(), x.tolist(), y.tolist(), heading.tolist(),
                                   seg_v.tolist(), seg_w.tolist()))
@@ -214,6 +216,13 @@ class Trajectory:
     def arc_lengths(self):
         """Cumulative arc length at every point [m] (read-only, starts at 0)."""
         return self._s
+
+    @property
+    def travel_directions(self):
+        """Per segment, +1 where the heading points along the direction of travel and -1 where it
+        opposes it (a segment driven backwards: the navigation stack's convention for pose
+        headings); a zero-length segment has its neighbour's direction of travel."""
+        return self._direction
 
     @property
     def headings(self):
@@ -640,9 +649,53 @@ def _line_step(cfg, period, path):
                       np.full(t.shape, heading))
 
 
+def _leg_poses(start, direction, length, turn, s):
+    """Poses (x, y, heading) at arc lengths ``s`` along one leg from ``start`` (x, y, heading):
+    straight (``turn`` 0) or a circular arc turning the heading by ``turn`` [rad] over
+    ``length``, driven forwards (``direction`` +1) or backwards (-1: the heading opposes the
+    direction of travel)."""
+    x0, y0, heading0 = start
+    curvature = turn / length
+    heading = heading0 + curvature * s
+    if curvature == 0.0:
+        x = x0 + direction * s * math.cos(heading0)
+        y = y0 + direction * s * math.sin(heading0)
+    else:
+        x = x0 + direction * (np.sin(heading) - math.sin(heading0)) / curvature
+        y = y0 - direction * (np.cos(heading) - math.cos(heading0)) / curvature
+    return x, y, heading
+
+
+def _parking(cfg, period, path):
+    """A manoeuvre of straight and circular legs, each driven forwards or backwards (pose headings
+    opposing the travel), at one constant ``speed`` along the path: the direction of travel
+    reverses at once at a cusp, as a planner that stamps its poses at a constant speed gives it."""
+    start = tuple(require_list(cfg, 'start', path, length=3))
+    speed = require(cfg, 'speed', path, positive=True)
+    legs = cfg.get('legs')
+    if not isinstance(legs, list) or not legs:
+        raise ConfigError('%s: parking.legs must be a list of [direction, length, turn] legs' % path)
+    legs = [require_list({'leg': leg}, 'leg', path, length=3) for leg in legs]
+    if any(direction not in (-1.0, 1.0) or not length > 0.0 for direction, length, _ in legs):
+        raise ConfigError('%s: parking.legs: direction must be 1 or -1 and length > 0' % path)
+    edges = np.concatenate(([0.0], np.cumsum([length for _, length, _ in legs])))
+    t = _time_grid(edges[-1] / speed, period, edges / speed)
+    s = np.minimum(t * speed, edges[-1])
+    x, y, theta = np.empty(s.size), np.empty(s.size), np.empty(s.size)
+    pose = start
+    for k, (direction, length, turn) in enumerate(legs):
+        inside = (s >= edges[k]) & ((s < edges[k + 1]) | (k == len(legs) - 1))
+        x[inside], y[inside], theta[inside] = _leg_poses(pose, direction, length, turn,
+                                                         s[inside] - edges[k])
+        end = _leg_poses(pose, direction, length, turn, np.array([length]))
+        pose = (float(end[0][0]), float(end[1][0]), float(end[2][0]))
+    return Trajectory('parking', t, x, y, theta)
+
+
 _BUILDERS = {'abrupt': _abrupt, 'sinusoid': _sinusoid, 'line_offset': _line_offset,
              'circle': _circle, 'figure_eight': _figure_eight,
-             'figure_eight_step': _figure_eight_step, 'line_step': _line_step}
+             'figure_eight_step': _figure_eight_step, 'line_step': _line_step,
+             'parking': _parking}
 
 
 def builtin_trajectory(name, config_file=None):

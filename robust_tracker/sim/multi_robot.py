@@ -17,6 +17,7 @@ from typing import Optional, Tuple
 import numpy as np
 
 from .laser import LaserConfig, simulate_scans
+from .obstacles import boxes_overlap
 from .robot import OdometryNoise, RobotLimits
 from .simulator import PioneerSimulator, SimulatorError
 from ..reference.angles import wrap_angle
@@ -112,10 +113,14 @@ class MultiRobotWorld:
 
     ``robots``: a sequence of :class:`RobotSpec` (unique names); ``limits``: the
     :class:`RobotLimits` of every commanded robot; ``laser``: the :class:`LaserConfig` of every
-    robot with ``laser=True`` (mounted at ``laser.mount``); ``walls``: ``(m, 4)`` world segments.
+    robot with ``laser=True`` (mounted at ``laser.mount``); ``walls``: ``(m, 4)`` world segments;
+    ``obstacles``: box rows ``(cx, cy, heading, length, width)``
+    (:func:`robust_tracker.sim.obstacles.obstacle_rows`), seen by every laser and hit by every
+    commanded robot: a step that would take a robot's footprint into one is undone
+    (:meth:`PioneerSimulator.stop_at`) and counted in :attr:`collisions`.
     """
 
-    def __init__(self, robots, limits, laser=None, walls=None):
+    def __init__(self, robots, limits, laser=None, walls=None, obstacles=None):
         robots = list(robots)
         if not robots:
             raise SimulatorError('a world needs at least one robot')
@@ -143,6 +148,13 @@ class MultiRobotWorld:
         self._scanning = np.array([i for i, spec in enumerate(robots) if spec.laser], dtype=int)
         self._time = 0.0
         self.index = {name: i for i, name in enumerate(names)}
+        self.collisions = [0] * len(robots)
+        self.set_obstacles(obstacles)
+
+    def set_obstacles(self, obstacles):
+        """Replace the obstacles (box rows, see the class docstring; None or empty: none)."""
+        self.obstacles = (np.zeros((0, 5)) if obstacles is None else
+                          np.asarray(obstacles, dtype=float).reshape(-1, 5))
 
     def __len__(self):
         return len(self.robots)
@@ -173,9 +185,16 @@ class MultiRobotWorld:
         """Advance every robot by ``h`` seconds (one exact step of each simulator)."""
         if not h > 0.0:
             raise SimulatorError('dt must be > 0 s, got %r' % (h,))
-        for sim in self._sims:
-            if sim is not None:
-                sim.step(h)
+        obstacles = self.obstacles if self.obstacles.shape[0] else None
+        for i, sim in enumerate(self._sims):
+            if sim is None:
+                continue
+            before = sim.pose if obstacles is not None else None
+            sim.step(h)
+            if obstacles is not None and boxes_overlap(
+                    np.concatenate((sim.pose, self._size[i])), obstacles).any():
+                sim.stop_at(before)
+                self.collisions[i] += 1
         self._time += h
 
     def state(self, i):
@@ -214,7 +233,7 @@ class MultiRobotWorld:
         c, s = np.cos(p[:, 2]), np.sin(p[:, 2])
         sensors = np.stack([p[:, 0] + c * mx - s * my, p[:, 1] + s * mx + c * my, p[:, 2] + myaw], axis=1)
         visible = np.array([i not in hidden for i in range(len(self.robots))])
-        boxes = self.boxes(poses)[visible]
+        boxes = np.concatenate((self.boxes(poses)[visible], self.obstacles))
         order = np.cumsum(visible) - 1                           # index among the visible boxes
         skip = np.where(visible[self._scanning], order[self._scanning], -1)
         return simulate_scans(sensors, self.laser, boxes=boxes, segments=self.walls, skip=skip, rng=rng)

@@ -206,6 +206,14 @@ class PioneerSimulator:
         self._si = 0
         self._steps = 0
 
+    def stop_at(self, pose):
+        """A collision: the body is put back at ``pose`` (where it was before the step that hit
+        something) at rest; the command in force stays (the base pushes on against the obstacle)
+        and the odometry keeps the step's increments (wheels slipping on the spot)."""
+        self._x, self._y, self._th = (_finite(value, 'pose') for value in pose)
+        self._v = 0.0
+        self._w = 0.0
+
     @property
     def pose(self):
         """True pose (x [m], y [m], theta [rad] wrapped to (-pi, pi])."""
