@@ -24,3 +24,11 @@
     autostart: true              # configure + activate at startup (lifecycle node); false: wait for ros2 lifecycle set / a lifecycle manager
     diagnostics_file: ''         # '' = the packaged config/diagnostics.yaml (thresholds of the /diagnostics levels)
     hardware_id: ''              # hardware_id of the /diagnostics status; '' = the node's namespace and name
+    # navigation (docs/navigation.md); numbers of the features in navigation_file
+    localization_topic: ''       # a localiser's map pose: a path in its frame is tracked through map->odom; '' = none (read-only)
+    localization_type: pose      # pose (PoseWithCovarianceStamped, AMCL) | odometry (nav_msgs/Odometry in the map frame) (read-only)
+    goal_heading_tolerance: 0.0  # [rad] turn on the spot to the final pose's heading before the goal; 0 = off
+    safety_scan_topic: ''        # LaserScan of the safety stop; '' = off (read-only)
+    slowdown_time: 2.0           # [s] the plan swept for laser returns (at least the stopping distance)
+    stop_distance: 0.2           # [m] stop with laser returns this close ahead of the footprint along the plan
+    navigation_file: ''          # '' = the packaged config/navigation.yaml

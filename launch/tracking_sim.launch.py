@@ -19,10 +19,10 @@ Starts three nodes of this package, each with its parameter file from the instal
 share/robust_tracker/config:
 
 * ``pioneer_sim_node`` (config/pioneer_sim_node.yaml): the simulated Pioneer 2DX, started at the
-  built-in trajectory's initial pose (``start_at_trajectory``), or at the origin facing +x when a
-  ``trajectory_file`` is given; cmd_vel in, odom out; ``obstacles`` (boxes it simulates) and
-  ``localization_offset`` (the map->odom transform of a simulated localiser publishing
-  ``localization``) when given;
+  built-in trajectory's initial pose (``start_at_trajectory``; in the map frame when the path is
+  in it), or at the origin facing +x when a ``trajectory_file`` is given; cmd_vel in, odom out;
+  ``obstacles`` (boxes it simulates) and ``localization_offset`` (the map->odom transform of a
+  simulated localiser publishing ``localization``) when given;
 * ``tracker_node`` (config/tracker_node.yaml): the robust H-infinity tracker; odom and path in,
   cmd_vel out; the localisation, goal-heading and safety-stop parameters when given;
 * ``reference_publisher`` (config/reference_publisher.yaml): the built-in ``trajectory`` (or the
@@ -90,6 +90,15 @@ def _nodes(context):
                           'localization_offset', lambda n: n in (0, 3))
     if offset:
         simulated['localization_offset'] = offset
+        if (LaunchConfiguration('path_frame').perform(context) != 'odom'
+                and not trajectory_file.perform(context)):
+            # the path in the map frame: the robot starts on its first pose there
+            from robust_tracker.reference.frames import compose, inverse
+            from robust_tracker.reference.trajectories import builtin_trajectory
+            start = compose(inverse(offset),
+                            builtin_trajectory(trajectory.perform(context)).initial_pose())
+            simulated.update(start_at_trajectory='', initial_x=start[0], initial_y=start[1],
+                             initial_theta=start[2])
     # the tracker's navigation numbers only when given: its own defaults otherwise
     navigation = {}
     for name, argument in (('goal_heading_tolerance', LaunchConfiguration('goal_heading_tolerance')),

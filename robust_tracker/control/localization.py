@@ -174,9 +174,11 @@ class MapOdomCorrection:
         if remaining <= 0.0:
             self._pace = 0.0
             return self.applied
-        # braking from pace p at 1/ramp_time per second covers p^2 ramp_time / 2 seconds-at-max
-        braking = math.sqrt(2.0 * remaining / settings.ramp_time)
-        self._pace = min(1.0, self._pace + dt / settings.ramp_time, braking)
+        # braking from pace p by d = dt / ramp_time a sample covers (p^2 / d + p) dt / 2
+        # seconds-at-max: the largest p that still stops within the rest of the way
+        step = dt / settings.ramp_time
+        braking = math.sqrt(0.25 * step * step + 2.0 * remaining / settings.ramp_time) - 0.5 * step
+        self._pace = min(1.0, self._pace + step, braking)
         fraction = min(1.0, self._pace * dt / remaining)
         if fraction >= 1.0:
             self._pace = 0.0

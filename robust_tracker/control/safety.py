@@ -143,6 +143,9 @@ def speed_scale(distance, speed, slowdown_time, stop_distance, limits, settings)
     speed = abs(speed)
     if allowed >= speed:
         return 1.0, None
+    if allowed <= 0.0:
+        return 0.0, ('stopped: an obstacle %.2f m ahead, the base needs the rest to stop before '
+                     'stop_distance %.2f m' % (distance, stop_distance))
     return allowed / speed, 'slowed to %.0f %%: an obstacle %.2f m ahead (stop at %.2f m)' % (
         100.0 * allowed / speed, distance, stop_distance)
 

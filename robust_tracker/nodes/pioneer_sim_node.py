@@ -26,7 +26,17 @@ Topics (relative names, so a namespace applies to all of them):
 * publishes ``scan`` (sensor_msgs/LaserScan) from a SICK LMS200-like laser on the follower
   (``config/laser.yaml``), cast against the leader's footprint and the ``walls``.
 
-``odom``, ``ground_truth``, ``leader/odom`` and ``scan`` are published best effort
+* with ``localization_offset`` [x, y, theta] (the map->odom transform of a simulated localiser,
+  settable at run time: a change is a one-off relocalisation jump): publishes ``localization``
+  (geometry_msgs/PoseWithCovarianceStamped, frame ``map``) at ``localization_rate``, the true pose
+  in the map frame plus Gaussian noise of ``localization_noise``
+  (:func:`robust_tracker.sim.localizer.localization_pose`);
+* ``obstacles`` (flat [x, y, width, length, ...] boxes in the world frame, settable at run time to
+  add, move or remove them): seen by every laser; a robot that would enter one is held where it
+  was (:meth:`~robust_tracker.sim.multi_robot.MultiRobotWorld.step`, a throttled ``collision``
+  warning).
+
+``odom``, ``ground_truth``, ``leader/odom``, ``localization`` and ``scan`` are published best effort
 (``qos_profile_sensor_data``); the ``cmd_vel`` subscriptions are best effort too, which matches
 reliable and best-effort publishers alike. The "world" is the frame ``odom_frame_id``: the follower's
 odometry starts there at its initial pose (and stays exact without ``odom_noise``).

@@ -9,8 +9,9 @@ Topics
   ``cmd_vel`` (pub, geometry_msgs/Twist, or TwistStamped with ``use_stamped_cmd_vel``; reliable):
             (V, W) every controller sample T0 while tracking, zero in every other state.
   ``tracking_error`` (pub, geometry_msgs/Vector3Stamped, frame = the path's): x = position error
-            [m] to the current reference point (timed: the reference at the node's time; untimed:
-            the tracker's virtual-time reference), y = signed cross-track error [m] to the path
+            [m] to the current reference point (timed: the reference at the path's clock, the
+            node's time less what the safety stop held it back; untimed: the tracker's
+            virtual-time reference; the goal while turning to its heading), y = signed cross-track error [m] to the path
             (positive: robot left of the path), z = heading error [rad] (reference - robot).
   ``/diagnostics`` (pub, diagnostic_msgs/DiagnosticArray; absolute, as diagnostic_updater): one
             status "robust_tracker: <namespace/>tracker_node" every ``period`` of
@@ -18,7 +19,27 @@ Topics
             (waiting_for_path = idle, tracking, arriving, goal_reached, the stops with their reason),
             odometry age and rate, path age, control-loop period (mean, max) and compute time per
             cycle over the statistics window, the last tracking errors; OK / WARN / ERROR by the
-            thresholds of that file (:mod:`robust_tracker.nodes.diagnostics`).
+            thresholds of that file (:mod:`robust_tracker.nodes.diagnostics`); with the navigation
+            features also the localisation (age, used, refused and why, the map->odom
+            correction and what is left to absorb of it), the stretch between cusps and whether
+            it is driven backwards, the safety stop (speed scale, why, scan age). States
+            turning (to the goal heading), slowed and safety_stop (WARN, with the reason),
+            waiting_for_localization (WARN).
+  ``localization_topic`` (sub, geometry_msgs/PoseWithCovarianceStamped or nav_msgs/Odometry by
+            ``localization_type``, sensor-data QoS; with ``localization_topic`` set): a localiser's
+            pose of the robot in the map frame; with the odometry at its stamp (interpolated) it
+            gives the map->odom correction (:class:`robust_tracker.control.localization.MapOdomCorrection`):
+            a path in that frame is tracked through it, a relocalisation absorbed at a bounded
+            rate; a stale, non-finite or out-of-order localisation is refused with the reason.
+  ``safety_scan_topic`` (sub, sensor_msgs/LaserScan, sensor-data QoS; when set): the safety
+            stop (:mod:`robust_tracker.control.safety`): the speed scaled down for returns in the
+            footprint swept along the plan, zero within ``stop_distance``; a scan older than the
+            navigation file's scan_timeout stops the robot.
+
+Paths as a navigation stack plans them (:class:`robust_tracker.control.navigation.NavigationTracker`):
+a stretch whose pose headings oppose its direction of travel is driven backwards, cusps
+included, timed or untimed; with ``goal_heading_tolerance`` the robot turns on the spot to the
+final heading before the goal is declared (docs/navigation.md).
 
 Lifecycle (a managed node, rclpy.lifecycle; services /tracker_node/change_state, get_state, ...):
   unconfigured -> ``configure`` (loads and checks the files: an unusable one is FAILURE with one
@@ -56,7 +77,9 @@ SIGTERM: the zero is published and acknowledged before the context goes down; on
 likewise).
 
 Only message conversion, parameters and state changes live here; the control law is
-:class:`robust_tracker.control.hinf.HinfTracker`, eqs. (54)-(55).
+:class:`robust_tracker.control.hinf.HinfTracker`, eqs. (54)-(55), run along the path's stretches by
+:class:`robust_tracker.control.navigation.NavigationTracker` with its
+:class:`~robust_tracker.control.navigation.NavigationInputs`.
 """
 from .shutdown import QuietImports, run
 _IMPORTS = QuietImports(__name__, 'tracker_node')   # a signal during the imports below: exit 0

@@ -221,8 +221,8 @@ class MultiRobotWorld:
     def scan(self, rng=None, hidden=()):
         """Ranges of every laser-carrying robot (rows in :attr:`scanning` order), ``(k, n_beams)``.
 
-        Each laser sits at ``laser.mount`` on its robot's true pose and sees the walls and every
-        other robot's footprint except those whose indices are in ``hidden``; ``rng`` adds the
+        Each laser sits at ``laser.mount`` on its robot's true pose and sees the walls, the
+        obstacles and every other robot's footprint except those whose indices are in ``hidden``; ``rng`` adds the
         laser's range noise (:func:`~robust_tracker.sim.laser.simulate_scans`).
         """
         if self._scanning.size == 0:

@@ -1,0 +1,384 @@
+"""The navigation core without ROS: frames, cusps, the reversing tracker, the goal heading, the
+map->odom correction, the safety stop and the simulator's obstacles (docs/navigation.md)."""
+import math
+
+import numpy as np
+import pytest
+import yaml
+
+from robust_tracker.config import config_path
+from robust_tracker.control.hinf import make_hinf_tracker
+from robust_tracker.control.interface import TrackingInputError
+from robust_tracker.control.localization import (MapOdomCorrection,
+                                                 load_localization_settings)
+from robust_tracker.control.navigation import NavigationTracker, load_navigation_settings
+from robust_tracker.control import safety
+from robust_tracker.design.model import linearize
+from robust_tracker.evaluate.closed_loop import run_closed_loop, run_metrics, evaluate
+from robust_tracker.evaluate.navigation import run_navigation
+from robust_tracker.reference.cusps import segment_directions, split_at_cusps
+from robust_tracker.reference.frames import (PoseHistory, compose, interpolate_pose, inverse,
+                                             relative_pose)
+from robust_tracker.reference.trajectories import Trajectory, builtin_trajectory
+from robust_tracker.sim.laser import load_laser_config
+from robust_tracker.sim.multi_robot import MultiRobotWorld, RobotSpec
+from robust_tracker.sim.obstacles import box_gap, boxes_overlap, obstacle_rows
+from robust_tracker.sim.robot import load_robot_limits
+from robust_tracker.sim.simulator import SimulatorError
+
+LIMITS = load_robot_limits()
+
+
+def navigation_tracker(tolerance=0.0):
+    return NavigationTracker(make_hinf_tracker(LIMITS), load_navigation_settings(), tolerance)
+
+
+def straight(length=2.0, speed=0.2, heading=0.0, direction=1.0, timed=True):
+    """A straight path from the origin along ``heading`` (direction -1: driven backwards, pose
+    headings ``heading`` while travelling the opposite way)."""
+    s = np.arange(0.0, length + 1e-9, 0.05)
+    travel = heading + (0.0 if direction > 0 else math.pi)
+    x, y = s * math.cos(travel), s * math.sin(travel)
+    theta = np.full(s.size, heading)
+    if timed:
+        return Trajectory('straight', s / speed, x, y, theta)
+    return Trajectory.from_path('straight', x, y, theta)
+
+
+# ---------------------------------------------------------------------------------------------
+# frames
+# ---------------------------------------------------------------------------------------------
+def test_compose_inverse_and_relative_pose():
+    transform, pose = (1.0, -2.0, 2.5), (0.3, 0.4, -1.0)
+    assert compose(inverse(transform), compose(transform, pose)) == pytest.approx(pose, abs=1e-12)
+    assert relative_pose(transform, compose(transform, pose)) == pytest.approx(pose, abs=1e-12)
+    assert interpolate_pose((0, 0, 3.0), (1, 2, -3.0), 0.5) == pytest.approx(
+        (0.5, 1.0, math.pi), abs=1e-9)   # the shorter turn, through pi
+
+
+def test_pose_history_interpolates_and_refuses():
+    history = PoseHistory(1.0)
+    assert history.add(0.0, (0.0, 0.0, 0.0)) and history.add(0.1, (0.1, 0.0, 0.2))
+    assert not history.add(0.1, (5.0, 5.0, 0.0))          # not newer: refused
+    assert not history.add(0.2, (math.nan, 0.0, 0.0))     # not finite: refused
+    assert history.at(0.05) == pytest.approx((0.05, 0.0, 0.1))
+    assert history.at(-0.01) is None and history.at(0.11) is None
+    for k in range(2, 30):
+        history.add(0.1 * k, (0.1 * k, 0.0, 0.0))
+    assert history.oldest >= history.newest - 1.0 - 1e-9   # the span is kept
+
+
+# ---------------------------------------------------------------------------------------------
+# cusps and the backwards law
+# ---------------------------------------------------------------------------------------------
+def test_parking_splits_into_forward_backward_forward_stretches():
+    parking = builtin_trajectory('parking')
+    pieces = split_at_cusps(parking)
+    assert [piece.reverse for piece in pieces] == [False, True, False]
+    assert [piece.first for piece in pieces[1:]] == [piece.last for piece in pieces[:-1]]
+    for piece in pieces:
+        # in its frame of travel every stretch is driven forwards
+        assert np.all(piece.trajectory.travel_directions > 0)
+        assert piece.arc_offset == pytest.approx(parking.arc_lengths[piece.first])
+    backwards = pieces[1].trajectory
+    assert backwards.headings[5] == pytest.approx(
+        math.remainder(parking.headings[pieces[1].first + 5] + math.pi, 2 * math.pi))
+    forward = builtin_trajectory('abrupt')
+    assert split_at_cusps(forward)[0].trajectory is forward
+
+
+def test_standing_still_keeps_the_direction_of_travel():
+    # a timed path that stops and turns its heading on the spot by more than 90 deg, then goes on
+    t = np.array([0.0, 1.0, 2.0, 3.0, 4.0])
+    x = np.array([0.0, 0.2, 0.2, 0.2, 0.4])
+    theta = np.array([0.0, 0.0, 1.0, 2.0, 2.0])
+    path = Trajectory('turn', t, x, np.zeros(5), theta)
+    assert list(segment_directions(path)) == [1.0, 1.0, 1.0, -1.0]
+    assert [p.reverse for p in split_at_cusps(path)] == [False, True]
+
+
+def test_reverse_linearisation_mirrors_the_forward_one():
+    """Eq. (3) at (V0 < 0, theta0) is eq. (3) at (-V0, theta0 + pi) with the input (V, W) ->
+    (-V, W): the mirrored frame of control.navigation (docs/navigation.md)."""
+    for speed, heading in ((-0.5, math.radians(45.0)), (-0.1, 1.0), (-0.9, -2.5)):
+        a_back, b_back = linearize(speed, heading)
+        a_fwd, b_fwd = linearize(-speed, heading + math.pi)
+        assert np.allclose(a_back, a_fwd)
+        assert np.allclose(b_back, b_fwd @ np.diag([-1.0, 1.0]))
+
+
+@pytest.mark.parametrize('timed', [True, False])
+def test_backwards_path_is_the_forward_law_in_the_mirrored_frame(timed):
+    """Driving a path backwards commands exactly (-V, W) of the forward law on the mirrored
+    problem (headings + pi), sample by sample."""
+    backwards = straight(direction=-1.0, timed=timed)
+    mirrored = Trajectory('m', backwards.t, backwards.x, backwards.y, backwards.headings + math.pi,
+                          timed=timed)
+    navigation = navigation_tracker()
+    forward = make_hinf_tracker(LIMITS)
+    start = (0.05, 0.03, 0.1)
+    run = run_closed_loop(navigation, backwards, LIMITS, start_pose=start)
+    reference = run_closed_loop(forward, mirrored, LIMITS, start_pose=(0.05, 0.03, 0.1 + math.pi))
+    n = min(len(run.commands), len(reference.commands))
+    assert np.allclose(run.commands[:n, 0], -reference.commands[:n, 0], atol=1e-9)
+    assert np.allclose(run.commands[:n, 1], reference.commands[:n, 1], atol=1e-9)
+    assert run.commands[20:60, 0].max() < 0.0             # backwards indeed
+    assert navigation.goal_reached
+
+
+def test_forward_paths_are_tracked_exactly_as_by_the_hinf_tracker():
+    trajectory = builtin_trajectory('circle')
+    _, alone = evaluate('hinf', trajectory, LIMITS)
+    wrapped = run_metrics(run_closed_loop(navigation_tracker(), trajectory, LIMITS), trajectory)
+    for key in ('rms_position_error_m', 'max_cross_track_error_m', 'controller_goal_time_s'):
+        assert wrapped[key] == alone[key], key
+
+
+@pytest.mark.parametrize('timed', [True, False])
+def test_parking_with_cusps_stays_on_the_path_and_turns_to_the_goal_heading(timed):
+    parking = builtin_trajectory('parking')
+    path = parking if timed else Trajectory.from_path('p', parking.x, parking.y, parking.theta)
+    run = run_navigation(path, LIMITS, path.initial_pose(), goal_heading_tolerance=0.02)
+    distance = path.project(run.poses[:, 0], run.poses[:, 1])[1]
+    assert distance.max() < 0.03
+    x, y, heading = path.final_pose()
+    assert math.isfinite(run.goal_time)
+    assert math.hypot(run.poses[-1, 0] - x, run.poses[-1, 1] - y) < 0.01
+    assert abs(math.remainder(run.poses[-1, 2] - heading, 2 * math.pi)) <= 0.021
+
+
+def test_goal_heading_turn_on_the_spot_within_the_limits():
+    # a line whose last pose turns the heading by 1 rad: without a goal heading the robot ends
+    # well off it; with one it turns on the spot to it, then declares the goal
+    s = np.arange(0.0, 1.0 + 1e-9, 0.05)
+    theta = np.zeros(s.size)
+    theta[-1] = 1.0
+    path = Trajectory.from_path('line', s, np.zeros(s.size), theta)
+    plain = run_navigation(path, LIMITS, (0.0, 0.0, 0.0))
+    assert abs(plain.poses[-1, 2] - 1.0) > 0.1
+    run = run_navigation(path, LIMITS, (0.0, 0.0, 0.0), goal_heading_tolerance=0.02)
+    assert abs(run.poses[-1, 2] - 1.0) <= 0.021
+    assert run.goal_time > plain.goal_time + 1.0    # declared only once turned
+    # the same run until the position goal, then a turn on the spot (V = 0)
+    turning = (run.times > plain.goal_time + 0.05) & (run.times <= run.goal_time)
+    assert turning.sum() > 10 and np.all(run.commands[turning, 0] == 0.0)
+    assert np.abs(run.commands[turning, 1]).max() > 0.1
+    # every command within reach of the base (a_max x tau of its velocity), the turn's too
+    from test_tracker_node import commands_within_reach_of_the_base
+    assert commands_within_reach_of_the_base(
+        [(t, v, w) for t, (v, w) in zip(run.times, run.commands)], -1.0, 0.1)
+
+
+def test_speed_scale_holds_the_timed_reference_and_nothing_is_caught_up():
+    path = straight(length=3.0)
+    tracker = navigation_tracker()
+    tracker.reset(path, (0.0, 0.0, 0.0), 0.0)
+    for k in range(30):
+        tracker.step(0.1 * k, (0.02 * k, 0.0, 0.0))
+    held = tracker.reference_pose(3.0)
+    for k in range(30, 60):      # stopped for 3 s: the reference waits
+        v, w = tracker.step(0.1 * k, (0.6, 0.0, 0.0), 0.0)
+    # the clock ran at the last sample's scale until this one: held since 3.0 s
+    assert tracker.path_time(5.9) == pytest.approx(3.0, abs=1e-9)
+    assert tracker.reference_pose(5.9) == pytest.approx(held, abs=1e-9)
+    assert v == 0.0 and w == 0.0
+    with pytest.raises(TrackingInputError):
+        tracker.step(6.1, (0.6, 0.0, 0.0), 1.5)
+
+
+# ---------------------------------------------------------------------------------------------
+# map -> odom correction
+# ---------------------------------------------------------------------------------------------
+def correction_with_odometry(settings=None, until=2.5):
+    """A correction fed odometry every 0.05 s up to ``until`` [s], the robot at 1 m/s along x."""
+    correction = MapOdomCorrection(settings or load_localization_settings())
+    for k in range(int(round(until / 0.05)) + 1):
+        correction.add_odometry(0.05 * k, (0.05 * k, 0.0, 0.0))
+    return correction
+
+
+def test_correction_is_the_localisation_against_the_odometry_at_its_stamp():
+    offset = (1.0, 0.0, 0.3)
+    correction = correction_with_odometry()
+    robot = (1.025, 0.0, 0.0)                       # odometry interpolated between two samples
+    assert correction.add_localization(1.025, compose(offset, robot), 1.1) is None
+    assert correction.applied == pytest.approx(offset, abs=1e-9)
+    assert correction.to_map(robot) == pytest.approx(compose(offset, robot), abs=1e-9)
+
+
+def test_correction_refuses_bad_localisations_with_the_reason():
+    correction = correction_with_odometry()
+    assert correction.add_localization(2.0, (3.0, 1.0, 0.0), 2.0) is None
+    assert 'not finite' in correction.add_localization(2.1, (math.nan, 1.0, 0.0), 2.1)
+    assert 'out of order' in correction.add_localization(1.9, (3.0, 1.0, 0.0), 2.1)
+    assert 'stale' in correction.add_localization(2.2, (3.0, 1.0, 0.0), 4.0)
+    old = MapOdomCorrection(load_localization_settings())
+    old.add_odometry(10.0, (0.0, 0.0, 0.0))
+    assert 'no odometry' in old.add_localization(9.5, (0.0, 0.0, 0.0), 10.0)
+    assert correction.refused == 3 and correction.applied == pytest.approx((1.0, 1.0, 0.0))
+
+
+def test_localisation_ahead_of_the_odometry_waits_for_it():
+    correction = correction_with_odometry(until=1.0)
+    assert correction.add_localization(1.2, (3.2, 0.0, 0.0), 1.2) is None
+    assert not correction.available
+    correction.add_odometry(1.25, (1.25, 0.0, 0.0))
+    assert correction.available and correction.applied == pytest.approx((2.0, 0.0, 0.0))
+
+
+def standing_correction(settings, at=(0.0, 0.0, 0.0)):
+    """A correction whose robot stands at odometry pose ``at`` (odometry at 0 and 100 s)."""
+    correction = MapOdomCorrection(settings)
+    correction.add_odometry(0.0, at)
+    correction.add_odometry(2.9, at)
+    return correction
+
+
+def test_jump_is_taken_after_confirmation_and_absorbed_at_a_bounded_rate():
+    settings = load_localization_settings()
+    correction = standing_correction(settings)
+    correction.add_localization(0.5, (0.0, 0.0, 0.0), 0.5)
+    # one outlier 0.5 m off moves nothing
+    correction.add_localization(0.6, (0.0, 0.5, 0.0), 0.6)
+    correction.add_localization(0.7, (0.0, 0.0, 0.0), 0.7)
+    assert correction.target == pytest.approx((0.0, 0.0, 0.0), abs=1e-9)
+    # a relocalisation of 0.2 m, confirmed: the target jumps, the applied moves smoothly
+    for k in range(settings.jump_confirm):
+        t = 0.8 + 0.1 * k
+        correction.add_localization(t, (0.0, 0.2, 0.0), t)
+    assert correction.target == pytest.approx((0.0, 0.2, 0.0), abs=1e-9)
+    assert correction.jumps == 1
+    steps = []
+    for k in range(60):
+        before = correction.applied[1]
+        correction.advance(0.05, (0.0, 0.0, 0.0))
+        steps.append(correction.applied[1] - before)
+    assert correction.applied[1] == pytest.approx(0.2, abs=1e-9)
+    steps = np.array(steps)
+    assert steps.max() <= settings.max_linear_rate * 0.05 + 1e-12
+    # the rate ramps up and down: its change per step within max_rate x dt / ramp_time (the
+    # last sample, landing on the target, up to a quarter more)
+    assert np.abs(np.diff(steps)).max() <= 1.25 * settings.max_linear_rate * 0.05 * 0.05 / \
+        settings.ramp_time
+
+
+def test_heading_correction_far_from_the_odom_origin_moves_the_robot_by_its_angle():
+    """Judged at the robot: a 0.15 rad heading correction 10 m from the odom origin is a turn of
+    the robot's map pose, absorbed at the angular rate, not a 1.5 m translation."""
+    settings = load_localization_settings()
+    robot = (10.0, 0.0, 0.0)
+    correction = standing_correction(settings, robot)
+    correction.add_localization(0.5, robot, 0.5)
+    for k in range(settings.jump_confirm):
+        correction.add_localization(0.6 + k * 0.1, (10.0, 0.0, 0.15), 0.6 + k * 0.1)
+    for _ in range(int((0.15 / settings.max_angular_rate + 2 * settings.ramp_time) / 0.05) + 2):
+        x, y, _ = correction.to_map(robot)
+        assert math.hypot(x - 10.0, y) < 1e-9          # the robot's map position stays
+        correction.advance(0.05, robot)
+    assert correction.to_map(robot)[2] == pytest.approx(0.15, abs=1e-9)
+
+
+def test_localisation_noise_is_filtered():
+    rng = np.random.default_rng(0)
+    correction = MapOdomCorrection(load_localization_settings())
+    errors = []
+    for k in range(300):
+        t = 0.1 * k
+        correction.add_odometry(t, (0.1 * t, 0.0, 0.0))
+        measured = (0.1 * t + rng.normal(0, 0.02), rng.normal(0, 0.02), rng.normal(0, 0.01))
+        correction.add_localization(t, measured, t)
+        correction.advance(0.1, (0.1 * t, 0.0, 0.0))
+        errors.append(correction.to_map((0.1 * t, 0.0, 0.0))[1])
+    assert np.std(errors[50:]) < 0.006          # of 0.02 m raw
+    assert correction.jumps == 0
+
+
+# ---------------------------------------------------------------------------------------------
+# safety stop
+# ---------------------------------------------------------------------------------------------
+SAFETY = safety.load_safety_settings()
+
+
+def test_scan_points_keep_returns_and_too_near_readings():
+    points = safety.scan_points([1.0, math.inf, -math.inf, math.nan, 9.0], 0.0, math.pi / 2,
+                                0.1, 8.0)
+    assert points == pytest.approx(np.array([[1.0, 0.0], [-0.1, 0.0]]), abs=1e-12)
+
+
+def test_free_distance_along_a_straight_plan():
+    poses = np.column_stack((np.arange(0.0, 2.0, 0.02), np.zeros(100), np.zeros(100)))
+    progress = poses[:, 0]
+    front = 0.5 * SAFETY.footprint_length + SAFETY.padding
+    distance = safety.free_distance(poses, progress, [[1.0, 0.1]], SAFETY)
+    assert 1.0 - front - 0.02 <= distance <= 1.0 - front + 1e-9
+    assert safety.free_distance(poses, progress, [[1.0, 0.5]], SAFETY) == math.inf   # beside
+    assert safety.free_distance(poses, progress, [[0.1, 0.0]], SAFETY) == 0.0        # inside
+
+
+def test_stopping_distance_and_stoppable_speed_are_inverse():
+    for speed in (0.01, 0.1, 0.138, 0.3, 0.9):
+        assert safety.stoppable_speed(safety.stopping_distance(speed, LIMITS), LIMITS) == \
+            pytest.approx(speed)
+
+
+def test_speed_scale_never_exceeds_one_and_stops_within_stop_distance():
+    scales = [safety.speed_scale(d, 0.2, 2.0, 0.2, LIMITS, SAFETY)[0]
+              for d in np.linspace(0.0, 2.0, 81)]
+    assert max(scales) == 1.0 and all(0.0 <= s <= 1.0 for s in scales)
+    assert np.all(np.diff(scales) >= 0.0)                       # closer: never faster
+    assert safety.speed_scale(0.2, 0.2, 2.0, 0.2, LIMITS, SAFETY) == (0.0, pytest.approx(
+        safety.speed_scale(0.2, 0.2, 2.0, 0.2, LIMITS, SAFETY)[1]))
+    assert 'stopped' in safety.speed_scale(0.1, 0.2, 2.0, 0.2, LIMITS, SAFETY)[1]
+    assert safety.speed_scale(math.inf, 0.2, 2.0, 0.2, LIMITS, SAFETY) == (1.0, None)
+    assert 'stale' in safety.stale_scan(0.0, 1.0, SAFETY) and safety.stale_scan(
+        0.8, 1.0, SAFETY) is None and 'none' in safety.stale_scan(None, 1.0, SAFETY)
+
+
+# ---------------------------------------------------------------------------------------------
+# simulator obstacles
+# ---------------------------------------------------------------------------------------------
+def test_obstacle_rows_validate():
+    assert obstacle_rows([1.0, 2.0, 0.3, 0.5]).tolist() == [[1.0, 2.0, 0.0, 0.3, 0.5]]
+    assert obstacle_rows([]).shape == (0, 5)
+    for bad in ([1.0, 2.0, 0.3], [1.0, 2.0, 0.3, 0.0], [1.0, math.nan, 0.3, 0.3], ['a', 1, 1, 1]):
+        with pytest.raises(SimulatorError):
+            obstacle_rows(bad)
+
+
+def test_box_gap_and_overlap():
+    robot = (0.0, 0.0, 0.0, 0.44, 0.38)
+    assert box_gap(robot, (1.0, 0.0, 0.0, 0.3, 0.3)) == pytest.approx(1.0 - 0.22 - 0.15)
+    assert box_gap(robot, (0.3, 0.2, 0.0, 0.2, 0.2)) == 0.0
+    assert box_gap(robot, (0.3, 0.3, 0.0, 0.2, 0.2)) == pytest.approx(0.01)
+    rotated = (0.0, 0.0, math.pi / 4, 0.44, 0.38)
+    assert boxes_overlap(rotated, obstacle_rows([0.3, 0.0, 0.1, 0.1])).tolist() == [True]
+    assert boxes_overlap(rotated, obstacle_rows([0.0, 0.5, 0.1, 0.1])).tolist() == [False]
+
+
+def test_world_robot_is_stopped_by_a_box_and_its_laser_sees_it():
+    laser = load_laser_config()
+    world = MultiRobotWorld([RobotSpec('', (0.0, 0.0, 0.0))], LIMITS, laser,
+                            obstacles=obstacle_rows([1.5, 0.0, 0.3, 0.3]))
+    ranges = world.scan()[0]
+    assert ranges[laser.n_beams // 2] == pytest.approx(1.5 - 0.15 - laser.mount_x, abs=1e-9)
+    for _ in range(600):
+        world.command(0, 0.4, 0.0)
+        world.step(0.01)
+    x = world.state(0)[0]
+    assert world.collisions[0] > 0 and 1.5 - 0.15 - 0.22 - 0.01 < x <= 1.5 - 0.15 - 0.22
+    world.set_obstacles(None)
+    for _ in range(50):
+        world.command(0, 0.4, 0.0)
+        world.step(0.01)
+    assert world.state(0)[0] > x + 0.01          # removed: it drives on
+
+
+def test_navigation_file_values_are_checked(tmp_path):
+    with open(config_path('navigation.yaml')) as handle:
+        data = yaml.safe_load(handle)
+    data['localization']['filter_time'] = -1.0
+    bad = tmp_path / 'navigation.yaml'
+    bad.write_text(yaml.safe_dump(data))
+    from robust_tracker.config import ConfigError
+    with pytest.raises(ConfigError, match='filter_time'):
+        load_localization_settings(str(bad))
