@@ -134,8 +134,9 @@ def relocalisation(limits, seeds):
           'acceleration limits %.2f m/s^2, %.2f rad/s^2' % (
               JUMP, JUMP_TIME, seeds, limits.max_linear_acceleration,
               limits.max_angular_acceleration))
-    print('| jump | rate-limited absorption | under 2 cm for good after [s] (per seed, within 10 s) | largest |dV|/T0 [m/s^2] '
-          '| largest |dW|/T0 [rad/s^2] | before the jump: |dV|/T0, |dW|/T0 |')
+    print('| jump | rate-limited absorption | under 2 cm for good after [s] (per seed, within 10 s) '
+          '| largest abs(dV)/T0 [m/s^2] | largest abs(dW)/T0 [rad/s^2] | before the jump: '
+          'abs(dV)/T0, abs(dW)/T0 |')
     print('|---|---|---|---|---|---|')
     instant = _instant_file()
     try:

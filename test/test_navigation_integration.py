@@ -33,6 +33,7 @@ from robust_tracker.reference.frames import compose, inverse, relative_pose  # n
 from robust_tracker.reference.trajectories import Trajectory, builtin_trajectory  # noqa: E402
 from robust_tracker.sim.obstacles import box_gap, obstacle_rows  # noqa: E402
 from robust_tracker.sim.robot import load_robot_limits  # noqa: E402
+from ros_probe import ProbeNode  # noqa: E402
 from test_tracker_node import commands_within_reach_of_the_base, value_of  # noqa: E402
 
 OFFSET = (1.0, 0.0, 0.3)     # m, m, rad: the simulated map->odom transform
@@ -42,7 +43,7 @@ FOOTPRINT = (0.44, 0.38)     # m, the simulated robot's body
 PERIOD = 0.1                 # s, the controller's T0
 
 
-class Loop:
+class Loop(ProbeNode):
     """pioneer_sim_node + tracker_node in a domain of their own, and a probe node recording
     ground truth, commands and diagnostics, publishing paths and setting the simulator's
     parameters."""
@@ -52,9 +53,7 @@ class Loop:
         env = dict(os.environ, PYTHONUNBUFFERED='1', ROS_DOMAIN_ID=str(domain))
         self.context = rclpy.context.Context()
         rclpy.init(context=self.context, domain_id=domain)
-        self.node = rclpy.create_node('navigation_probe', context=self.context)
-        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
+        super().__init__(self.context, 'navigation_probe')
         self.truth, self.commands, self.statuses = [], [], []
         self.node.create_subscription(Odometry, 'ground_truth', lambda m: self.truth.append(
             (stamp_to_seconds(m.header.stamp),) + pose_from_odometry(m)), qos_profile_sensor_data)
@@ -69,21 +68,13 @@ class Loop:
             NodeProcess('tracker_node', parameters=dict(tracker_parameters,
                                                         shutdown_ack_timeout=0.2),
                         env=env, log_dir=logs)]
-        assert self.spin_until(lambda: self.truth and self.commands, 30.0), self.logs()
+        if not self.spin_until(lambda: self.truth and self.commands, 30.0):
+            logs = self.logs()
+            self.close()          # no process outlives a failed start
+            raise AssertionError('simulator or tracker did not start:\n' + logs)
 
     def now(self):
         return self.node.get_clock().now().nanoseconds * 1e-9
-
-    def spin_until(self, predicate, timeout):
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.02)
-            if predicate():
-                return True
-        return False
-
-    def spin_for(self, seconds):
-        self.spin_until(lambda: False, seconds)
 
     def pose(self):
         return self.truth[-1][1:]
@@ -131,8 +122,7 @@ class Loop:
         codes = stop_all(self.processes)
         with open(self.processes[1].log_path) as handle:
             text = handle.read()
-        self.executor.shutdown()
-        self.node.destroy_node()
+        super().close()
         rclpy.shutdown(context=self.context)
         return codes, text
 

@@ -81,6 +81,7 @@ class MapOdomCorrection:
         self.last_stamp = None    # stamp [s] of the newest accepted localisation
         self._pending = None      # (stamp, pose, now): a localisation ahead of the odometry
         self._held = 0            # measurements in a row beyond the jump thresholds
+        self._averaged = 0        # measurements averaged into the target since the first (or a jump)
         self._pace = 0.0          # fraction of the maximum rates the correction moves at
 
     @property
@@ -147,8 +148,13 @@ class MapOdomCorrection:
                 return None
             gain = 1.0          # a relocalisation: the target jumps, the applied follows
             self.jumps += 1
+            self._averaged = 0
         else:
-            gain = 1.0 - math.exp(-(stamp - previous) / settings.filter_time)
+            # the mean of the measurements so far while they are fewer than the low-pass
+            # averages over (the first localisation alone would put the robot one noise off)
+            self._averaged += 1
+            gain = max(1.0 / (self._averaged + 1),
+                       1.0 - math.exp(-(stamp - previous) / settings.filter_time))
         self._held = 0
         self.target = compose(_moved(predicted, gain, innovation), inverse(odom))
         return None
