@@ -123,6 +123,11 @@ class NavigationTracker(TrackingController):
         return self._pieces[self._index]
 
     @property
+    def stretches(self):
+        """(number of the stretch being tracked, from 1; stretches of the path)."""
+        return self._index + 1, len(self._pieces)
+
+    @property
     def reversing(self):
         """True while the robot drives a stretch backwards."""
         return self._sign < 0.0

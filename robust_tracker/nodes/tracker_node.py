@@ -1052,8 +1052,8 @@ class TrackerNode(LifecycleNode):
         values = []
         tracker = self._tracker
         if tracker is not None and tracker.trajectory is not None:
-            values += [('path stretches', len(tracker._pieces)),
-                       ('stretch', tracker._index + 1),
+            stretch, stretches = tracker.stretches
+            values += [('path stretches', stretches), ('stretch', stretch),
                        ('driving backwards', 'yes' if tracker.reversing else 'no')]
         correction = self._correction
         if correction is not None:
