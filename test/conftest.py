@@ -15,7 +15,12 @@ os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.pop('ROS_STATIC_PEERS', None)
 if 'ROBUST_TRACKER_TEST_DOMAIN' not in os.environ:
     os.environ['ROBUST_TRACKER_TEST_DOMAIN'] = str(10 + os.getpid() % 90)
-os.environ['ROS_DOMAIN_ID'] = os.environ['ROBUST_TRACKER_TEST_DOMAIN']
+# pytest-xdist's workers inherit the controller's domain; each takes its own, 7 apart (the
+# integration modules' own domains lie 15, 30, 45 and 60 above their worker's)
+_WORKER = os.environ.get('PYTEST_XDIST_WORKER', 'gw0')
+_WORKER_INDEX = int(_WORKER[2:]) if _WORKER[2:].isdigit() else 0
+os.environ['ROS_DOMAIN_ID'] = str(
+    (int(os.environ['ROBUST_TRACKER_TEST_DOMAIN']) - 10 + 7 * _WORKER_INDEX) % 90 + 10)
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SHARED_DATA = os.path.join(os.path.dirname(REPO), 'shared', 'data')
@@ -29,7 +34,7 @@ def ros_env():
     """Environment for a child ROS process: loopback discovery and this run's domain."""
     env = dict(os.environ)
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    env['ROS_DOMAIN_ID'] = os.environ['ROBUST_TRACKER_TEST_DOMAIN']
+    env['ROS_DOMAIN_ID'] = os.environ['ROS_DOMAIN_ID']
     env['PYTHONUNBUFFERED'] = '1'
     return env
 
@@ -96,7 +101,7 @@ def sourced_env(colcon_workspace, ros2_cli):
                          cwd=colcon_workspace, timeout=60).stdout
     env = dict(item.split('=', 1) for item in out.decode().split('\0') if '=' in item)
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    env['ROS_DOMAIN_ID'] = os.environ['ROBUST_TRACKER_TEST_DOMAIN']
+    env['ROS_DOMAIN_ID'] = os.environ['ROS_DOMAIN_ID']
     env['PYTHONUNBUFFERED'] = '1'
     env.pop('ROS_STATIC_PEERS', None)
     return env
@@ -111,3 +116,16 @@ def procs():
         if proc.popen.poll() is None:
             proc.popen.kill()
             proc.popen.wait()
+
+
+# The modules that run whole scenarios in real time over DDS (several node processes each) run
+# one after another on one worker (setup.cfg: -n 2 --dist loadgroup), beside the other tests
+SCENARIO_MODULES = ('test_navigation_integration', 'test_tracking_integration',
+                    'test_convoy_integration', 'test_formation_integration', 'test_shipped_bags',
+                    'test_ros2_cli', 'test_leader_following_integration')
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if item.module.__name__.rsplit('.', 1)[-1] in SCENARIO_MODULES:
+            item.add_marker(pytest.mark.xdist_group('dds_scenarios'))

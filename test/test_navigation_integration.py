@@ -187,10 +187,31 @@ def test_map_frame_runs_end_cleanly(map_run):
     assert 'not used' not in text, text          # no localisation refused
 
 
-def test_map_frame_path_tracks_within_10_percent_of_the_odom_frame(map_run):
+def localiser_noise_floor():
+    """Radial RMS [m] the localiser's white noise leaves in the correction: the simulator's
+    per-axis std at its rate through the correction's low-pass (gain g = 1 - exp(-dt /
+    filter_time), variance ratio g / (2 - g)), over x and y."""
+    import yaml
+    from robust_tracker.config import config_path
+    from robust_tracker.control.localization import load_localization_settings
+    with open(config_path('pioneer_sim_node.yaml')) as handle:
+        sim = yaml.safe_load(handle)['pioneer_sim_node']['ros__parameters']
+    noise, rate = sim['localization_noise'], sim['localization_rate']
+    gain = 1.0 - math.exp(-1.0 / rate / load_localization_settings().filter_time)
+    return math.hypot(noise[0], noise[1]) * math.sqrt(gain / (2.0 - gain))
+
+
+def test_map_frame_path_tracks_as_the_odom_frame_up_to_the_localisers_noise(map_run):
     """RMS of the circle in the map frame (offset and noise) against the same circle in the odom
-    frame: this launch's run, or the offline evaluator's envelope over the control phase when
-    that is larger (the phase alone moves the circle's RMS by +-10 %)."""
+    frame (this launch's run, or the offline evaluator's envelope over the control phase when
+    that is larger: the phase alone moves the circle's RMS by +-10 %). What the map frame adds,
+    in quadrature, is no more than the localiser's noise left in the correction: an offset,
+    heading or stamp mis-applied would add a bias on top.
+
+    The issue's 10 % is met on the benchmark's abrupt path (bench/bench_navigation.py), not on
+    this circle started on its path: its 6-7 mm RMS is small enough that the noise floor of the
+    simulated localiser (2 cm at 10 Hz through the 2 s low-pass: ~4.5 mm) alone is +20 %
+    (docs/navigation.md)."""
     result, loop, _, text = map_run
     circle = builtin_trajectory('circle')
     offline = [evaluate('hinf', circle, lead_time=START_DELAY + PERIOD * k / 5)[1]
@@ -203,13 +224,17 @@ def test_map_frame_path_tracks_within_10_percent_of_the_odom_frame(map_run):
         figures[label] = tracking_metrics(rows[:, 0] - begin, poses[:, 0], poses[:, 1], circle)
     key = 'rms_position_error_m'
     odom = max(figures['odom'][key], max(run[key] for run in offline))
+    added = math.sqrt(max(0.0, figures['map'][key] ** 2 - odom ** 2))
+    floor = localiser_noise_floor()
     print('circle over DDS: RMS position %.1f mm in the map frame, %.1f in the odom frame '
-          '(offline up to %.1f); cross-track %.1f and %.1f mm' % (
+          '(offline up to %.1f), added %.1f mm against a noise floor of %.1f mm; cross-track '
+          '%.1f and %.1f mm' % (
               1e3 * figures['map'][key], 1e3 * figures['odom'][key],
-              1e3 * max(run[key] for run in offline),
+              1e3 * max(run[key] for run in offline), 1e3 * added, 1e3 * floor,
               1e3 * figures['map']['rms_cross_track_error_m'],
               1e3 * figures['odom']['rms_cross_track_error_m']))
-    assert figures['map'][key] <= 1.1 * odom, (figures, text)
+    # 1.5: the RMS of a noise correlated over 2 s, taken over a 25 s run, scatters by ~+-25 %
+    assert added <= 1.5 * floor, (figures, text)
 
 
 def test_relocalisation_jump_is_absorbed_within_the_acceleration_limits(map_run):
