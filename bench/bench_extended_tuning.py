@@ -4,6 +4,7 @@ much search as the H-infinity tracker had. Prints the ten best configurations pe
 
     python bench/bench_extended_tuning.py [kanayama] [pure_pursuit]
 """
+import argparse
 import os
 import sys
 import time
@@ -16,11 +17,17 @@ from robust_tracker.evaluate.tuning import (BASELINE_CLASSES, grid_from_axes, tu
 
 
 def main(argv=None):
-    argv = sys.argv[1:] if argv is None else argv
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('controllers', nargs='*', metavar='CONTROLLER',
+                        help='kanayama and/or pure_pursuit (default: both)')
+    options = parser.parse_args(argv)
+    unknown = set(options.controllers) - {'kanayama', 'pure_pursuit'}
+    if unknown:
+        parser.error('unknown controller %s: kanayama or pure_pursuit' % ', '.join(sorted(unknown)))
     path = config_path('extended_tuning.yaml')
     section = require_section(load_yaml(path), 'extended_tuning', path)
     budget = require(section, 'budget', path, kind=int, minimum=1)
-    for name in argv or ('kanayama', 'pure_pursuit'):
+    for name in options.controllers or ('kanayama', 'pure_pursuit'):
         grid = grid_from_axes(require_section(section, name, path)['axes'], path)
         started = time.perf_counter()
         rows = tune(BASELINE_CLASSES[name], grid, budget=budget)

@@ -106,14 +106,36 @@ def spin_until_stopped(node, request, on_error=None):
         executor.shutdown(timeout_sec=0.0)
 
 
+def wants_help(args=None):
+    """True when the command line (``args``, default ``sys.argv``) asks for ``-h``/``--help``
+    before any ``--ros-args``."""
+    argv = list(sys.argv[1:] if args is None else args)
+    if '--ros-args' in argv:
+        argv = argv[:argv.index('--ros-args')]
+    return '-h' in argv or '--help' in argv
+
+
+def print_help(module_name, name):
+    """The node's usage and its module docstring (topics, parameters, behaviour)."""
+    doc = sys.modules[module_name].__doc__ or ''
+    print('usage: ros2 run robust_tracker %s [--ros-args -p NAME:=VALUE -r OLD:=NEW ...]\n'
+          '       python -m %s [--ros-args ...]\n\n%s\n'
+          'Every topic, parameter (type, default, range), QoS and failure: docs/nodes.md.'
+          % (name, 'robust_tracker.nodes.' + name, doc.strip()))
+
+
 def run(make_node, name, args=None, stop=None, on_error=None, startup_errors=()):
     """Run a node executable the canonical way and return its exit code.
 
     ``make_node()`` builds the node; ``stop(node)`` (optional) publishes its final command before
     the node is destroyed; ``on_error`` see :func:`spin_until_stopped`. An exception of
     ``startup_errors`` while building the node is one ``cannot start`` line and exit code 1; a
-    signal at any point is exit code 0.
+    signal at any point is exit code 0. ``-h``/``--help`` prints the node's usage and exits 0
+    without joining ROS.
     """
+    if wants_help(args):
+        print_help(make_node.__module__, name)
+        return 0
     import rclpy
     import rclpy.logging
     from rclpy.executors import ExternalShutdownException
