@@ -8,10 +8,32 @@
 # max_angular_velocity. Each setting below and each of those choices is ablated in
 # docs/hinf_tuning.md (bench/bench_ablation.py).
 tracker:
-  # Two-degree-of-freedom structure: add the reference's own velocities (v_r cos(e_theta), w_r)
-  # to the H-infinity feedback. Pure feedback lags a 0.2 m/s reference by about 0.2 m
-  # (test_control_law). Default: on.
-  feedforward: true
+  # Two-degree-of-freedom structure: a feed-forward command added to the H-infinity feedback.
+  #   preview  (timed references) the commands the base can follow, planned every period over a
+  #            receding horizon from the robot file's lag, delay, gains and limits
+  #            (control/preview.py); the H-infinity loop holds the robot to the plan's nominal
+  #            pose. Untimed paths use 'lag'.
+  #   lag      the reference's own velocities (v_r cos(e_theta), w_r) one velocity lag (+ the
+  #            command delay) ahead, with the corner windows below.
+  #   none     pure feedback (lags a 0.2 m/s reference by about 0.2 m, test_control_law).
+  # Ablated in docs/hinf_tuning.md (bench/bench_ablation.py).
+  feedforward: preview
+  preview:
+    horizon: 4.0                    # [s] receding horizon of the plan
+    # [s] every period's command is free this far ahead; beyond, one command per block (move
+    # blocking: a long horizon with few unknowns)
+    fine: 1.0
+    block: 0.3
+    iterations: 1                   # [-] Gauss-Newton steps per control period (warm-started)
+    substeps: 1                     # [-] kinematics substeps per period in the plan's model (2: the same to 0.1 mm)
+    # [s^2] weights of a command change (V in m/s, W in rad/s) against a metre of position
+    # error per sample: keeps the plan from chattering where the position error is flat
+    smoothness: [0.05, 0.02]
+    # [s] weight of a command beyond the base's acceleration band (m/s or rad/s over it)
+    acceleration_weight: 10.0
+    # [-] the position error across the reference's heading counts 1 + this times the error
+    # along it: corners cut less (max cross-track), for a little more lag along the path
+    cross_weight: 1.5
   # How the error is put in the model frame of eq. (7) (theta0 = 45 deg):
   #   robot      the world error in the frame of the robot's own heading, rotated so that heading
   #              lies at theta0: the point eq. (3) is linearised at, whatever the heading error.
@@ -74,13 +96,9 @@ tracker:
   wait_stop: 0.4                    # [m] error at which it stops and waits
 
 # H-infinity settings search (robust_tracker.control_law.tune, docs/hinf_tuning.md): the same
-# harness, score and budget as the baselines (config/baselines.yaml tuning.budget = 24).
+# harness, score and budget as the baselines (config/baselines.yaml tuning.budget = 24). The
+# corner window and slow-down are no axes: with the preview they act on no timed path.
 tuning:
   axes:
     error_frame: [robot, reference]
-    corners:                        # [s], [-]
-      - {turn_window: 1.0, corner_slowdown: 0.5}
-      - {turn_window: 1.0, corner_slowdown: 0.8}
-      - {turn_window: 1.5, corner_slowdown: 0.5}
-      - {turn_window: 1.5, corner_slowdown: 0.8}
     max_cross_error: [0.15, 0.2, 0.3]   # [m] (max_along_error 2.0)

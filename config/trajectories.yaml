@@ -36,6 +36,19 @@ circle:                          # counter-clockwise circle starting at its lowe
   speed: 0.3                     # m/s
   laps: 1.0                      # turns (1 = once around)
 
+parking:                         # a parking manoeuvre with two cusps (docs/navigation.md): forward, back round
+                                 #    a quarter circle into a spot, a short pull forward. Pose headings oppose
+                                 #    the travel on the backward legs; one constant speed, so the reference
+                                 #    reverses at once at a cusp (a planner stamping poses at a constant speed)
+  start: [0.0, 0.0, 0.0]         # [m, m, rad] first pose
+  speed: 0.2                     # m/s along the path (the abrupt path's)
+  legs:                          # driving order: [direction (1 forward, -1 backwards), length m, heading turn rad]
+    - [1, 1.0, 0.0]              # forward 1 m
+    - [-1, 0.5, 0.0]             # cusp; back 0.5 m
+    - [-1, 0.7853981633974483, -1.5707963267948966]   # backwards round a 0.5 m quarter circle
+    - [-1, 0.3, 0.0]             # straight back into the spot (heading -90 deg)
+    - [1, 0.2, 0.0]              # cusp; pull forward 0.2 m
+
 figure_eight:                    # lemniscate of Gerono: x = a sin(w t), y = (a / 2) sin(2 w t)
   center: [0.0, 0.0]             # m, [x, y], also the self-crossing point and the start
   half_width: 1.5                # m, a
@@ -58,6 +71,28 @@ line_step:                       # a straight line with the same speed step (the
   speed: 0.2                     # m/s, path speed before the step
   speed_step: 0.1                # m/s, added to the path speed at step_time
   step_time: 20.0                # s, time of the step (4 m along the line)
+
+stops:                           # a polyline with stops (bench/bench_tracking.py): the reference halts at
+                                 #    waypoints and goes on straight or after a turn on the spot
+  speed: 0.25                    # m/s along the path between the stops
+  waypoints:                     # m, [x, y] in driving order; turns: 0, +90, +135, -135 deg
+    - [0.0, 0.0]
+    - [1.5, 0.0]
+    - [3.0, 0.0]
+    - [3.0, 1.5]
+    - [1.5, 0.0]
+    - [0.0, 1.5]
+  dwell: [0.0, 2.0, 3.0, 3.0, 2.0, 0.0]  # s standing still at each waypoint
+
+sharp_corners:                   # a zig-zag of 150 deg turns (bench/bench_tracking.py)
+  speed: 0.25                    # m/s along the path
+  waypoints:                     # m, [x, y] in driving order; turns +150, -150, +150, -150 deg
+    - [0.0, 0.0]
+    - [1.5, 0.0]
+    - [0.2, 0.75]
+    - [1.7, 0.75]
+    - [0.4, 1.5]
+    - [1.9, 1.5]
 
 projection:                      # robust_tracker.trajectories.project_onto_polyline
   window_m: 1.0                  # m, with a hint: search only this much path ahead of the hint

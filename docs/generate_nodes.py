@@ -41,10 +41,16 @@ BEGIN = '<!-- BEGIN generated: %s -->'
 END = '<!-- END generated: %s -->'
 # Parameter sets under which a node creates topics it does not create by default.
 VARIANTS = {
-    'tracker_node': [['use_stamped_cmd_vel:=true']],
-    'pioneer_sim_node': [['leader_mode:=cmd_vel'], ['robots:=[robot_0, robot_1]']],
+    'tracker_node': [['use_stamped_cmd_vel:=true'], ['localization_topic:=localization'],
+                     ['localization_topic:=localization', 'localization_type:=odometry'],
+                     ['safety_scan_topic:=scan']],
+    'pioneer_sim_node': [['leader_mode:=cmd_vel'], ['robots:=[robot_0, robot_1]'],
+                         ['localization_offset:=[1.0, 0.0, 0.3]']],
     'leader_follower_node': [['cooperative:=true']],
 }
+# Nodes that create some publishers at their first publication (pioneer_sim_node's
+# localization): their variants spin this long [s] before they are read.
+SPIN = {'pioneer_sim_node': 1.0}
 TYPE_NAMES = {1: 'bool', 2: 'int', 3: 'double', 4: 'string', 5: 'byte[]', 6: 'bool[]',
               7: 'int[]', 8: 'double[]', 9: 'string[]'}
 HIDDEN_TOPICS = ('/parameter_events', '/rosout')
@@ -102,6 +108,14 @@ def _build(cls, overrides):
     except BaseException:
         rclpy.try_shutdown()
         raise
+
+
+def _spin(node, seconds):
+    import time
+    import rclpy
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.05)
 
 
 def _release(node):
@@ -188,6 +202,7 @@ def node_block(executable, module_name, carries):
     extra = []
     for overrides in VARIANTS.get(executable, []):
         node = _build(cls, overrides)
+        _spin(node, SPIN.get(executable, 0.0))
         condition = ', '.join('`%s`' % o for o in overrides)
         for key, value in _topics(node).items():
             if key not in topics or topics[key][:2] != value:
