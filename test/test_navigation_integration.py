@@ -195,7 +195,7 @@ def localiser_noise_floor():
     from robust_tracker.config import config_path
     from robust_tracker.control.localization import load_localization_settings
     with open(config_path('pioneer_sim_node.yaml')) as handle:
-        sim = yaml.safe_load(handle)['pioneer_sim_node']['ros__parameters']
+        sim = yaml.safe_load(handle)['/**']['ros__parameters']
     noise, rate = sim['localization_noise'], sim['localization_rate']
     gain = 1.0 - math.exp(-1.0 / rate / load_localization_settings().filter_time)
     return math.hypot(noise[0], noise[1]) * math.sqrt(gain / (2.0 - gain))

@@ -69,7 +69,9 @@ def test_map_path_waits_for_a_localisation_and_refuses_bad_ones(start_tracker):
     mark = time.monotonic()
     localise(h.now(), (h.pose[0] + 1.0, h.pose[1], h.pose[2]))
     assert h.spin_until(lambda: h.moving(mark), 5.0), why(h, proc, 'not moving once localised')
-    assert newest(h, 'path tracked through the correction') == 'yes'
+    # the diagnostics come at their own period, after the first command
+    assert h.spin_until(lambda: newest(h, 'path tracked through the correction') == 'yes',
+                        3.0), why(h, proc, 'the diagnostics never say the correction is used')
     assert float(newest(h, 'map->odom x [m]')) == pytest.approx(1.0, abs=0.02)
     localise(h.now() - 0.5, (1.0, 0.0, 0.0))
     assert h.spin_until(lambda: 'out of order' in (newest(h, 'last localization refused') or '')
