@@ -139,3 +139,38 @@ def test_people_demo_never_locks_static_structure(tmp_path_factory):
     score = score_leader([r.stamp for r in records], [r.ego_pose for r in records], estimates, points, [],
                          config.gate, config.segmentation.min_points, scans)
     assert score.locked_elsewhere > 1000 and score.static_locks == 0
+
+
+@pytest.mark.xfail(strict=True, reason='50 of its 185 scans are locked on furniture: while the Neato '
+                   'turns on the spot the wall fragment at the laser range limit (5 m) slides as the '
+                   'offset laser swings, is acquired as a mover, and the track then sits on a piece of '
+                   'furniture 3.9 m away for 17 s; docs/leader_following.md')
+def test_neato_drive_square_never_locks_what_stood_there_from_the_start(neato_bag):
+    """drive_square (../shared/data/neato_comprobo24, no leader to follow): the Neato stands still
+    for its first 3 s, then drives an open-loop square, turning on the spot. No lock (the shipped
+    defaults, the laser mount from the bag) may sit within 0.3 m of a place that held returns in at
+    least two scans of those first 3 s: walls and furniture."""
+    import numpy as np
+    from robust_tracker.bags.leader_replay import sensor_pose
+    from robust_tracker.bags.scan_replay import read_scan_bag
+    from robust_tracker.evaluate.leader_truth import scan_points
+    from robust_tracker.perception.config import load_leader_follower_config
+    from robust_tracker.perception.leader_tracker import LeaderState, LeaderTracker
+
+    records, mount, _ = read_scan_bag(neato_bag('drive_square'))
+    tracker = LeaderTracker(load_leader_follower_config(), laser_mount=mount)
+    estimates = [tracker.update(*record.tracker_args()) for record in records]
+    start = records[0].stamp
+    still = [r for r in records if r.stamp - start <= 3.0]
+    assert np.ptp([r.ego_pose for r in still], axis=0).max() == 0.0     # it stood still then
+    seen = {}
+    for r in still:
+        points = scan_points(r.ranges, r.angle_min, r.angle_increment, r.range_min, r.range_max,
+                             sensor_pose(r.ego_pose, mount))
+        for cell in set(map(tuple, np.floor(points / 0.1).astype(int))):
+            seen[cell] = seen.get(cell, 0) + 1
+    places = (np.array([cell for cell, scans in seen.items() if scans >= 2]) + 0.5) * 0.1
+    on_them = [round(r.stamp - start, 1) for r, e in zip(records, estimates)
+               if e.state == LeaderState.TRACKING and e.detected
+               and np.hypot(*(places - np.asarray(e.position[:2])).T).min() <= 0.3]
+    assert not on_them, '%d locked scans on them, at %s s' % (len(on_them), on_them)
