@@ -141,10 +141,10 @@ def test_people_demo_never_locks_static_structure(tmp_path_factory):
     assert score.locked_elsewhere > 1000 and score.static_locks == 0
 
 
-@pytest.mark.xfail(strict=True, reason='50 of its 185 scans are locked on furniture: while the Neato '
-                   'turns on the spot the wall fragment at the laser range limit (5 m) slides as the '
-                   'offset laser swings, is acquired as a mover, and the track then sits on a piece of '
-                   'furniture 3.9 m away for 17 s; docs/leader_following.md')
+@pytest.mark.xfail(strict=True, reason='50 of its 185 scans are locked on furniture: most beams '
+                   'return nothing there, so free space cannot tell, and a piece of furniture 3.7 m away '
+                   'that appears out of the dropouts passes the motion fit of its first three views (0.25 m '
+                   'in 0.5 s); the track then sits on it for 17 s; docs/leader_following.md')
 def test_neato_drive_square_never_locks_what_stood_there_from_the_start(neato_bag):
     """drive_square (../shared/data/neato_comprobo24, no leader to follow): the Neato stands still
     for its first 3 s, then drives an open-loop square, turning on the spot. No lock (the shipped
