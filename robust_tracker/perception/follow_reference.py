@@ -9,6 +9,7 @@ from typing import Optional
 
 import numpy as np
 
+from ..reference.frames import PoseHistory
 from .config import (DetectionInputError, LeaderFollowerConfig, ReferenceConfig, check_point,
                      check_pose, load_leader_follower_config)
 
@@ -330,55 +331,40 @@ def horizon_times(horizon, step):
     return np.arange(n) * (horizon / (n - 1))
 
 
-class PoseBuffer:
-    """Recent odometry poses (stamp [s], x, y, theta), for the pose at a scan's stamp."""
+class PoseBuffer(PoseHistory):
+    """Recent odometry poses (stamp [s], x, y, theta), for the pose at a scan's stamp: a
+    :class:`~robust_tracker.reference.frames.PoseHistory` whose clock may restart (an older stamp
+    than the newest clears it) and which answers just outside what it keeps, within a timeout."""
 
     def __init__(self, span=2.0):
-        self.span = float(span)
-        self._stamps = collections.deque()
-        self._poses = collections.deque()
-
-    def __len__(self):
-        return len(self._stamps)
-
-    def clear(self):
-        self._stamps.clear()
-        self._poses.clear()
+        super().__init__(span)
 
     @property
     def latest_stamp(self):
-        return self._stamps[-1] if self._stamps else None
+        return self.newest
 
     def add(self, stamp, pose):
-        """Append a pose; an older stamp than the newest one (a restarted clock) clears the buffer."""
-        stamp = float(stamp)
-        if self._stamps and stamp < self._stamps[-1]:
+        """Keep a pose; an older stamp than the newest one (a restarted clock) clears the buffer
+        first. False when nothing was kept (the newest stamp again, or a number not finite)."""
+        if self._stamps and float(stamp) < self._stamps[-1]:
             self.clear()
-        self._stamps.append(stamp)
-        self._poses.append(tuple(float(v) for v in pose))
-        while self._stamps and self._stamps[0] < stamp - self.span:
-            self._stamps.popleft()
-            self._poses.popleft()
+        return super().add(stamp, pose)
 
     def pose_at(self, stamp, timeout):
-        """Pose at ``stamp``: linear interpolation between the bracketing poses (heading along
-        the shorter turn); outside the buffer the nearest pose, but only if it is at most
-        ``timeout`` s away, else None (stale odometry)."""
-        if not self._stamps:
-            return None
+        """Pose at ``stamp``: interpolated between the bracketing poses (heading along the shorter
+        turn); outside the buffer the nearest pose, but only if it is at most ``timeout`` s away,
+        and inside it only if a pose lies within ``timeout`` s, else None (stale odometry)."""
         stamps = self._stamps
+        if not stamps:
+            return None
         if stamp >= stamps[-1]:
             return self._poses[-1] if stamp - stamps[-1] <= timeout else None
         if stamp <= stamps[0]:
             return self._poses[0] if stamps[0] - stamp <= timeout else None
         i = bisect.bisect_right(stamps, stamp)
-        t0, t1 = stamps[i - 1], stamps[i]
-        if min(stamp - t0, t1 - stamp) > timeout:
+        if min(stamp - stamps[i - 1], stamps[i] - stamp) > timeout:
             return None
-        (x0, y0, th0), (x1, y1, th1) = self._poses[i - 1], self._poses[i]
-        u = (stamp - t0) / (t1 - t0) if t1 > t0 else 1.0
-        dth = math.atan2(math.sin(th1 - th0), math.cos(th1 - th0))
-        return (x0 + u * (x1 - x0), y0 + u * (y1 - y0), th0 + u * dth)
+        return self.at(stamp)
 
 
 # ---------------------------------------------------------------------------------------------
