@@ -348,8 +348,8 @@ STRING_STABILITY_XFAIL = pytest.mark.xfail(
     reason='cooperative, the speed step no longer propagates (the transient above each '
            "follower's pre-step spacing is 5-11 mm offline, against 40-60 mm laser-only), so the "
            "ratio of peak errors compares the laser's static centre bias (about 3 cm, from behind) "
-           'and noise: bench_convoy.py --seeds 24 gives ratio <= 1 in 19 of 24 runs on the '
-           'figure-eight (max 1.16) and 21 of 24 on the line (max 1.08); docs/convoy.md',
+           'and noise: bench_convoy.py --seeds 24 gives ratio <= 1 in 20 of 24 runs on the '
+           'figure-eight (max 1.18) and 22 of 24 on the line (max 1.03); docs/convoy.md',
     strict=False)
 
 
