@@ -120,9 +120,8 @@ def test_people_walking_past_a_standing_lidar_keep_one_track(tmp_path_factory):
 def test_people_demo_never_locks_static_structure(tmp_path_factory):
     """Scored without truth (every lock is on 'something else'): none on returns that stay put and
     whose place no scan of the recording sees through."""
-    from robust_tracker.bags.leader_replay import sensor_pose
+    from robust_tracker.bags.leader_replay import score_records
     from robust_tracker.bags.scan_replay import read_scan_bag
-    from robust_tracker.evaluate.leader_truth import scan_points, score_leader
     from robust_tracker.perception.config import load_leader_follower_config
     from robust_tracker.perception.leader_tracker import LeaderTracker
     path = os.path.join(DATA, 'leg_tracker_people_demo')
@@ -132,12 +131,7 @@ def test_people_demo_never_locks_static_structure(tmp_path_factory):
     config = load_leader_follower_config()
     tracker = LeaderTracker(config, laser_mount=(0.0, 0.0, 0.0))
     estimates = [tracker.update(*r.tracker_args()) for r in records]
-    sensors = [sensor_pose(r.ego_pose, (0.0, 0.0, 0.0)) for r in records]
-    points = [scan_points(r.ranges, r.angle_min, r.angle_increment, r.range_min, r.range_max, s)
-              for r, s in zip(records, sensors)]
-    scans = [(s, r.ranges, r.angle_min, r.angle_increment, r.range_min, r.range_max) for r, s in zip(records, sensors)]
-    score = score_leader([r.stamp for r in records], [r.ego_pose for r in records], estimates, points, [],
-                         config.gate, config.segmentation.min_points, scans)
+    score = score_records(records, estimates, (0.0, 0.0, 0.0), [], config)
     assert score.locked_elsewhere > 1000 and score.static_locks == 0
 
 
@@ -151,7 +145,7 @@ def test_neato_drive_square_never_locks_what_stood_there_from_the_start(neato_ba
     defaults, the laser mount from the bag) may sit within 0.3 m of a place that held returns in at
     least two scans of those first 3 s: walls and furniture."""
     import numpy as np
-    from robust_tracker.bags.leader_replay import sensor_pose
+    from robust_tracker.reference.frames import compose
     from robust_tracker.bags.scan_replay import read_scan_bag
     from robust_tracker.evaluate.leader_truth import scan_points
     from robust_tracker.perception.config import load_leader_follower_config
@@ -166,7 +160,7 @@ def test_neato_drive_square_never_locks_what_stood_there_from_the_start(neato_ba
     seen = {}
     for r in still:
         points = scan_points(r.ranges, r.angle_min, r.angle_increment, r.range_min, r.range_max,
-                             sensor_pose(r.ego_pose, mount))
+                             compose(r.ego_pose, mount))
         for cell in set(map(tuple, np.floor(points / 0.1).astype(int))):
             seen[cell] = seen.get(cell, 0) + 1
     places = (np.array([cell for cell, scans in seen.items() if scans >= 2]) + 0.5) * 0.1

@@ -191,11 +191,10 @@ def localiser_noise_floor():
     """Radial RMS [m] the localiser's white noise leaves in the correction: the simulator's
     per-axis std at its rate through the correction's low-pass (gain g = 1 - exp(-dt /
     filter_time), variance ratio g / (2 - g)), over x and y."""
-    import yaml
-    from robust_tracker.config import config_path
+    from robust_tracker.config import config_path, load_yaml, ros_parameters
     from robust_tracker.control.localization import load_localization_settings
-    with open(config_path('pioneer_sim_node.yaml')) as handle:
-        sim = yaml.safe_load(handle)['/**']['ros__parameters']
+    path = config_path('pioneer_sim_node.yaml')
+    sim = ros_parameters(load_yaml(path), path)
     noise, rate = sim['localization_noise'], sim['localization_rate']
     gain = 1.0 - math.exp(-1.0 / rate / load_localization_settings().filter_time)
     return math.hypot(noise[0], noise[1]) * math.sqrt(gain / (2.0 - gain))

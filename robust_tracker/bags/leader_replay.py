@@ -40,6 +40,7 @@ import sys
 from ..config import ConfigError
 from ..perception.config import DetectionInputError, load_leader_follower_config
 from ..evaluate.leader_truth import OTHER, TruthTrack, scan_points, score_leader
+from ..reference.frames import compose
 from ..perception.leader_tracker import LeaderState, LeaderTracker
 from .scan_replay import read_scan_bag, read_truth_topics
 
@@ -73,10 +74,17 @@ def estimate_row(estimate):
             _fmt(x), _fmt(y), _fmt(vx), _fmt(vy), _fmt(estimate.width), _fmt(estimate.length)]
 
 
-def sensor_pose(ego, mount):
-    """The laser's pose (x, y, yaw) in the pose frame, the robot at ``ego`` and the laser mounted at ``mount``."""
-    c, s = math.cos(ego[2]), math.sin(ego[2])
-    return (ego[0] + c * mount[0] - s * mount[1], ego[1] + s * mount[0] + c * mount[1], ego[2] + mount[2])
+def score_records(records, estimates, laser_offset, truths, config):
+    """The tracker's ``estimates`` over a bag's scan ``records`` (:func:`.scan_replay.read_scan_bag`)
+    scored against ``truths`` (:func:`.evaluate.leader_truth.score_leader`; no truths: every lock
+    is on something else), the laser at ``laser_offset`` in the robot's frame."""
+    sensors = [compose(r.ego_pose, laser_offset) for r in records]
+    points = [scan_points(r.ranges, r.angle_min, r.angle_increment, r.range_min, r.range_max, sensor)
+              for r, sensor in zip(records, sensors)]
+    scans = [(sensor, r.ranges, r.angle_min, r.angle_increment, r.range_min, r.range_max)
+             for r, sensor in zip(records, sensors)]
+    return score_leader([r.stamp for r in records], [r.ego_pose for r in records], estimates, points, truths,
+                        config.gate, config.segmentation.min_points, scans)
 
 
 def replay(bag, scan_topic, pose_topic, output, laser_offset=None, config_file=None, profile=None,
@@ -94,15 +102,7 @@ def replay(bag, scan_topic, pose_topic, output, laser_offset=None, config_file=N
         laser_offset = mount
     tracker = LeaderTracker(config, laser_mount=laser_offset)
     estimates = [tracker.update(*record.tracker_args()) for record in records]
-    score = None
-    if truths:
-        sensors = [sensor_pose(r.ego_pose, laser_offset) for r in records]
-        points = [scan_points(r.ranges, r.angle_min, r.angle_increment, r.range_min, r.range_max, sensor)
-                  for r, sensor in zip(records, sensors)]
-        scans = [(sensor, r.ranges, r.angle_min, r.angle_increment, r.range_min, r.range_max)
-                 for r, sensor in zip(records, sensors)]
-        score = score_leader([r.stamp for r in records], [r.ego_pose for r in records], estimates, points, truths,
-                             config.gate, config.segmentation.min_points, scans)
+    score = score_records(records, estimates, laser_offset, truths, config) if truths else None
     locked, tracks = 0, set()
     with open(output, 'w', newline='', encoding='utf-8') as handle:
         writer = csv.writer(handle)
