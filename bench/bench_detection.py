@@ -7,7 +7,8 @@ Prints
      asserts the same numbers);
   2. the lock on the real Neato person_follower bag (if ../shared/data is present), also with the
      laser mounting off by +-3 cm / +-1 deg; the real lidar recordings with motion-capture ground
-     truth of ../shared/data/leader_real scored by leader_replay --truth-topic (issue 20);
+     truth of ../shared/data/leader_real scored by leader_replay --truth-topic (issue 20), and the same
+     with the scan timing (+-40/80 ms) and the laser yaw (+-0.03 rad) perturbed, 15 runs each;
   2b. the crossing suite (issue 25): a person crossing in front of, through and behind a walking
      leader (leader 0.3, 0.5, 0.8 m/s; crosser 0.5, 0.8, 1.2 m/s; 4 noise seeds): runs and
      wrong-target scans per variant;
@@ -89,6 +90,40 @@ def real_recordings():
             with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
                 replay_main(args)
             print('  %s: %s' % (name, (out.getvalue() or err.getvalue()).strip().replace('leader_replay: ', '')))
+    print()
+
+
+# the scan timing and laser heading errors of the perturbed replays: a driver that stamps a scan at its
+# end rather than its start (one 12 Hz scan: 80 ms), a mounting estimated by registration (+-1.7 deg)
+PERTURBED_LATENCIES = (-0.08, -0.04, 0.0, 0.04, 0.08)     # s
+PERTURBED_YAWS = (-0.03, 0.0, 0.03)                       # rad
+
+
+def perturbed_table():
+    """The recordings with truth replayed with the scan timing and laser yaw perturbed
+    (:func:`robust_tracker.bags.leader_replay.perturbed_runs`): a stand-in for recordings of other robots."""
+    from robust_tracker.bags.leader_replay import perturbed_runs
+    if not os.path.isdir(LEADER_REAL):
+        return
+    print('The same recordings with the pose taken %s s before each scan stamp and the laser yaw off by %s rad '
+          '(%d runs each; leader_replay.perturbed_runs):'
+          % ('/'.join('%+g' % v for v in PERTURBED_LATENCIES), '/'.join('%+g' % v for v in PERTURBED_YAWS),
+             len(PERTURBED_LATENCIES) * len(PERTURBED_YAWS)))
+    print('| recording | runs with a static lock | static-lock scans | longest static run s | locked elsewhere '
+          '| locked on the truth | held, worst run | mean error mm, worst run |')
+    print('|---|---|---|---|---|---|---|---|')
+    for name, offset, truths in REAL_RECORDINGS:
+        if not truths:
+            continue
+        runs = perturbed_runs(os.path.join(LEADER_REAL, name), tuple(float(v) for v in offset.split(',')), truths,
+                              PERTURBED_LATENCIES, PERTURBED_YAWS)
+        scores = [run[2] for run in runs]
+        errors = [s.mean_error for s in scores if math.isfinite(s.mean_error)]
+        print('| %s | %d of %d | %d | %.2f | %d | %d | %.3f | %.0f |'
+              % (name, sum(1 for s in scores if s.static_locks), len(runs), sum(s.static_locks for s in scores),
+                 max(run[3] for run in runs), sum(s.locked_elsewhere for s in scores),
+                 sum(s.locked_on_truth for s in scores), min(s.held for s in scores),
+                 1000 * max(errors) if errors else float('nan')))
     print()
 
 
@@ -280,6 +315,7 @@ def main():
         else:
             print('Neato person_follower: skipped, %s not present\n' % NEATO)
         real_recordings()
+        perturbed_table()
         crossing_table()
     time_workload('synthetic-181', *synthetic_scans(load_laser_config()), args.repeat)
     time_workload('synthetic-361', *synthetic_scans(neato_laser()), args.repeat)

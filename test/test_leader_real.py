@@ -109,6 +109,43 @@ def test_no_static_structure_is_acquired(tmp_path_factory):
         assert rows[i]['truth'].startswith('/ground_truth/'), (i, rows[i])
 
 
+# the scan timing (s) and laser yaw (rad) errors of bench/bench_detection.py's perturbed replays
+PERTURBED_LATENCIES = (-0.08, -0.04, 0.0, 0.04, 0.08)
+PERTURBED_YAWS = (-0.03, 0.0, 0.03)
+
+
+def perturbed(name, latencies=PERTURBED_LATENCIES, yaws=PERTURBED_YAWS):
+    from robust_tracker.bags.leader_replay import perturbed_runs
+    path = os.path.join(DATA, name)
+    if not os.path.isdir(path):
+        pytest.skip('real recording %s not present' % path)
+    offset, truths = BAGS[name]
+    return perturbed_runs(path, tuple(float(v) for v in offset.split(',')), truths, latencies, yaws)
+
+
+def test_a_track_that_slid_onto_static_structure_while_occluded_is_not_held_there():
+    """two_robots with the pose taken 40 ms before each scan stamp and the laser yaw 0.03 rad off:
+    robot_1 is hidden at scan 104 (9.67 s); its object, seen moving for 5 s, is associated with the
+    central box's newly seen face at scan 107. Before: the leader took that measurement without the
+    static-structure test (its object had once moved) and sat on the box for 48 scans, holding 0.255.
+    Now a measurement is exempt only while its object was the leader's in the last scan."""
+    [(_, _, score, _)] = perturbed('datmo_two_robots', (-0.04,), (0.03,))
+    assert score.static_locks == 0 and score.held >= 0.9, score.summary()
+
+
+@pytest.mark.parametrize('name', ['datmo_two_robots', 'datmo_intersection'])
+def test_perturbed_timing_and_mounting_never_hold_static_structure_past_the_switch_demotion(name):
+    """Over +-80 ms of scan timing and +-0.03 rad of laser yaw (15 runs): no stretch of locks on
+    static structure outlasts tracker.switch_demote_time, and two_robots holds its targets in every
+    run (measured: static locks in 2 runs, at most 0.82 s; held >= 0.903)."""
+    from robust_tracker.perception.config import load_leader_follower_config
+    bound = load_leader_follower_config().tracker.switch_demote_time
+    runs = perturbed(name)
+    assert max(run[3] for run in runs) <= bound, [(lat, yaw, run) for lat, yaw, _, run in runs if run]
+    if name == 'datmo_two_robots':
+        assert min(score.held for _, _, score, _ in runs) >= 0.9, [(lat, yaw, s.held) for lat, yaw, s, _ in runs]
+
+
 def test_people_walking_past_a_standing_lidar_keep_one_track(tmp_path_factory):
     _, rows = replay('leg_tracker_people_demo', tmp_path_factory)
     tracks = {r['track_id'] for r in rows} - {'0'}

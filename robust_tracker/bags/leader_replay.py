@@ -87,6 +87,45 @@ def score_records(records, estimates, laser_offset, truths, config):
                         config.gate, config.segmentation.min_points, scans)
 
 
+def perturbed_runs(bag, laser_offset, truth_topics, latencies, yaw_offsets, config=None,
+                   scan_topic='/scan', pose_topic='/odom'):
+    """The tracker over ``bag`` scored against ``truth_topics`` with the scan's timing and the laser's
+    heading off by what a recording of another robot may carry: per ``(latency [s], yaw offset [rad])``
+    of ``latencies`` x ``yaw_offsets``, the robot pose taken ``latency`` before each scan stamp (the
+    truth shifted alike) and the laser mounting's yaw changed by the offset. Returns a list of
+    ``(latency, yaw offset, TruthScore, longest static run [s])`` (:func:`longest_static_run`): how
+    much the figures depend on what no recording gets exactly right (a driver's stamp, a mounting
+    estimated by registration)."""
+    config = config or load_leader_follower_config()
+    runs = []
+    for latency in latencies:
+        records, _, frame = read_scan_bag(bag, scan_topic, pose_topic, latency)
+        truths = [TruthTrack(topic, rows[:, 0] + latency, rows[:, 1:3])
+                  for topic, rows in read_truth_topics(bag, truth_topics, frame)]
+        for dyaw in yaw_offsets:
+            mount = (laser_offset[0], laser_offset[1], laser_offset[2] + dyaw)
+            tracker = LeaderTracker(config, laser_mount=mount)
+            estimates = [tracker.update(*record.tracker_args()) for record in records]
+            score = score_records(records, estimates, mount, truths, config)
+            runs.append((latency, dyaw, score, longest_static_run(score, [r.stamp for r in records])))
+    return runs
+
+
+def longest_static_run(score, stamps):
+    """The longest time [s] from a scan locked on static structure (``score.rows``) to the last of
+    the static locks that follow it with no lock on anything else in between (scans without a lock
+    do not break it): how long the tracker sat on a wall or a box at a stretch."""
+    longest, first, last = 0.0, None, None
+    for stamp, (target, _, static, _) in zip(stamps, score.rows):
+        if static:
+            first = stamp if first is None else first
+            last = stamp
+            longest = max(longest, last - first)
+        elif target is not None:
+            first = None
+    return longest
+
+
 def replay(bag, scan_topic, pose_topic, output, laser_offset=None, config_file=None, profile=None,
            scan_latency=0.0, truth_topics=()):
     """Replay ``bag`` into ``output`` (a path); returns a summary dict (scans, locked, tracks, frame,

@@ -746,13 +746,15 @@ class LeaderTracker:
                     < math.hypot(m[0] - kf_x, m[1] - kf_y))
 
         # static structure (the free-space test costs a few dozen array operations): checked for each
-        # measurement but those of objects seen moving (static structure never is) or that were the
-        # leader's in the last scan, if it was seen
+        # measurement but those of the object that was the leader's in the last scan, if it was seen.
+        # Not exempt: an object once seen moving. Nearest-neighbour association hands a mover's object
+        # to whatever lies near its prediction while it is hidden (robot_1 beside a box face: 48 scans
+        # on the box with the scan timing 40 ms off)
         previous = self._previous_stamp if self._last_seen >= self._previous_stamp else math.inf
 
         def known(b):
             o = assigned.get(b)
-            return o is not None and (o.moved or o.leader_part >= previous)
+            return o is not None and o.leader_part >= previous
 
         candidates = [(d2, b) for d2, b in gated if not other(b)
                       and (known(b) or not self._on_static(meas[b], stamp))]
