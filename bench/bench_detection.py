@@ -8,7 +8,8 @@ Prints
   2. the lock on the real Neato person_follower bag (if ../shared/data is present), also with the
      laser mounting off by +-3 cm / +-1 deg; the real lidar recordings with motion-capture ground
      truth of ../shared/data/leader_real scored by leader_replay --truth-topic (issue 20), and the same
-     with the scan timing (+-40/80 ms) and the laser yaw (+-0.03 rad) perturbed, 15 runs each;
+     with the scan timing (+-40/80 ms) and the laser yaw (+-0.03 rad) perturbed, 15 runs each; each
+     recording's scan stamp latency measured from its static scene (leader_replay --scan-latency auto);
   2b. the crossing suite (issue 25): a person crossing in front of, through and behind a walking
      leader (leader 0.3, 0.5, 0.8 m/s; crosser 0.5, 0.8, 1.2 m/s; 4 noise seeds): runs and
      wrong-target scans per variant;
@@ -125,6 +126,40 @@ def perturbed_table():
                  sum(s.locked_on_truth for s in scores), min(s.held for s in scores),
                  1000 * max(errors) if errors else float('nan')))
     print()
+
+
+def latency_table():
+    """Each real recording's scan stamp latency as ``leader_replay --scan-latency auto`` measures it
+    (:func:`robust_tracker.perception.scan_timing.estimate_scan_latency`), and the recordings with truth
+    scored with it."""
+    from robust_tracker.bags.leader_replay import perturbed_runs
+    from robust_tracker.perception.scan_timing import estimate_scan_latency
+    bags = [(os.path.join(os.path.dirname(NEATO), name), None, []) for name in ('drive_square', 'person_follower')]
+    bags += [(os.path.join(LEADER_REAL, name), tuple(float(v) for v in offset.split(',')), truths)
+             for name, offset, truths in REAL_RECORDINGS if truths]
+    rows = []
+    for path, offset, truths in bags:
+        if not os.path.isdir(path):
+            continue
+        records, mount, _ = read_scan_bag(path)
+        offset = offset or mount
+        estimate = estimate_scan_latency(records, offset, load_leader_follower_config().scan_timing)
+        figures = '-'
+        if truths and estimate is not None and estimate.chosen:
+            [(_, _, score, _)] = perturbed_runs(path, offset, truths, (estimate.chosen,), (0.0,))
+            figures = ('%d on the truth, %d elsewhere (%d static), held %.3f, error %.0f / %.0f mm'
+                       % (score.locked_on_truth, score.locked_elsewhere, score.static_locks, score.held,
+                          1000 * score.mean_error, 1000 * score.p95_error))
+        rows.append('| %s | %s | %s | %s | %s |' % (
+            os.path.basename(path), '-' if estimate is None else '%.3f s' % estimate.latency,
+            '-' if estimate is None else '%.1f (%d)' % (estimate.z, estimate.blocks),
+            'no' if estimate is None or not estimate.significant else 'yes', figures))
+    if rows:
+        print('Scan stamp latency measured from the static scene (leader_replay --scan-latency auto):')
+        print('| recording | estimate | z (blocks) | used | scored with it |')
+        print('|---|---|---|---|---|')
+        print('\n'.join(rows))
+        print()
 
 
 def crossing_table(seeds=4, leader_speeds=(0.3, 0.5, 0.8)):
@@ -316,6 +351,7 @@ def main():
             print('Neato person_follower: skipped, %s not present\n' % NEATO)
         real_recordings()
         perturbed_table()
+        latency_table()
         crossing_table()
     time_workload('synthetic-181', *synthetic_scans(load_laser_config()), args.repeat)
     time_workload('synthetic-361', *synthetic_scans(neato_laser()), args.repeat)

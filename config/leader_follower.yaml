@@ -123,6 +123,23 @@ free_space:
                             #    a single body (shape.rigid_multi) the hits must be this old: a person's other
                             #    leg stands still for a step (0.3-0.6 s; once 1.1 s in the Neato person bag)
 
+# How long before its stamp each scan was taken, estimated from a recording's static scene
+# (robust_tracker.perception.scan_timing; leader_replay --scan-latency auto): the pose source and the
+# laser driver need not agree (the Neato's driver stamps ~0.25 s late). The leader follower node then
+# takes the robot pose at stamp - its scan_latency parameter. Not used while following.
+scan_timing:
+  latency_min: -0.3         # s, the latencies tried: from
+  latency_max: 0.5          # s, ... to
+  latency_step: 0.025       # s, ... by
+  gaps: [1, 2, 4, 8]        # scans, each scan is compared with the scans this many earlier
+  min_turn: 0.01            # rad, ... when the robot turned at least this much between the two
+  min_motion: 0.01          # m,   ... or moved at least this far (else the pair tells nothing)
+  min_returns: 10           # returns, a pair counts when at least this many compare
+  block_time: 1.0           # s, significance is judged over blocks this long (pairs sharing scans are
+                            #    correlated; each block's mean is one sample)
+  min_blocks: 10            # blocks, at least this many ...
+  min_z: 3.0                # -, ... and the estimate beats latency 0 by this many standard errors
+
 # Breadcrumb reference: the point follow_distance (arc length) behind the leader along its own track.
 reference:
   follow_distance: 1.0      # m, arc length kept between follower and leader ("predetermined distance")

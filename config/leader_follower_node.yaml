@@ -11,6 +11,8 @@
     follow_distance: 0.0      # m, kept behind the leader (see distance_mode); 0 = the YAML's (1.0 m)
     lost_timeout: 0.0         # s, leader unseen this long -> LOST -> empty path (stop); 0 = the YAML's (2.5 s)
     odom_timeout: 0.2         # s, scans without odometry within this of their stamp are skipped
+    scan_latency: 0.0         # s, each scan was taken this long before its stamp: the pose at stamp - this
+                              #    (measure it: leader_replay --scan-latency auto; the Neato's driver: ~0.25 s)
     reference_rate: 0.0       # Hz, max rate of leader_reference; 0 = one path per scan (10 Hz)
     min_leader_speed: 0.05    # m/s, a caught-up follower keeps a moving reference while the leader is faster
     reference_horizon: 2.0    # s, duration of each timed reference path

@@ -380,6 +380,10 @@ def test_follows_a_leader_then_stops_when_it_is_gone(running):
     assert not result.successful and 'crumb_spacing' in result.reason
     result = set_parameter('odom_timeout', -1.0)
     assert not result.successful and result.reason
+    result = set_parameter('scan_latency', 2.0)              # beyond its +-1 s range
+    assert not result.successful and result.reason
+    result = set_parameter('scan_latency', 0.05)             # the pose 50 ms before each stamp
+    assert result.successful, result.reason
     result = set_parameter('config_file', '/nonexistent/leader.yaml')
     assert not result.successful and 'nonexistent' in result.reason
     result = set_parameter('follow_distance', 1.4)

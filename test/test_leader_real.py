@@ -172,15 +172,10 @@ def test_people_demo_never_locks_static_structure(tmp_path_factory):
     assert score.locked_elsewhere > 1000 and score.static_locks == 0
 
 
-@pytest.mark.xfail(strict=True, reason='50 of its 185 scans are locked on furniture: most beams '
-                   'return nothing there, so free space cannot tell, and a piece of furniture 3.7 m away '
-                   'that appears out of the dropouts passes the motion fit of its first three views (0.25 m '
-                   'in 0.5 s); the track then sits on it for 17 s; docs/leader_following.md')
-def test_neato_drive_square_never_locks_what_stood_there_from_the_start(neato_bag):
-    """drive_square (../shared/data/neato_comprobo24, no leader to follow): the Neato stands still
-    for its first 3 s, then drives an open-loop square, turning on the spot. No lock (the shipped
-    defaults, the laser mount from the bag) may sit within 0.3 m of a place that held returns in at
-    least two scans of those first 3 s: walls and furniture."""
+def drive_square_locks(path, scan_latency):
+    """(times [s] of the scans locked within 0.3 m of a place that held returns in at least two
+    scans of drive_square's first 3 s, locked scans) with the shipped defaults, the laser mount
+    from the bag and the robot pose at ``stamp - scan_latency``."""
     import numpy as np
     from robust_tracker.reference.frames import compose
     from robust_tracker.bags.scan_replay import read_scan_bag
@@ -188,7 +183,7 @@ def test_neato_drive_square_never_locks_what_stood_there_from_the_start(neato_ba
     from robust_tracker.perception.config import load_leader_follower_config
     from robust_tracker.perception.leader_tracker import LeaderState, LeaderTracker
 
-    records, mount, _ = read_scan_bag(neato_bag('drive_square'))
+    records, mount, _ = read_scan_bag(path, scan_latency=scan_latency)
     tracker = LeaderTracker(load_leader_follower_config(), laser_mount=mount)
     estimates = [tracker.update(*record.tracker_args()) for record in records]
     start = records[0].stamp
@@ -201,7 +196,62 @@ def test_neato_drive_square_never_locks_what_stood_there_from_the_start(neato_ba
         for cell in set(map(tuple, np.floor(points / 0.1).astype(int))):
             seen[cell] = seen.get(cell, 0) + 1
     places = (np.array([cell for cell, scans in seen.items() if scans >= 2]) + 0.5) * 0.1
-    on_them = [round(r.stamp - start, 1) for r, e in zip(records, estimates)
-               if e.state == LeaderState.TRACKING and e.detected
-               and np.hypot(*(places - np.asarray(e.position[:2])).T).min() <= 0.3]
+    locked = [(round(r.stamp - start, 1), e) for r, e in zip(records, estimates)
+              if e.state == LeaderState.TRACKING and e.detected]
+    on_them = [t for t, e in locked if np.hypot(*(places - np.asarray(e.position[:2])).T).min() <= 0.3]
+    return on_them, len(locked)
+
+
+@pytest.mark.xfail(strict=True, reason='with the pose at each scan stamp, 49 of its 185 scans are locked on '
+                   'furniture: the driver stamps its scans ~0.29 s after they were taken (the static scene '
+                   'agrees best so), so while the Neato turns at 0.3 rad/s its surroundings appear to rotate, '
+                   'and furniture 4 m away, half hidden by dropouts, passes the motion fit; '
+                   'docs/leader_following.md')
+def test_neato_drive_square_never_locks_what_stood_there_from_the_start(neato_bag):
+    """drive_square (../shared/data/neato_comprobo24, no leader to follow): the Neato stands still
+    for its first 3 s, then drives an open-loop square, turning on the spot. No lock (the shipped
+    defaults, the laser mount from the bag, the pose at each scan stamp) may sit within 0.3 m of a
+    place that held returns in at least two scans of those first 3 s: walls and furniture."""
+    on_them, _ = drive_square_locks(neato_bag('drive_square'), 0.0)
     assert not on_them, '%d locked scans on them, at %s s' % (len(on_them), on_them)
+
+
+def test_neato_drive_square_with_its_measured_scan_latency_barely_locks_furniture(neato_bag):
+    """The same with the pose at ``stamp - L``, L measured from the recording's static scene
+    (leader_replay --scan-latency auto): measured L = 0.29 s; 3 scans on those places and 19 locked
+    in all, against 49 and 66 with the stamps as they are."""
+    from robust_tracker.bags.scan_replay import read_scan_bag
+    from robust_tracker.perception.config import load_leader_follower_config
+    from robust_tracker.perception.scan_timing import estimate_scan_latency
+    path = neato_bag('drive_square')
+    records, mount, _ = read_scan_bag(path)
+    estimate = estimate_scan_latency(records, mount, load_leader_follower_config().scan_timing)
+    assert estimate.significant and 0.2 <= estimate.chosen <= 0.35, estimate
+    on_them, locked = drive_square_locks(path, estimate.chosen)
+    before, locked_before = drive_square_locks(path, 0.0)
+    assert len(on_them) <= 5 and len(on_them) < len(before) / 5, (on_them, before)
+    assert locked < locked_before / 2, (locked, locked_before)
+
+
+@pytest.mark.parametrize('name, low, high', [('drive_square', 0.2, 0.35), ('person_follower', 0.15, 0.3),
+                                             ('datmo_two_robots', -0.08, -0.01), ('datmo_intersection', None, None)])
+def test_each_recordings_scan_latency_is_measured_or_left_alone(name, low, high, neato_bag):
+    """The Neato driver stamps late (0.29 and 0.24 s measured on its two bags); the datmo motion
+    capture leads the lidar by ~40 ms on two_robots; intersection (6 s, driving straight: no
+    change of turn rate to tell by) is not significant, so its stamps are kept."""
+    from robust_tracker.bags.scan_replay import read_scan_bag
+    from robust_tracker.perception.config import load_leader_follower_config
+    from robust_tracker.perception.scan_timing import estimate_scan_latency
+    if name.startswith('datmo'):
+        path = os.path.join(DATA, name)
+        if not os.path.isdir(path):
+            pytest.skip('real recording %s not present' % path)
+        mount = tuple(float(v) for v in BAGS[name][0].split(','))
+        records, _, _ = read_scan_bag(path)
+    else:
+        records, mount, _ = read_scan_bag(neato_bag(name))
+    estimate = estimate_scan_latency(records, mount, load_leader_follower_config().scan_timing)
+    if low is None:
+        assert not estimate.significant and estimate.chosen == 0.0, estimate
+    else:
+        assert estimate.significant and low <= estimate.chosen <= high, estimate

@@ -214,6 +214,10 @@ def test_replay_bad_input_is_one_line_error(tmp_path):
         (['--bag', str(tmp_path / 'missing'), '--pose-topic', '/robot_pose'], 'no such bag'),
         (['--bag', str(bag), '--pose-topic', '/robot_pose', '--laser-offset', '0,0,0',
           '--config', str(tmp_path / 'none.yaml')], 'none.yaml'),
+        (['--bag', str(bag), '--pose-topic', '/robot_pose', '--laser-offset', '0,0,0', '--scan-latency', 'soon'],
+         "--scan-latency must be a finite number of seconds or 'auto'"),
+        (['--bag', str(bag), '--pose-topic', '/robot_pose', '--laser-offset', '0,0,0', '--scan-latency', 'nan'],
+         "--scan-latency must be a finite number of seconds or 'auto'"),
     ]
     for args, reason in cases:
         result = subprocess.run([sys.executable, '-m', 'robust_tracker.bags.leader_replay', *args, '--output', out],
@@ -232,3 +236,22 @@ def test_replay_the_real_neato_bag_keeps_its_lock(neato_bag, tmp_path, capsys):
     locked = sum(1 for r in rows if r[1] == 'TRACKING')
     assert locked >= 148          # today's lock (test_leader_detection: measured lock in 148 of 181 scans)
     assert '148 locked' in capsys.readouterr().err or locked > 148
+
+
+def test_replay_auto_scan_latency_says_what_it_found_and_uses_it(neato_bag, tmp_path, capsys):
+    """--scan-latency auto on the Neato person_follower bag: its driver stamps ~0.24 s late; the
+    line on stderr gives the value for the node's scan_latency parameter, and the replay uses it
+    (the CSV equals a replay with that latency given)."""
+    import re
+    from robust_tracker.bags.leader_replay import AUTO, replay
+    path = neato_bag('person_follower')
+    auto, given = tmp_path / 'auto.csv', tmp_path / 'given.csv'
+    assert main(['--bag', path, '--scan-latency', 'auto', '--output', str(auto)]) == 0
+    line = [x for x in capsys.readouterr().err.splitlines() if 'scan latency' in x]
+    assert len(line) == 1 and line[0].endswith('used'), line
+    printed = float(re.search(r'scan latency: (-?[0-9.]+) s estimated', line[0]).group(1))
+    assert 0.15 <= printed <= 0.3, line
+    latency = replay(path, '/scan', '/odom', str(tmp_path / 'again.csv'), scan_latency=AUTO)['scan_latency']
+    assert abs(latency - printed) <= 0.0005
+    replay(path, '/scan', '/odom', str(given), scan_latency=latency)
+    assert read_csv(auto) == read_csv(given)

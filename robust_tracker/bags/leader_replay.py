@@ -1,8 +1,8 @@
 """Offline leader-detection replay: check a detector setting on your own recording.
 
     python -m robust_tracker.bags.leader_replay --bag BAG --scan-topic /scan --pose-topic /odom \\
-        [--laser-offset X,Y,YAW] [--config YAML] [--profile NAME] --output estimates.csv \\
-        [--truth-topic /ground_truth/NAME ...] [--json]
+        [--laser-offset X,Y,YAW] [--config YAML] [--profile NAME] [--scan-latency S|auto] \\
+        --output estimates.csv [--truth-topic /ground_truth/NAME ...] [--json]
 
 (issue 11 asked for ``python -m robust_tracker.leader_detection --bag BAG --scan-topic T --pose-topic T
 [--laser-offset X,Y,YAW] [--config YAML] --output estimates.csv``: these are its options; the command
@@ -30,6 +30,12 @@ figures are printed on stdout: scans locked on the truth (within 0.3 m), locked 
 and of those on static structure, time to acquire after a target first moves in the gate, the share
 held, mean / p95 / max error while locked, id switches; ``--json`` prints them as one JSON object.
 A truth topic that is missing, empty, of another type or in another frame exits with status 2.
+
+``--scan-latency S`` looks the robot pose up at ``stamp - S`` (a driver that stamps its scans late);
+``--scan-latency auto`` estimates ``S`` from the recording's static scene
+(:func:`robust_tracker.perception.scan_timing.estimate_scan_latency`), uses it when it is
+significant (else 0) and says so in one line on stderr: the value to give the leader_follower
+node's ``scan_latency`` parameter.
 """
 import argparse
 import csv
@@ -42,10 +48,12 @@ from ..perception.config import DetectionInputError, load_leader_follower_config
 from ..evaluate.leader_truth import OTHER, TruthTrack, scan_points, score_leader
 from ..reference.frames import compose
 from ..perception.leader_tracker import LeaderState, LeaderTracker
+from ..perception.scan_timing import estimate_scan_latency
 from .scan_replay import read_scan_bag, read_truth_topics
 
 CSV_HEADER = ('stamp', 'state', 'track_id', 'x', 'y', 'vx', 'vy', 'width', 'length')
 TRUTH_HEADER = ('truth', 'truth_distance', 'static')
+AUTO = 'auto'       # --scan-latency auto: estimated from the recording (perception.scan_timing)
 
 
 def parse_offset(text):
@@ -131,14 +139,21 @@ def replay(bag, scan_topic, pose_topic, output, laser_offset=None, config_file=N
     """Replay ``bag`` into ``output`` (a path); returns a summary dict (scans, locked, tracks, frame,
     laser offset; with ``truth_topics`` also ``truth``: the :class:`.evaluate.leader_truth.TruthScore`)."""
     config = load_leader_follower_config(config_file, profile=profile)
-    records, mount, frame = read_scan_bag(bag, scan_topic, pose_topic, scan_latency)
-    truths = [TruthTrack(topic, rows[:, 0] + scan_latency, rows[:, 1:3])
-              for topic, rows in read_truth_topics(bag, truth_topics, frame)] if truth_topics else []
+    auto = scan_latency == AUTO
+    records, mount, frame = read_scan_bag(bag, scan_topic, pose_topic, 0.0 if auto else scan_latency)
     if laser_offset is None:
         if mount is None:
             raise DetectionInputError('%s: /tf_static has no transform from the pose frame to the scan frame; '
                                       'pass --laser-offset X,Y,YAW' % (bag,))
         laser_offset = mount
+    latency_estimate = None
+    if auto:
+        latency_estimate = estimate_scan_latency(records, laser_offset, config.scan_timing)
+        scan_latency = 0.0 if latency_estimate is None else latency_estimate.chosen
+        if scan_latency:
+            records, _, _ = read_scan_bag(bag, scan_topic, pose_topic, scan_latency)
+    truths = [TruthTrack(topic, rows[:, 0] + scan_latency, rows[:, 1:3])
+              for topic, rows in read_truth_topics(bag, truth_topics, frame)] if truth_topics else []
     tracker = LeaderTracker(config, laser_mount=laser_offset)
     estimates = [tracker.update(*record.tracker_args()) for record in records]
     score = score_records(records, estimates, laser_offset, truths, config) if truths else None
@@ -158,7 +173,32 @@ def replay(bag, scan_topic, pose_topic, output, laser_offset=None, config_file=N
             if estimate.track_id:
                 tracks.add(estimate.track_id)
     return {'scans': len(records), 'locked': locked, 'tracks': len(tracks), 'frame': frame,
-            'laser_offset': tuple(laser_offset), 'truth': score}
+            'laser_offset': tuple(laser_offset), 'truth': score, 'scan_latency': scan_latency,
+            'latency_estimate': latency_estimate}
+
+
+def parse_latency(text):
+    """``--scan-latency``: a finite number of seconds, or ``auto`` (:data:`AUTO`)."""
+    if text.strip().lower() == AUTO:
+        return AUTO
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not math.isfinite(value):
+        raise DetectionInputError("--scan-latency must be a finite number of seconds or 'auto', got %r" % text)
+    return value
+
+
+def latency_line(estimate):
+    """One line saying what ``--scan-latency auto`` found (:class:`.perception.scan_timing.ScanLatencyEstimate`)."""
+    if estimate is None:
+        return 'scan latency: the robot never moved or turned between two scans, stamps kept (0 s)'
+    verdict = ('used' if estimate.significant else 'not significant (needs z >= min_z over >= min_blocks '
+               'blocks), stamps kept (0 s)')
+    return ('scan latency: %.3f s estimated from the static scene (z %.1f over %d blocks of %d scan pairs%s), %s'
+            % (estimate.latency, estimate.z, estimate.blocks, estimate.pairs,
+               '; at the edge of the candidates' if estimate.at_edge else '', verdict))
 
 
 def main(argv=None):
@@ -174,8 +214,10 @@ def main(argv=None):
                         help='laser pose in the robot base frame [m, m, rad]; default: from /tf_static')
     parser.add_argument('--config', help='leader_follower YAML (default: the packaged config/leader_follower.yaml)')
     parser.add_argument('--profile', help="a profile of the config's profiles: section (e.g. 'person')")
-    parser.add_argument('--scan-latency', type=float, default=0.0,
-                        help='s the scan stamps lag the measurement (pose looked up at stamp - latency)')
+    parser.add_argument('--scan-latency', default='0',
+                        help="s the scan stamps lag the measurement (pose looked up at stamp - latency), or "
+                             "'auto': estimated from the recording's static scene (scan_timing: section of the "
+                             "config), the value for the leader_follower node's scan_latency parameter")
     parser.add_argument('--output', required=True, help='CSV file to write')
     parser.add_argument('--truth-topic', action='append', default=[], metavar='TOPIC',
                         help='ground-truth pose topic of a vehicle that may be the leader (PoseStamped or Odometry '
@@ -186,18 +228,20 @@ def main(argv=None):
     try:
         if args.json and not args.truth_topic:
             raise DetectionInputError('--json prints the ground-truth figures: give at least one --truth-topic')
-        if not math.isfinite(args.scan_latency):
-            raise DetectionInputError('--scan-latency must be a finite number of seconds, got %r' % args.scan_latency)
+        latency = parse_latency(args.scan_latency)
         offset = None if args.laser_offset is None else parse_offset(args.laser_offset)
         summary = replay(args.bag, args.scan_topic, args.pose_topic, args.output, offset, args.config,
-                         args.profile, args.scan_latency, tuple(args.truth_topic))
+                         args.profile, latency, tuple(args.truth_topic))
     except (DetectionInputError, ConfigError, OSError) as error:
         print('leader_replay: error: %s' % (str(error).splitlines()[0] if str(error) else error), file=sys.stderr)
         return 2
+    if latency == AUTO:
+        print('leader_replay: %s' % latency_line(summary['latency_estimate']), file=sys.stderr)
     score = summary['truth']
     if score is not None:
         if args.json:
-            print(json.dumps(dict(score.summary(), bag=args.bag, truth_topics=args.truth_topic)))
+            print(json.dumps(dict(score.summary(), bag=args.bag, truth_topics=args.truth_topic,
+                                  scan_latency_s=summary['scan_latency'])))
         else:
             print('leader_replay: %s' % score.line())
     print('leader_replay: %d scans, %d locked (%.3f), %d track(s), frame %r, laser offset (%.3f, %.3f, %.3f) -> %s'

@@ -42,7 +42,9 @@ Parameters (descriptors with ranges, validated in an on-set callback, settable a
   ``config_file`` ('' = config/leader_follower.yaml), ``config_profile`` ('' or e.g. ``person``),
   ``laser_file`` ('' = config/laser.yaml, the mounting pose), ``follow_distance`` (m, 0 = the
   YAML's ``reference.follow_distance``), ``lost_timeout`` (s, 0 = the YAML's
-  ``tracker.lost_timeout``), ``odom_timeout`` (s), ``reference_rate`` (Hz, 0 = every scan),
+  ``tracker.lost_timeout``), ``odom_timeout`` (s), ``scan_latency`` (s, the pose is looked up at
+  ``stamp - scan_latency``; ``leader_replay --scan-latency auto`` measures it), ``reference_rate``
+  (Hz, 0 = every scan),
   ``reference_horizon`` (s), ``distance_mode`` (``euclidean``, the paper's Fig. 13b
   straight-line distance, or ``along_track``), ``identity_jump`` (m), ``diagnostics_file`` ('' =
   config/diagnostics.yaml), ``hardware_id`` (of the diagnostics status, '' = the node's full name),
@@ -479,6 +481,10 @@ PARAMETERS = {
     'odom_timeout': (0.2, _descriptor(
         'a scan without odometry within this many seconds of its stamp is skipped [s]',
         0.01, 5.0)),
+    'scan_latency': (0.0, _descriptor(
+        'each scan was taken this long before its stamp [s]: the odometry pose is looked up at stamp - '
+        'scan_latency (a driver that stamps a scan when it has been read); measure it on a recording '
+        'with leader_replay --scan-latency auto', -1.0, 1.0)),
     'reference_rate': (0.0, _descriptor(
         'maximum rate [Hz] of leader_reference; 0 = one path per processed scan', 0.0, 100.0)),
     'min_leader_speed': (0.05, _descriptor(
@@ -736,7 +742,7 @@ class LeaderFollowerNode(Node):
                 self.get_logger().info('waiting for odometry on %s' % self.resolve_topic_name('odom'))
                 self._waiting_logged = True
             return
-        pose = self._odom.pose_at(stamp, self._params['odom_timeout'])
+        pose = self._odom.pose_at(stamp - self._params['scan_latency'], self._params['odom_timeout'])
         if pose is None:
             self._skipped_scans += 1
             self.get_logger().warning(

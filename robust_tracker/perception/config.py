@@ -4,7 +4,7 @@ import functools
 import math
 from dataclasses import dataclass
 
-from ..config import ConfigError, config_path, load_yaml, require, require_section
+from ..config import ConfigError, config_path, load_yaml, require, require_list, require_section
 
 
 class DetectionInputError(ValueError):
@@ -107,6 +107,28 @@ class FreeSpaceConfig:
 
 
 @dataclass(frozen=True)
+class ScanTimingConfig:
+    """The scan latency estimate of a recording, :mod:`.scan_timing` (section ``scan_timing:``)."""
+
+    latency_min: float               # s
+    latency_max: float               # s
+    latency_step: float              # s
+    gaps: tuple                      # scans
+    min_turn: float                  # rad
+    min_motion: float                # m
+    min_returns: int                 # returns
+    block_time: float                # s
+    min_blocks: int                  # blocks
+    min_z: float                     # -
+
+    @property
+    def candidates(self):
+        """The latencies tried [s]: latency_min..latency_max by latency_step."""
+        n = int(math.floor((self.latency_max - self.latency_min) / self.latency_step + 1e-9))
+        return tuple(round(self.latency_min + k * self.latency_step, 9) for k in range(n + 1))
+
+
+@dataclass(frozen=True)
 class ReferenceConfig:
     """Breadcrumb reference (section ``reference:``)."""
 
@@ -134,6 +156,7 @@ class LeaderFollowerConfig:
     background: BackgroundConfig
     free_space: FreeSpaceConfig
     reference: ReferenceConfig
+    scan_timing: ScanTimingConfig
     leader_length: float             # m, leader footprint along its heading (Pioneer 2DX)
     leader_width: float              # m, across
 
@@ -163,7 +186,8 @@ def load_leader_follower_config(path=None, profile=None):
                                   % (path, profile, section, ', '.join(sorted(unknown))))
             merged[section].update(overrides)
         data = merged
-    for name in ('segmentation', 'gate', 'tracker', 'shape', 'background', 'free_space', 'reference', 'leader'):
+    for name in ('segmentation', 'gate', 'tracker', 'shape', 'background', 'free_space', 'reference',
+                 'scan_timing', 'leader'):
         require_section(data, name, path)
 
     def num(key, **kw):
@@ -264,9 +288,25 @@ def load_leader_follower_config(path=None, profile=None):
         predecessor_window=num('reference.predecessor_window', positive=True))
     if reference.crumb_spacing >= reference.follow_distance:
         raise ConfigError('%s: reference.crumb_spacing must be < reference.follow_distance' % path)
+    gaps = require_list(data, 'scan_timing.gaps', path)
+    if not gaps or not all(float(g).is_integer() and g >= 1 for g in gaps):
+        raise ConfigError('%s: scan_timing.gaps must be a non-empty list of integers >= 1, got %r' % (path, gaps))
+    scan_timing = ScanTimingConfig(
+        latency_min=num('scan_timing.latency_min', minimum=-5.0, maximum=0.0),
+        latency_max=num('scan_timing.latency_max', minimum=0.0, maximum=5.0),
+        latency_step=num('scan_timing.latency_step', positive=True),
+        gaps=tuple(int(g) for g in gaps),
+        min_turn=num('scan_timing.min_turn', minimum=0.0),
+        min_motion=num('scan_timing.min_motion', minimum=0.0),
+        min_returns=integer('scan_timing.min_returns', 1),
+        block_time=num('scan_timing.block_time', positive=True),
+        min_blocks=integer('scan_timing.min_blocks', 2),
+        min_z=num('scan_timing.min_z', minimum=0.0))
+    if scan_timing.latency_step > scan_timing.latency_max - scan_timing.latency_min:
+        raise ConfigError('%s: scan_timing.latency_step must be <= latency_max - latency_min' % path)
     return LeaderFollowerConfig(
         segmentation=segmentation, gate=gate, tracker=tracker, shape=shape, background=background,
-        free_space=free_space, reference=reference,
+        free_space=free_space, reference=reference, scan_timing=scan_timing,
         leader_length=num('leader.footprint_length', positive=True),
         leader_width=num('leader.footprint_width', positive=True))
 
