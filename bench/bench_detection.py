@@ -8,7 +8,8 @@ Prints
   2. the lock on the real Neato person_follower bag (if ../shared/data is present), also with the
      laser mounting off by +-3 cm / +-1 deg; the real lidar recordings with motion-capture ground
      truth of ../shared/data/leader_real scored by leader_replay --truth-topic (issue 20), and the same
-     with the scan timing (+-40/80 ms) and the laser yaw (+-0.03 rad) perturbed, 15 runs each; each
+     with the scan timing (+-40/80 ms) and the laser yaw (+-0.03 rad) perturbed, 15 runs each, forwards
+     and played backwards; each
      recording's scan stamp latency measured from its static scene (leader_replay --scan-latency auto);
   2b. the crossing suite (issue 25): a person crossing in front of, through and behind a walking
      leader (leader 0.3, 0.5, 0.8 m/s; crosser 0.5, 0.8, 1.2 m/s; 4 noise seeds): runs and
@@ -110,21 +111,26 @@ def perturbed_table():
           '(%d runs each; leader_replay.perturbed_runs):'
           % ('/'.join('%+g' % v for v in PERTURBED_LATENCIES), '/'.join('%+g' % v for v in PERTURBED_YAWS),
              len(PERTURBED_LATENCIES) * len(PERTURBED_YAWS)))
+    print('Played backwards too (reversed: every vehicle drives its path backwards through the same room).')
     print('| recording | runs with a static lock | static-lock scans | longest static run s | locked elsewhere '
-          '| locked on the truth | held, worst run | mean error mm, worst run |')
-    print('|---|---|---|---|---|---|---|---|')
+          '| locked on the truth | held, worst run | runs not acquired within 1 s | mean error mm, worst run |')
+    print('|---|---|---|---|---|---|---|---|---|')
     for name, offset, truths in REAL_RECORDINGS:
         if not truths:
             continue
-        runs = perturbed_runs(os.path.join(LEADER_REAL, name), tuple(float(v) for v in offset.split(',')), truths,
-                              PERTURBED_LATENCIES, PERTURBED_YAWS)
-        scores = [run[2] for run in runs]
-        errors = [s.mean_error for s in scores if math.isfinite(s.mean_error)]
-        print('| %s | %d of %d | %d | %.2f | %d | %d | %.3f | %.0f |'
-              % (name, sum(1 for s in scores if s.static_locks), len(runs), sum(s.static_locks for s in scores),
-                 max(run[3] for run in runs), sum(s.locked_elsewhere for s in scores),
-                 sum(s.locked_on_truth for s in scores), min(s.held for s in scores),
-                 1000 * max(errors) if errors else float('nan')))
+        for reverse in (False, True):
+            runs = perturbed_runs(os.path.join(LEADER_REAL, name), tuple(float(v) for v in offset.split(',')),
+                                  truths, PERTURBED_LATENCIES, PERTURBED_YAWS, reverse=reverse)
+            scores = [run[2] for run in runs]
+            errors = [s.mean_error for s in scores if math.isfinite(s.mean_error)]
+            held = [s.held for s in scores if math.isfinite(s.held)]
+            print('| %s%s | %d of %d | %d | %.2f | %d | %d | %s | %d | %.0f |'
+                  % (name, ', reversed' if reverse else '', sum(1 for s in scores if s.static_locks), len(runs),
+                     sum(s.static_locks for s in scores), max(run[3] for run in runs),
+                     sum(s.locked_elsewhere for s in scores), sum(s.locked_on_truth for s in scores),
+                     '%.3f' % min(held) if held else '-',
+                     sum(1 for s in scores if not s.time_to_acquire <= 1.0),
+                     1000 * max(errors) if errors else float('nan')))
     print()
 
 

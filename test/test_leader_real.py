@@ -114,13 +114,14 @@ PERTURBED_LATENCIES = (-0.08, -0.04, 0.0, 0.04, 0.08)
 PERTURBED_YAWS = (-0.03, 0.0, 0.03)
 
 
-def perturbed(name, latencies=PERTURBED_LATENCIES, yaws=PERTURBED_YAWS):
+def perturbed(name, latencies=PERTURBED_LATENCIES, yaws=PERTURBED_YAWS, reverse=False):
     from robust_tracker.bags.leader_replay import perturbed_runs
     path = os.path.join(DATA, name)
     if not os.path.isdir(path):
         pytest.skip('real recording %s not present' % path)
     offset, truths = BAGS[name]
-    return perturbed_runs(path, tuple(float(v) for v in offset.split(',')), truths, latencies, yaws)
+    return perturbed_runs(path, tuple(float(v) for v in offset.split(',')), truths, latencies, yaws,
+                          reverse=reverse)
 
 
 def test_a_track_that_slid_onto_static_structure_while_occluded_is_not_held_there():
@@ -144,6 +145,25 @@ def test_perturbed_timing_and_mounting_never_hold_static_structure_past_the_swit
     assert max(run[3] for run in runs) <= bound, [(lat, yaw, run) for lat, yaw, _, run in runs if run]
     if name == 'datmo_two_robots':
         assert min(score.held for _, _, score, _ in runs) >= 0.9, [(lat, yaw, s.held) for lat, yaw, s, _ in runs]
+
+
+@pytest.mark.parametrize('name', ['datmo_two_robots', 'datmo_intersection'])
+def test_played_backwards_no_static_structure_is_held(name):
+    """Each recording played backwards (every vehicle drives its path backwards through the same
+    room: another recording of the scene), over the same 15 timing and yaw perturbations. Before:
+    two_robots held static structure in 6 of them (88 scans, up to 1.3 s), intersection in 5."""
+    runs = perturbed(name, reverse=True)
+    assert all(score.static_locks == 0 for _, _, score, _ in runs), \
+        [(lat, yaw, score.static_locks) for lat, yaw, score, _ in runs if score.static_locks]
+
+
+def test_a_box_whose_visible_face_drifts_as_the_car_circles_it_is_not_acquired():
+    """two_robots played backwards with the laser yaw 0.03 rad off: the central box's centroid
+    drifts at 0.13 m/s as the ego car drives round it, too slowly for free space to confirm within
+    the 2 s of scans remembered, and the fit alone passed it. Before: the box was acquired at 1.72 s
+    and held for 15 s (held 0.623, robot_1 acquired after 14.4 s). Now such a slow drift is no motion."""
+    [(_, _, score, _)] = perturbed('datmo_two_robots', (0.0,), (-0.03,), reverse=True)
+    assert score.time_to_acquire <= 1.0 and score.held >= 0.9, score.summary()
 
 
 def test_people_walking_past_a_standing_lidar_keep_one_track(tmp_path_factory):
@@ -218,7 +238,7 @@ def test_neato_drive_square_never_locks_what_stood_there_from_the_start(neato_ba
 
 def test_neato_drive_square_with_its_measured_scan_latency_barely_locks_furniture(neato_bag):
     """The same with the pose at ``stamp - L``, L measured from the recording's static scene
-    (leader_replay --scan-latency auto): measured L = 0.29 s; 3 scans on those places and 19 locked
+    (leader_replay --scan-latency auto): measured L = 0.29 s; 1 scan on those places and 26 locked
     in all, against 49 and 66 with the stamps as they are."""
     from robust_tracker.bags.scan_replay import read_scan_bag
     from robust_tracker.perception.config import load_leader_follower_config

@@ -95,12 +95,25 @@ def score_records(records, estimates, laser_offset, truths, config):
                         config.gate, config.segmentation.min_points, scans)
 
 
+def reversed_records(records, truths):
+    """The recording played backwards: scans and truth poses in reverse order, each stamp ``t``
+    mirrored to ``first + last - t`` of the scans' span. Every vehicle, the robot's own included,
+    then drives its path backwards through the same room: another recording of the same scene
+    (a rotating laser's beams are taken in the other order, a skew of one scan period at most)."""
+    import dataclasses
+    import numpy as np
+    mirror = records[0].stamp + records[-1].stamp
+    flipped = [dataclasses.replace(r, stamp=mirror - r.stamp) for r in reversed(records)]
+    return flipped, [TruthTrack(t.name, (mirror - t.stamps)[::-1], np.asarray(t.xy)[::-1]) for t in truths]
+
+
 def perturbed_runs(bag, laser_offset, truth_topics, latencies, yaw_offsets, config=None,
-                   scan_topic='/scan', pose_topic='/odom'):
+                   scan_topic='/scan', pose_topic='/odom', reverse=False):
     """The tracker over ``bag`` scored against ``truth_topics`` with the scan's timing and the laser's
     heading off by what a recording of another robot may carry: per ``(latency [s], yaw offset [rad])``
     of ``latencies`` x ``yaw_offsets``, the robot pose taken ``latency`` before each scan stamp (the
-    truth shifted alike) and the laser mounting's yaw changed by the offset. Returns a list of
+    truth shifted alike) and the laser mounting's yaw changed by the offset; with ``reverse``, the
+    recording played backwards (:func:`reversed_records`). Returns a list of
     ``(latency, yaw offset, TruthScore, longest static run [s])`` (:func:`longest_static_run`): how
     much the figures depend on what no recording gets exactly right (a driver's stamp, a mounting
     estimated by registration)."""
@@ -110,6 +123,8 @@ def perturbed_runs(bag, laser_offset, truth_topics, latencies, yaw_offsets, conf
         records, _, frame = read_scan_bag(bag, scan_topic, pose_topic, latency)
         truths = [TruthTrack(topic, rows[:, 0] + latency, rows[:, 1:3])
                   for topic, rows in read_truth_topics(bag, truth_topics, frame)]
+        if reverse:
+            records, truths = reversed_records(records, truths)
         for dyaw in yaw_offsets:
             mount = (laser_offset[0], laser_offset[1], laser_offset[2] + dyaw)
             tracker = LeaderTracker(config, laser_mount=mount)

@@ -155,8 +155,10 @@ class LeaderTracker:
        *and* by free space (:meth:`_free_space_motion`, :mod:`.free_space`): its returns lie where
        earlier beams saw through, or its earlier returns are seen through now. A wall fragment whose
        visible piece slides with the robot's view, or a box face coming into view, moves its
-       fitted centre but is never seen through; where the beams saw too little (open space,
-       dropouts), the fit decides.
+       fitted centre but is never seen through; a fit too slow to leave its place within the scans
+       remembered (``2 * background.clear_margin`` in ``acquire_window``) could never be confirmed
+       so and is no motion (a box's face drifting as the robot drives round it); where the beams
+       saw too little (open space, dropouts), the fit decides.
     4. **The leader.** SEARCHING or LOST: the object in the gate ahead (``gate.min_range``..
        ``gate.max_range``, ``|bearing| <= gate.bearing_half_width`` in the base frame), seen in at
        least ``acquire_scans`` scans, that moves now, becomes the leader (TRACKING); within
@@ -1061,8 +1063,11 @@ class LeaderTracker:
         (it left them): at least ``free_space.min_share`` of those the beams saw, and at least
         ``segmentation.min_points``. False when the beams saw at least ``segmentation.min_points``
         of those places and never through (a wall fragment sliding with the robot's view, a box
-        face coming into view); None when they saw too few of them (no returns around: an open
-        space, or dropouts).
+        face coming into view), and when the fit is too slow to get that far within the scans
+        remembered (``tracker.acquire_window``: below 0.15 m/s with the defaults): free space could
+        never tell it, and such a drift is what a box's visible face shows while the robot drives
+        round it; None when they saw too few of those places (no returns around: an open space,
+        or dropouts).
         """
         views = obj.views
         if not views or views[-1][0] != stamp:
@@ -1070,6 +1075,10 @@ class LeaderTracker:
         cfg = self.config.free_space
         need = self.config.segmentation.min_points
         min_age = 2.0 * self.config.background.clear_margin / max(math.hypot(*velocity), 1e-9)
+        if min_age > self._memory.window:
+            # time-reversed two_robots with the laser yaw 0.03 rad off: the central box's centroid,
+            # drifting 0.13 m/s as the car circled it, was acquired and held for 15 s
+            return False
         z = view_points(*views[-1][1])[1]
         informed = False
         if z.shape[0] >= need and min_age <= self._memory.window:
