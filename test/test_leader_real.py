@@ -192,6 +192,27 @@ def test_people_demo_never_locks_static_structure(tmp_path_factory):
     assert score.locked_elsewhere > 1000 and score.static_locks == 0
 
 
+@pytest.mark.xfail(strict=True, reason='46 scans: played backwards, at 121.3 s the person track, unseen for 1.2 s, '
+                   'is re-found 2 m away on a piece of furniture whose object was once "seen moving", and sits there '
+                   'to the end; demoting an object moved onto once its measurement lies on static structure '
+                   'also dropped a stopped person (the Neato played backwards), so it is not shipped; '
+                   'docs/leader_following.md')
+def test_people_demo_played_backwards_never_locks_static_structure():
+    from robust_tracker.bags.leader_replay import reversed_records, score_records
+    from robust_tracker.bags.scan_replay import read_scan_bag
+    from robust_tracker.perception.config import load_leader_follower_config
+    from robust_tracker.perception.leader_tracker import LeaderTracker
+    path = os.path.join(DATA, 'leg_tracker_people_demo')
+    if not os.path.isdir(path):
+        pytest.skip('real recording %s not present' % path)
+    records, _ = reversed_records(read_scan_bag(path)[0], [])
+    config = load_leader_follower_config()
+    tracker = LeaderTracker(config, laser_mount=(0.0, 0.0, 0.0))
+    estimates = [tracker.update(*r.tracker_args()) for r in records]
+    score = score_records(records, estimates, (0.0, 0.0, 0.0), [], config)
+    assert score.locked_elsewhere > 900 and score.static_locks == 0, score.summary()
+
+
 def drive_square_locks(path, scan_latency):
     """(times [s] of the scans locked within 0.3 m of a place that held returns in at least two
     scans of drive_square's first 3 s, locked scans) with the shipped defaults, the laser mount
