@@ -39,9 +39,12 @@ node's ``scan_latency`` parameter.
 """
 import argparse
 import csv
+import dataclasses
 import json
 import math
 import sys
+
+import numpy as np
 
 from ..config import ConfigError
 from ..perception.config import DetectionInputError, load_leader_follower_config
@@ -100,8 +103,6 @@ def reversed_records(records, truths):
     mirrored to ``first + last - t`` of the scans' span. Every vehicle, the robot's own included,
     then drives its path backwards through the same room: another recording of the same scene
     (a rotating laser's beams are taken in the other order, a skew of one scan period at most)."""
-    import dataclasses
-    import numpy as np
     mirror = records[0].stamp + records[-1].stamp
     flipped = [dataclasses.replace(r, stamp=mirror - r.stamp) for r in reversed(records)]
     return flipped, [TruthTrack(t.name, (mirror - t.stamps)[::-1], np.asarray(t.xy)[::-1]) for t in truths]
