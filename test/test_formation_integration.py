@@ -105,8 +105,10 @@ def formation_run(request, tmp_path_factory):
         for process in processes:            # SIGINT to all at once, then wait for each
             if process.running():
                 process.process.send_signal(signal.SIGINT)
-        codes = stop_all(processes)
-        logs_text = '\n'.join('--- %s\n%s' % (p.name, p.log_tail(6)) for p in processes)
+        # eight nodes leaving Fast DDS at once on two loaded cores: a grace period of 20 s each (one
+        # CI run had a tracker still running 10 s after SIGINT, killed)
+        codes = stop_all(processes, timeout=20.0)
+        logs_text = '\n'.join('--- %s (exit %s)\n%s' % (p.name, codes[p.name], p.log_tail(6)) for p in processes)
         executor.shutdown()
         node.destroy_node()
         rclpy.shutdown(context=context)
@@ -153,5 +155,5 @@ def test_each_robot_received_its_own_slot_path(formation_run):
 
 def test_every_process_finished_cleanly(formation_run):
     _, _, _, _, _, codes, logs_text = formation_run
-    assert set(codes.values()) == {0}, (codes, logs_text)
+    assert set(codes.values()) == {0}, '%s\n%s' % (codes, logs_text)
     assert 'Traceback' not in logs_text
