@@ -120,10 +120,12 @@ def perturbed_runs(bag, laser_offset, truth_topics, latencies, yaw_offsets, conf
     estimated by registration)."""
     config = config or load_leader_follower_config()
     runs = []
+    truth_rows = None
     for latency in latencies:
         records, _, frame = read_scan_bag(bag, scan_topic, pose_topic, latency)
-        truths = [TruthTrack(topic, rows[:, 0] + latency, rows[:, 1:3])
-                  for topic, rows in read_truth_topics(bag, truth_topics, frame)]
+        if truth_rows is None:
+            truth_rows = read_truth_topics(bag, truth_topics, frame)
+        truths = [TruthTrack(topic, rows[:, 0] + latency, rows[:, 1:3]) for topic, rows in truth_rows]
         if reverse:
             records, truths = reversed_records(records, truths)
         for dyaw in yaw_offsets:

@@ -1081,7 +1081,7 @@ class LeaderTracker:
             return False
         z = view_points(*views[-1][1])[1]
         informed = False
-        if z.shape[0] >= need and min_age <= self._memory.window:
+        if z.shape[0] >= need:
             free, observed = self._memory.entered(z, stamp, min_age, cfg.scans)
             seen = np.count_nonzero(observed)
             if seen >= need and np.count_nonzero(free) >= max(need, cfg.min_share * seen):
