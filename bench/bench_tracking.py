@@ -240,6 +240,15 @@ def print_cost(robot):
     print('| all, feedforward: lag (%d periods) | %.0f | %.0f | %.0f | %.0f | %.1f | %.1f |' % (
         wall.size, wall.mean(), np.percentile(wall, 99), cpu.mean(), np.percentile(cpu, 99),
         krd.mean(), np.percentile(krd, 99)))
+    # K_rd alone in a hot loop (no timer around each call, caches warm): what the law costs
+    runner = make_controller('hinf', limits)._runners[0]
+    error, command = [0.01, -0.02], [0.1, 0.2]
+    calls = 20000
+    started = time.thread_time()
+    for _ in range(calls):
+        runner.advance(error, runner.output(error), command)
+    print('K_rd alone, %d calls in a loop (CPU): %.1f us per output + state update' % (
+        calls, 1e6 * (time.thread_time() - started) / calls))
     print()
 
 

@@ -106,17 +106,18 @@ def test_position_jacobian_matches_finite_differences(blocking):
     rng = np.random.default_rng(1)
     z = np.concatenate([0.2 + 0.1 * rng.random(m), 0.5 * rng.standard_normal(m)])
     ref_x, ref_y = np.linspace(0.4, 1.0, n), np.linspace(0.3, 0.8, n)
-    planner._frame = (np.cos(np.linspace(0.0, 1.0, n)), np.sin(np.linspace(0.0, 1.0, n)))
+    planner._reference = ref_x + 1j * ref_y
+    planner._frame = np.exp(-1j * np.linspace(0.0, 1.0, n))
     planner._free_now = planner._free()
 
     def commands(flat):
         return np.stack([planner._blocking @ flat[:m], planner._blocking @ flat[m:]], axis=1)
-    _, (position, jacobian, _, _) = planner._cost(commands(z), ref_x, ref_y, True)
+    _, (position, jacobian, _, _) = planner._cost(commands(z), True)
     assert jacobian.shape == (2 * n, 2 * m)
     for column in (0, 3, m + 1, 2 * m - 1):
         bumped = z.copy()
         bumped[column] += 1e-6
-        _, (moved, _, _, _) = planner._cost(commands(bumped), ref_x, ref_y, True)
+        _, (moved, _, _, _) = planner._cost(commands(bumped), True)
         np.testing.assert_allclose((moved - position) / 1e-6, jacobian[:, column], atol=1e-6)
 
 
@@ -197,3 +198,23 @@ def test_a_reference_taken_over_mid_way_is_planned_from_the_robot_then():
     # one period later the nominal base has moved one period on, not 100
     tracker.step(10.1, pose)
     assert math.hypot(tracker._planner.pose[0] - 2.0, tracker._planner.pose[1] - 0.05) < 0.05
+
+
+def test_the_cost_of_several_plans_at_once_is_each_plan_s_cost():
+    """The batched cost (the plan compares its warm starts in one call) equals the cost of each
+    command sequence alone, with the cross-track frame and commands in flight."""
+    limits = dataclasses.replace(PIONEER, command_delay=0.189, linear_gain=0.9, angular_gain=1.1)
+    planner = PreviewPlanner(limits, 0.1, 1.0, cross_weight=1.5, fine=0.4, block=0.3)
+    planner.reset((0.3, 0.2, 0.5), velocity=(0.2, 0.3), in_flight=[[0.25, 0.1], [0.3, 0.2]])
+    n = planner.steps
+    planner._reference = np.linspace(0.4, 1.0, n) + 1j * np.linspace(0.3, 0.8, n)
+    planner._frame = np.exp(-1j * np.linspace(0.0, 1.0, n))
+    planner._free_now = planner._free()
+    rng = np.random.default_rng(2)
+    plans = np.stack([np.column_stack([0.4 * rng.random(n), rng.standard_normal(n)])
+                      for _ in range(3)])
+    together, _ = planner._cost(plans, False)
+    assert together.shape == (3,)
+    alone = [planner._cost(plan, False)[0] for plan in plans]
+    np.testing.assert_allclose(together, alone, rtol=1e-12)
+    assert len(set(np.round(alone, 9))) == 3

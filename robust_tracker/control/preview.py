@@ -23,7 +23,10 @@ The nominal base is the simulator's plant with the robot file's figures:
 
 It is a linear time-varying least-squares problem around the warm start (the previous plan,
 shifted one period): ``iterations`` Gauss-Newton steps of the condensed problem per period, each
-a 2N x 2N solve, the box enforced by projection. Pure numpy, no rclpy.
+a 2M x 2M Cholesky solve (M unknowns per channel after move blocking), the box enforced by
+projection. Positions are complex numbers x + i y, so eq. (1) and its Jacobian are a few
+vector operations; the cost is computed for several command sequences at once where the plan
+compares warm starts. Pure numpy and LAPACK (scipy), no rclpy.
 
 Reversing (V < 0) is a matter of the V bounds (``min_speed``) and nothing else in the model: the
 kinematics and the velocity filter are signed. Today the tracker plans forward motion only.
@@ -31,8 +34,16 @@ kinematics and the velocity filter are signed. Today the tracker plans forward m
 import math
 
 import numpy as np
+from scipy.linalg.lapack import dposv
 
 from ..sim.simulator import velocity_lag_response
+
+
+def _solve_positive(matrix, vector):
+    """x with ``matrix`` x = ``vector`` for a symmetric positive definite ``matrix`` (Cholesky,
+    LAPACK's dposv: a third of numpy.linalg.solve's overhead at this size)."""
+    _, solution, info = dposv(matrix, vector)
+    return solution if info == 0 else np.linalg.solve(matrix, vector)
 
 
 class PreviewError(ValueError):
@@ -116,9 +127,10 @@ class PreviewPlanner:
         self._mean, self._active, self._after = mean, active, after
         self._mean_u = mean[:, 1 + past:]
         self._active_u = active[:, 1 + past:]
+        # both maps of the planned commands, stacked: [mean; active] = free + map @ (gain u)
+        self._velocity_map = np.vstack([self._mean_u, self._active_u])
         # a sample k (1..N) sees the substeps before its end
         self._ends = s * np.arange(1, n + 1) - 1
-        self._mask = (np.arange(n * s)[None, :] <= self._ends[:, None]).astype(float)
         # the decision vector is [V_0 .. V_{N-1}, W_0 .. W_{N-1}]; command changes
         # u_k - u_{k-1} weighted by smoothness (a constant quadratic form)
         difference = np.eye(n) - np.eye(n, k=-1)
@@ -142,10 +154,15 @@ class PreviewPlanner:
             self._smooth_hessian[unknowns, unknowns] = self.smooth[channel] ** 2 * (
                 self._difference_z.T @ self._difference_z)
         # the acceleration band is linear in the commands: gain u_k - v(when u_k acts)
-        self._band_map = [self.gains[channel] * (np.eye(n) - self._active_u) @ blocking
-                          for channel in range(2)]
+        band_maps = [self.gains[channel] * (np.eye(n) - self._active_u) @ blocking
+                     for channel in range(2)]
+        self._band_map = np.zeros((2 * n, 2 * m))
+        self._band_map[:n, :m], self._band_map[n:, m:] = band_maps
+        # the Jacobian of the positions at the samples (complex x + i y) in the unknowns z:
+        # the mean velocity map of each substep, and its sum up to each sample's end
+        self._mean_z_complex = self._mean_z.astype(complex)
+        self._mean_z_summed = np.cumsum(self._mean_z, axis=0)[self._ends]
         self._band_flat = np.concatenate([np.full(n, self.band[0]), np.full(n, self.band[1])])
-        self._diagonal = np.diag_indices(2 * m)
         self._low_flat = np.repeat(self.low, m)
         self._high_flat = np.repeat(self.high, m)
         self.reset((0.0, 0.0, 0.0))
@@ -177,149 +194,177 @@ class PreviewPlanner:
 
     # -- model -------------------------------------------------------------------------------
     def _free(self):
-        """The base's response to its velocity now and the commands in flight: mean (V, W) over
-        every substep (N S, 2) and (V, W) when each planned command takes effect (N, 2)."""
+        """The base's response to its velocity now and the commands in flight, stacked: mean
+        (V, W) over every substep (N S rows), then (V, W) when each planned command takes effect
+        (N rows)."""
         in_flight = self.in_flight * self.gains
-        return (self._mean[:, 0:1] * self.velocity + self._mean[:, 1:1 + self.past] @ in_flight,
-                self._active[:, 0:1] * self.velocity +
-                self._active[:, 1:1 + self.past] @ in_flight)
+        return np.vstack([
+            self._mean[:, 0:1] * self.velocity + self._mean[:, 1:1 + self.past] @ in_flight,
+            self._active[:, 0:1] * self.velocity + self._active[:, 1:1 + self.past] @ in_flight])
 
     def _velocities(self, commands, free=None):
-        """Mean (V, W) over every substep (N S, 2) and (V, W) when each command takes effect
-        (N, 2) for ``commands`` (N, 2); ``free``: :meth:`_free` if already computed."""
-        free_mean, free_active = free or self._free()
-        applied = commands * self.gains
-        return free_mean + self._mean_u @ applied, free_active + self._active_u @ applied
+        """Mean (V, W) over every substep (..., N S, 2) and (V, W) when each command takes
+        effect (..., N, 2) for ``commands`` (..., N, 2); ``free``: :meth:`_free` if already
+        computed."""
+        velocities = (self._free() if free is None else free) + \
+            self._velocity_map @ (commands * self.gains)
+        substeps = self.steps * self.substeps
+        return velocities[..., :substeps, :], velocities[..., substeps:, :]
 
     def _poses(self, mean):
-        """Poses after every substep (x, y, theta each (N S,)) and the midpoint data of eq. (1)."""
+        """Poses after every substep for the mean velocities ``mean`` (..., N S, 2): complex
+        positions x + i y and headings (each (..., N S)), and the midpoint data of eq. (1): the
+        unit vector along each substep's midpoint heading and the substep's displacement."""
         h = self.h
         x0, y0, theta0 = self.pose
-        turn = h * mean[:, 1]
-        heading = theta0 + np.cumsum(turn) - 0.5 * turn
-        dx = h * mean[:, 0] * np.cos(heading)
-        dy = h * mean[:, 0] * np.sin(heading)
-        x = x0 + np.cumsum(dx)
-        y = y0 + np.cumsum(dy)
-        return x, y, theta0 + np.cumsum(turn), heading, dx, dy
+        turn = h * mean[..., 1]
+        theta = theta0 + turn.cumsum(axis=-1)
+        along = np.exp(1j * (theta - 0.5 * turn))
+        displacement = h * mean[..., 0] * along
+        position = complex(x0, y0) + displacement.cumsum(axis=-1)
+        return position, theta, along, displacement
 
-    def _cost(self, commands, ref_x, ref_y, jacobian):
-        """The plan's cost (position error at the samples, command changes, acceleration
-        band excess) and, with ``jacobian``, the position residuals (2N,) and their Jacobian
-        (2N, 2M) with respect to the flat unknowns z, and the band excess (2N,)."""
-        n = self.steps
+    def _cost(self, commands, jacobian):
+        """The plan's cost for ``commands`` (..., N, 2) (position error at the samples against
+        :attr:`_reference`, command changes, acceleration band excess) and, with ``jacobian``
+        (one plan), the position residuals (2N,) and their Jacobian (2N, 2M) with respect to the
+        flat unknowns z, the gradient of the command-change term and the band's argument (2N,)."""
+        applied = commands * self.gains
         mean, active = self._velocities(commands, self._free_now)
-        x, y, _, heading, dx, dy = self._poses(mean)
+        position, _, along, displacement = self._poses(mean)
         ends = self._ends
-        position = np.concatenate([x[ends] - ref_x, y[ends] - ref_y])
-        frame = self._frame
+        residual = position[..., ends] - self._reference
+        frame, scale = self._frame, 1.0
         if frame is not None:
-            cos, sin = frame
-            position = np.concatenate([cos * position[:n] + sin * position[n:],
-                                       self.cross_scale * (cos * position[n:] - sin * position[:n])])
+            # along and across the reference heading, the cross-track error weighted
+            residual = residual * frame
+            scale = self.cross_scale
+        residuals = np.concatenate([residual.real, scale * residual.imag], axis=-1)
         change = self._difference @ commands
-        change[0] -= self.last_issued
-        excess_value = (commands * self.gains - active).T.ravel()
+        change[..., 0, :] -= self.last_issued
+        excess_value = np.swapaxes(applied - active, -1, -2).reshape(residuals.shape)
         excess = np.maximum(np.abs(excess_value) - self._band_flat, 0.0)
-        cost = (position @ position + ((change * self.smooth) ** 2).sum() +
-                self.acceleration_weight ** 2 * (excess @ excess))
+        terms = np.concatenate([residuals, (change * self.smooth).reshape(residuals.shape),
+                                self.acceleration_weight * excess], axis=-1)
+        cost = (terms * terms).sum(-1)
         if not jacobian:
             return cost, None
-        h, mask = self.h, self._mask
-        # d position_k / d mean velocity of substep i (i up to the end of sample k): eq. (1)
-        xmid, ymid = x - 0.5 * dx, y - 0.5 * dy
-        m = self.blocks
-        jac = np.empty((2 * n, 2 * m))
-        mv = self._mean_z * self.gains[0]
-        mw = self._mean_z * self.gains[1]
-        jac[:n, :m] = (mask * (h * np.cos(heading))) @ mv
-        jac[n:, :m] = (mask * (h * np.sin(heading))) @ mv
-        jac[:n, m:] = (mask * (-h * (y[ends][:, None] - ymid))) @ mw
-        jac[n:, m:] = (mask * (h * (x[ends][:, None] - xmid))) @ mw
+        # d position_k / d mean velocity of substep i (i up to the end of sample k), eq. (1):
+        # h e^(i heading_i) along V, i h (position_k - midpoint_i) along W; summed over the
+        # substeps up to each sample's end, times the mean map
+        h = self.h
+        midpoint = position - 0.5 * displacement
+        summed = (np.array([along, midpoint])[:, :, None] *
+                  self._mean_z_complex).cumsum(axis=1)[:, ends]
+        by_v = (h * self.gains[0]) * summed[0]
+        by_w = (1j * h * self.gains[1]) * (position[ends][:, None] * self._mean_z_summed -
+                                            summed[1])
+        jac = np.concatenate([by_v, by_w], axis=1)
         if frame is not None:
-            jac_x, jac_y = jac[:n].copy(), jac[n:].copy()
-            jac[:n] = cos[:, None] * jac_x + sin[:, None] * jac_y
-            jac[n:] = self.cross_scale * (cos[:, None] * jac_y - sin[:, None] * jac_x)
-        smooth_gradient = np.concatenate([
-            self.smooth[0] ** 2 * (self._difference_z.T @ change[:, 0]),
-            self.smooth[1] ** 2 * (self._difference_z.T @ change[:, 1])])
-        return cost, (position, jac, smooth_gradient, excess_value)
+            jac *= frame[:, None]
+        jac = np.concatenate([jac.real, scale * jac.imag])
+        smooth_gradient = ((self._difference_z.T @ change) * self.smooth ** 2).T.ravel()
+        return cost, (residuals, jac, smooth_gradient, excess_value)
 
-    def _step(self, flat, linear, damping):
-        """The Gauss-Newton step of the linearised plan: least squares of the position
-        residuals and the command changes, the acceleration band as a penalty on the rows it
-        binds and the speed box held by fixing the commands that leave it (active sets refined
-        until they settle; the band is linear in the commands, so its rows are exact), with
-        Levenberg-Marquardt ``damping`` (eq. (1) is far from linear over a large turn)."""
+    def _normal_equations(self, linear):
+        """The damping-free parts of :meth:`_step` for one linearisation (the same for every
+        damping tried): J^T J plus the command-change term, its gradient, and the band rows
+        binding at the linearisation point with their terms."""
         position, jac, smooth_gradient, excess_value = linear
-        n, m = self.steps, self.blocks
         weight = self.acceleration_weight ** 2
-        hessian0 = jac.T @ jac + self._smooth_hessian
-        hessian0[self._diagonal] *= 1.0 + damping
-        gradient0 = jac.T @ position + smooth_gradient
-        band, maps = self._band_flat, self._band_map
-        binding = np.abs(excess_value) > band
-        # the side of the band a row binds on (from the step that crossed it)
+        binding = np.abs(excess_value) > self._band_flat
         sides = np.sign(excess_value)
-        fixed = np.zeros(2 * m, dtype=bool)
-        target = np.zeros(2 * m)
+        band_terms = None
+        if binding.any():
+            rows = self._band_map[binding]
+            side = sides[binding]
+            residual = side * excess_value[binding] - self._band_flat[binding]
+            band_terms = (weight * (rows.T @ rows), weight * (rows.T @ (side * residual)))
+        return (jac.T @ jac + self._smooth_hessian, jac.T @ position + smooth_gradient,
+                excess_value, binding, sides, band_terms)
+
+    def _step(self, flat, normal, damping):
+        """The Gauss-Newton step of the linearised plan (``normal``: its
+        :meth:`_normal_equations`): least squares of the position residuals and the command
+        changes, the acceleration band as a penalty on the rows it binds and the speed box held
+        by fixing the commands that leave it (active sets refined until they settle; the band is
+        linear in the commands, so its rows are exact), with Levenberg-Marquardt ``damping``
+        (eq. (1) is far from linear over a large turn)."""
+        hessian0, gradient0, excess_value, binding, sides, band_terms = normal
+        weight = self.acceleration_weight ** 2
+        hessian0 = hessian0.copy()
+        diagonal = hessian0.reshape(-1)[::hessian0.shape[0] + 1]
+        diagonal *= 1.0 + damping
+        diagonal += 1e-12
+        band, band_map = self._band_flat, self._band_map
+        low, high = self._low_flat, self._high_flat
+        # the side of the band a row binds on (from the step that crossed it)
+        sides = sides.copy()
+        fixed = np.zeros(flat.size, dtype=bool)
+        step = np.zeros(flat.size)
+        first = True
         for _ in range(4):
-            hessian, gradient = hessian0.copy(), gradient0.copy()
-            for channel in range(2):
-                rows = binding[channel * n:(channel + 1) * n]
-                if rows.any():
-                    band_rows = slice(channel * n, (channel + 1) * n)
-                    unknowns = slice(channel * m, (channel + 1) * m)
-                    a = maps[channel][rows]
-                    side = sides[band_rows][rows]
-                    residual = side * excess_value[band_rows][rows] - band[band_rows][rows]
-                    hessian[unknowns, unknowns] += weight * (a.T @ a)
-                    gradient[unknowns] += weight * (a.T @ (side * residual))
+            hessian, gradient = hessian0, gradient0
+            if first:
+                first = False
+                if band_terms is not None:
+                    hessian = hessian + band_terms[0]
+                    gradient = gradient + band_terms[1]
+            elif binding.any():
+                rows = band_map[binding]
+                side = sides[binding]
+                residual = side * excess_value[binding] - band[binding]
+                hessian = hessian + weight * (rows.T @ rows)
+                gradient = gradient + weight * (rows.T @ (side * residual))
             # fixed commands: their rows and columns replaced by the identity, the step = target
             if fixed.any():
-                gradient += hessian[:, fixed] @ target[fixed]
+                gradient = gradient + hessian[:, fixed] @ step[fixed]
+                hessian = hessian.copy()
                 hessian[fixed, :] = 0.0
                 hessian[:, fixed] = 0.0
                 hessian[fixed, fixed] = 1.0
-                gradient[fixed] = -target[fixed]
-            hessian[self._diagonal] += 1e-12
-            step = np.linalg.solve(hessian, -gradient)
+                gradient[fixed] = -step[fixed]
+            step = _solve_positive(hessian, -gradient)
             trial = flat + step
-            leaving = ~fixed & ((trial < self._low_flat) | (trial > self._high_flat))
-            new_excess = excess_value + np.concatenate([maps[0] @ step[:m], maps[1] @ step[m:]])
+            leaving = ~fixed & ((trial < low) | (trial > high))
+            new_excess = excess_value + band_map @ step
             new_binding = np.abs(new_excess) > band
-            if not leaving.any() and np.array_equal(new_binding, binding):
+            if not leaving.any() and (new_binding == binding).all():
                 break
             crossed = new_binding & ~binding
             sides[crossed] = np.sign(new_excess[crossed])
             fixed |= leaving
-            target[leaving] = np.clip(trial[leaving], self._low_flat[leaving],
-                                      self._high_flat[leaving]) - flat[leaving]
+            step[leaving] = np.minimum(np.maximum(trial[leaving], low[leaving]),
+                                       high[leaving]) - flat[leaving]
             binding = new_binding | binding
         return step
 
-    def _refine(self, commands, ref_x, ref_y, damping):
+    def _refine(self, commands, damping):
         """``iterations`` Levenberg-Marquardt steps from ``commands`` (first held to the blocks:
         the block means): (commands, cost, damping)."""
         m, blocking = self.blocks, self._blocking
-        flat = np.clip((self._block_mean @ commands).T.ravel(), self._low_flat, self._high_flat)
-        commands = np.stack([blocking @ flat[:m], blocking @ flat[m:]], axis=1)
-        cost, linear = self._cost(commands, ref_x, ref_y, True)
+        low, high = self._low_flat, self._high_flat
+        flat = np.minimum(np.maximum((self._block_mean @ commands).T.ravel(), low), high)
+        commands = blocking @ flat.reshape(2, m).T
+        cost, linear = self._cost(commands, True)
+        normal = self._normal_equations(linear)
         for iteration in range(self.iterations):
             last = iteration == self.iterations - 1
             # a step that does not lower the cost is retried shorter
             for _ in range(3):
-                step = self._step(flat, linear, damping)
-                trial_flat = np.clip(flat + step, self._low_flat, self._high_flat)
-                trial = np.stack([blocking @ trial_flat[:m], blocking @ trial_flat[m:]], axis=1)
-                trial_cost, trial_linear = self._cost(trial, ref_x, ref_y, not last)
+                step = self._step(flat, normal, damping)
+                trial_flat = np.minimum(np.maximum(flat + step, low), high)
+                trial = blocking @ trial_flat.reshape(2, m).T
+                trial_cost, trial_linear = self._cost(trial, not last)
                 if trial_cost < cost:
                     damping = max(damping / 3.0, 1e-4)
                     break
                 damping = min(damping * 10.0, 1e4)
             else:
                 break
-            commands, cost, linear, flat = trial, trial_cost, trial_linear, trial_flat
+            commands, cost, flat = trial, trial_cost, trial_flat
+            if not last:
+                normal = self._normal_equations(trial_linear)
         return commands, cost, damping
 
     def _turn_first(self, commands, ref_x, ref_y):
@@ -348,29 +393,30 @@ class PreviewPlanner:
         :attr:`commands` (N, 2) is the plan and :attr:`poses` (N, 3) its nominal poses at the
         samples 1 .. N."""
         ref_x = np.asarray(ref_x, dtype=float)
-        self._frame = None
-        if ref_heading is not None and self.cross_scale != 1.0:
-            ref_heading = np.asarray(ref_heading, dtype=float)
-            self._frame = (np.cos(ref_heading), np.sin(ref_heading))
         ref_y = np.asarray(ref_y, dtype=float)
         if ref_x.shape != (self.steps,) or ref_y.shape != (self.steps,):
             raise PreviewError('the preview needs %d reference positions, got %s and %s' % (
                 self.steps, ref_x.shape, ref_y.shape))
-        if not np.all(np.isfinite(ref_x + ref_y)):
+        if not np.isfinite(ref_x + ref_y).all():
             raise PreviewError('the preview reference is not finite')
+        self._reference = ref_x + 1j * ref_y
+        self._frame = None
+        if ref_heading is not None and self.cross_scale != 1.0:
+            # the error rotated into the frame of each sample's reference heading
+            self._frame = np.exp(-1j * np.asarray(ref_heading, dtype=float))
         self._free_now = self._free()
         commands = self.commands
         starts = []
         if alternative is not None:
             # more warm starts: ``alternative`` (e.g. the reference's own velocities), the
             # better of the two refined
-            alternative = np.clip(np.asarray(alternative, dtype=float).reshape(self.steps, 2),
-                                  self.low, self.high)
-            if self._cost(alternative, ref_x, ref_y, False)[0] < \
-                    self._cost(commands, ref_x, ref_y, False)[0]:
+            alternative = np.minimum(np.maximum(
+                np.asarray(alternative, dtype=float).reshape(self.steps, 2), self.low), self.high)
+            costs, _ = self._cost(np.array([alternative, commands]), False)
+            if costs[0] < costs[1]:
                 commands = alternative
         starts.append(commands)
-        if np.all(commands[:, 0] < 0.01 * self.high[0]):
+        if (commands[:, 0] < 0.01 * self.high[0]).all():
             # a plan at rest has no gradient in W (a turn on the spot does not move the robot),
             # so alone it never starts the turn that a stop before a corner needs: refine a
             # turn on the spot towards the reference too (if it has moved off), keep the better
@@ -381,35 +427,39 @@ class PreviewPlanner:
         damping = self._damping
         best = None
         for start in starts:
-            result = self._refine(start, ref_x, ref_y, damping)
+            result = self._refine(start, damping)
             if best is None or result[1] < best[1]:
                 best = result
         commands, cost, self._damping = best
         # the first command within the band around the base's velocity when it takes effect
         # (exact: the commands in flight were held to it too), so the nominal base never ramps
         # and stays the linear model's
-        _, active = self._velocities(commands)
-        commands[0] = np.clip(commands[0] * self.gains, active[0] - self.band,
-                              active[0] + self.band) / self.gains
+        active = self._free_now[self.steps * self.substeps]
+        commands[0] = np.minimum(np.maximum(commands[0] * self.gains, active - self.band),
+                                 active + self.band) / self.gains
         self.commands = commands
         self.cost = cost
-        mean, _ = self._velocities(commands)
-        x, y, theta, _, _, _ = self._poses(mean)
+        mean, _ = self._velocities(commands, self._free_now)
+        position, theta, _, _ = self._poses(mean)
         ends = self._ends
-        self.poses = np.stack([x[ends], y[ends], theta[ends]], axis=1)
+        self.poses = np.array([position[ends].real, position[ends].imag, theta[ends]]).T
         return float(commands[0, 0]), float(commands[0, 1])
 
     def advance(self):
         """Move the nominal base one period on with the plan's first command, and shift the plan
         (its last command held) as the next period's warm start."""
         first = self.commands[0].copy()
-        mean, _ = self._velocities(self.commands)
-        x, y, theta, _, _, _ = self._poses(mean[:self.substeps])
+        if self.poses is not None:
+            pose = self.poses[0]
+        else:
+            mean, _ = self._velocities(self.commands)
+            position, theta, _, _ = self._poses(mean[:self.substeps])
+            pose = (position[-1].real, position[-1].imag, theta[-1])
         applied = self.commands * self.gains
         self.velocity = (self._after[0] * self.velocity +
                          self._after[1:1 + self.past] @ (self.in_flight * self.gains) +
                          self._after[1 + self.past:] @ applied)
-        self.pose = (float(x[-1]), float(y[-1]), float(theta[-1]))
+        self.pose = (float(pose[0]), float(pose[1]), float(pose[2]))
         if self.past:
             self.in_flight = np.vstack([self.in_flight[1:], first])
         else:
