@@ -382,3 +382,74 @@ def test_navigation_file_values_are_checked(tmp_path):
     from robust_tracker.config import ConfigError
     with pytest.raises(ConfigError, match='filter_time'):
         load_localization_settings(str(bad))
+
+
+class _PlanMoves:
+    """A tracker stand-in that records the frame motions NavigationInputs hands it."""
+
+    def __init__(self):
+        self.motions = []
+
+    def move_frame(self, motion):
+        self.motions.append(motion)
+
+
+def test_a_relocalisation_moves_the_plan_and_the_localisation_noise_does_not():
+    """NavigationInputs.control_pose moves the law's plan with the correction while it absorbs a
+    relocalisation (the plan is the robot's in the odometry frame), by exactly the change of the
+    map pose it returns; the low-passed noise of every other localisation is left to the law."""
+    from robust_tracker.control.navigation import NavigationInputs
+    from robust_tracker.control.safety import load_safety_settings
+    settings = load_localization_settings()
+    inputs = NavigationInputs(settings, load_safety_settings(), localizing=True)
+    plan = _PlanMoves()
+    robot = (1.0, 0.5, 0.2)
+    rng = np.random.default_rng(3)
+    maps = []
+    for k in range(40):
+        t = 0.1 * k
+        inputs.add_odometry(t, robot)
+        noisy = (robot[0] + 0.02 * rng.standard_normal(), robot[1] + 0.02 * rng.standard_normal(),
+                 robot[2] + 0.01 * rng.standard_normal())
+        jump = k >= 20
+        seen = compose((0.0, 0.2, 0.0), noisy) if jump else noisy
+        inputs.correction.add_localization(t, seen, t)
+        inputs.correction.advance(0.1, robot)
+        before = len(plan.motions)
+        maps.append(inputs.control_pose(robot, True, plan))
+        if k < 20:
+            assert len(plan.motions) == before, k          # noise: the law's
+        elif len(plan.motions) > before:
+            # the plan moved by the change of the robot's map pose
+            moved = compose(plan.motions[-1], maps[-2])
+            assert moved == pytest.approx(maps[-1], abs=1e-9)
+    assert inputs.correction.jumps == 1
+    assert len(plan.motions) >= 10
+    total = np.array(maps[-1][:2]) - np.array(maps[19][:2])
+    assert np.hypot(*total) == pytest.approx(0.2, abs=0.03)
+
+
+@pytest.mark.parametrize('label, jump, within', [('across', (0.0, 0.2), 5.0),
+                                                  ('along', (0.2, 0.0), 3.0)])
+def test_a_relocalisation_is_recovered_within_the_acceleration_limits(label, jump, within):
+    """A 0.2 m jump of map->odom 12 s into a 0.2 m/s line (bench_navigation.py, table 2):
+    the plan is moved with the robot and replans the approach, with no command step beyond the
+    acceleration limits; back under 2 cm for good within ``within`` s (measured 4.2-4.6 s
+    across, 2.1 s along; the law alone took 9 s to more than 10 s across)."""
+    offset = (1.0, 0.0, 0.3)
+    s = np.arange(0.0, 5.0 + 1e-9, 0.05)
+    line = Trajectory('line', s / 0.2, s, np.zeros_like(s), np.zeros_like(s))
+    start = compose(inverse(offset), line.initial_pose())
+    jumped = (offset[0] + jump[0], offset[1] + jump[1], offset[2])
+    run = run_navigation(line, LIMITS, start, offset=offset, noise=(0.02, 0.02, 0.01),
+                         jumps=[(12.0, jumped)], seed=0)
+    xr, yr, _, _, _ = line.sample(run.times)
+    error = np.hypot(run.map_poses[:, 0] - xr, run.map_poses[:, 1] - yr)
+    after = run.times >= 12.0
+    assert error[after][:3].max() > 0.15                 # the jump did move the path
+    late = (run.times >= 12.0 + within) & (run.times <= line.duration - 2.0)
+    assert late.sum() > 20 and error[late].max() < 0.02, label
+    steps = np.abs(np.diff(run.commands, axis=0)) / 0.1
+    during = (run.times[1:] > 11.5) & (run.times[1:] < 18.0)
+    assert steps[during, 0].max() <= LIMITS.max_linear_acceleration * (1 + 1e-9)
+    assert steps[during, 1].max() <= LIMITS.max_angular_acceleration * (1 + 1e-9)

@@ -247,22 +247,24 @@ def test_relocalisation_jump_is_absorbed_within_the_acceleration_limits(map_run)
         [c[:3] for c in loop.commands], window[0][0], PERIOD), text
     # ... and no step from one command to the next beyond the acceleration limits
     steps = np.abs(np.diff(np.array([c[1:] for c in window]), axis=0)) / PERIOD
-    assert steps[:, 0].max() <= limits.max_linear_acceleration, (steps.max(axis=0), text)
-    assert steps[:, 1].max() <= limits.max_angular_acceleration, (steps.max(axis=0), text)
+    # (the tracker holds each step at the limit after a relocalisation; 1e-9: floating point)
+    assert steps[:, 0].max() <= limits.max_linear_acceleration * (1 + 1e-9), (steps.max(axis=0), text)
+    assert steps[:, 1].max() <= limits.max_angular_acceleration * (1 + 1e-9), (steps.max(axis=0), text)
     # the robot is back on the path in the new map frame
     rows = samples(loop, jump, begin + line.duration)
     poses = in_map(rows, jumped)
     xr, yr, _, _, _ = line.sample(rows[:, 0] - begin)
     error = np.hypot(poses[:, 0] - xr, poses[:, 1] - yr)
     assert error[0] > 0.15, error[:5]          # the jump did move the path
-    # the law's own lateral return takes ~9 s (bench); before the path's end, where the robot
+    # the plan's approach takes 4-5 s across (bench); before the path's end, where the robot
     # brakes ahead of the reference (the feed-forward one lag ahead)
     late = (rows[:, 0] >= jump + 12.0) & (rows[:, 0] <= begin + line.duration - 2.0)
     assert late.sum() > 20 and error[late].max() < 0.02, (error[late], text)
 
 
-@pytest.mark.xfail(strict=True, reason='the H-infinity law returns from a 0.2 m lateral step in '
-                   '~9 s (bench/bench_navigation.py, absorbed at once or not): docs/navigation.md')
+@pytest.mark.xfail(strict=True, reason='the plan moved with the robot approaches the path from a '
+                   '0.2 m lateral jump in 4.2-4.6 s, its commands held to the acceleration limits '
+                   '(bench/bench_navigation.py): docs/navigation.md')
 def test_relocalisation_error_back_under_2cm_within_3s(map_run):
     result, loop, _, _ = map_run
     begin, jump, line, jumped = result['line']

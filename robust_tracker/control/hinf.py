@@ -45,6 +45,7 @@ import numpy as np
 from ..config import (ConfigError, config_path, load_yaml, require, require_list,
                       require_section)
 from ..reference.angles import wrap_angle
+from ..reference.frames import compose
 from ..reference.trajectories import TrajectoryError
 from .controller_file import ControllerFileError, load_controller
 from .interface import TrackingController, TrackingInputError, check_pose, check_time, clamp
@@ -270,6 +271,7 @@ class HinfTracker(TrackingController):
         self._reset_on_arrival = True
         self._speed_scale = 1.0
         self.mode = 'idle'
+        self._moved, self._gentle_until = False, -math.inf
         self.last_command = (0.0, 0.0)
         self.last_error = None
         self.fault = None
@@ -290,6 +292,22 @@ class HinfTracker(TrackingController):
         so the first commands stay within what the base can follow (bumpless)."""
         self.last_command = previous.last_command
         self._base_velocity = previous._base_velocity
+
+    def move_frame(self, motion):
+        """The poses handed to :meth:`step` moved by the rigid ``motion`` (x, y, theta) of their
+        frame (a relocalisation: the map->odom correction changed, and with it the robot's map
+        pose): the preview's nominal base moves alike, so it stays where it was relative to the
+        robot and the next plan is the approach from there to the path, within what the base can
+        do; the H-infinity loop is not handed the jump. Nothing for ``feedforward: lag``/``none``."""
+        planner = self._planner
+        if planner is None or planner.pose is None:
+            return
+        self._moved = True
+        x, y, _ = compose(motion, planner.pose)
+        planner.pose = (x, y, planner.pose[2] + motion[2])      # the plan's heading unwrapped
+        if planner.poses is not None:
+            planner.poses = np.array([compose(motion, pose)[:2] + (pose[2] + motion[2],)
+                                      for pose in planner.poses])
 
     # -- reference ---------------------------------------------------------------------------
     def reset(self, trajectory, pose, time=0.0, keep_state=False):
@@ -584,6 +602,15 @@ class HinfTracker(TrackingController):
         if not (math.isfinite(v) and math.isfinite(w)):
             return self._fail('the controller output is not finite (state %s)' % (
                 ', '.join('%.3g' % value for value in self._runner.x)))
+        if self._moved:
+            # within a horizon of a relocalisation the plan is an approach: its commands
+            # change by no more than the acceleration limits per period
+            self._gentle_until, self._moved = time + self._planner.steps * self.sample_time, False
+        if time < self._gentle_until:
+            lv, lw = self.last_command
+            dt = self.sample_time
+            v = lv + clamp(v - lv, self.limits.max_linear_acceleration * dt)
+            w = lw + clamp(w - lw, self.limits.max_angular_acceleration * dt)
         v, w = self._limit(v, w)
         self._feedback = (v - feedforward[0], w - feedforward[1])
         self._runner.advance(error, wanted, self._feedback)

@@ -77,6 +77,7 @@ class MapOdomCorrection:
         self.accepted = 0
         self.refused = 0
         self.jumps = 0            # relocalisations taken at once
+        self.relocalising = False # the applied correction is on its way to a relocalisation's
         self.last_refusal = None  # the reason of the newest refused localisation
         self.last_stamp = None    # stamp [s] of the newest accepted localisation
         self._pending = None      # (stamp, pose, now): a localisation ahead of the odometry
@@ -148,6 +149,7 @@ class MapOdomCorrection:
                 return None
             gain = 1.0          # a relocalisation: the target jumps, the applied follows
             self.jumps += 1
+            self.relocalising = True
             self._averaged = 0
         else:
             # the mean of the measurements so far while they are fewer than the low-pass
@@ -178,7 +180,7 @@ class MapOdomCorrection:
         remaining = max(math.hypot(difference[0], difference[1]) / settings.max_linear_rate,
                         abs(difference[2]) / settings.max_angular_rate)
         if remaining <= 0.0:
-            self._pace = 0.0
+            self._pace = self.relocalising = False
             return self.applied
         # braking from pace p by d = dt / ramp_time a sample covers (p^2 / d + p) dt / 2
         # seconds-at-max: the largest p that still stops within the rest of the way
@@ -188,6 +190,7 @@ class MapOdomCorrection:
         fraction = min(1.0, self._pace * dt / remaining)
         if fraction >= 1.0:
             self._pace = 0.0
+            self.relocalising = False
         self.applied = compose(_moved(here, fraction, difference), inverse(pose))
         return self.applied
 

@@ -33,7 +33,7 @@ import numpy as np
 from ..config import config_path, load_yaml, require, require_section
 from ..reference.angles import wrap_angle
 from ..reference.cusps import split_at_cusps
-from ..reference.frames import PoseHistory
+from ..reference.frames import PoseHistory, compose, inverse
 from . import safety
 from .interface import TrackingController, TrackingInputError, check_pose, check_time, clamp
 from .localization import MapOdomCorrection
@@ -104,6 +104,12 @@ class NavigationTracker(TrackingController):
     def _base_velocity(self):
         v, w = self.tracker._base_velocity
         return self._sign * v, w
+
+    def move_frame(self, motion):
+        """The poses handed to :meth:`step` moved by the rigid ``motion`` of their frame: the law's
+        plan moves alike (:meth:`.hinf.HinfTracker.move_frame`; a mirrored stretch's plan too: the
+        mirror turns headings only)."""
+        self.tracker.move_frame(motion)
 
     def take_over(self, previous):
         """Continue from the motion of ``previous`` (a tracker this one replaces): its last
@@ -335,6 +341,8 @@ class NavigationInputs:
         self.scanning = scanning
         self.scan = None           # (stamp, points in the laser frame)
         self.odometry = None       # the newest odometry pose
+        self._control_correction = None   # the correction of the last control_pose in the map
+        self._control_jumps = 0           # ... and the relocalisations it had taken
 
     def add_odometry(self, stamp, pose):
         """Keep an odometry pose; returns why a localisation waiting for it was refused, or
@@ -352,9 +360,21 @@ class NavigationInputs:
         self.scan = (float(stamp), points)
         return None
 
-    def control_pose(self, pose, in_map):
-        """The odometry ``pose`` in the path's frame: through the correction when ``in_map``."""
-        return self.correction.to_map(pose) if in_map else pose
+    def control_pose(self, pose, in_map, tracker=None):
+        """The odometry ``pose`` in the path's frame: through the correction when ``in_map``.
+        With ``tracker``, its plan is moved with the correction's change since the last call
+        while that absorbs a relocalisation (:meth:`.hinf.HinfTracker.move_frame`: the plan is
+        the robot's in the odometry frame); the low-passed localisation noise is the law's."""
+        if not in_map:
+            return pose
+        correction = self.correction
+        applied = correction.applied
+        relocalised = correction.relocalising or correction.jumps != self._control_jumps
+        if (tracker is not None and relocalised and self._control_correction is not None
+                and applied != self._control_correction):
+            tracker.move_frame(compose(applied, inverse(self._control_correction)))
+        self._control_correction, self._control_jumps = applied, correction.jumps
+        return correction.to_map(pose)
 
     def speed_scale(self, tracker, pose, now, in_map, slowdown_time, stop_distance, limits,
                     topic='the scan'):

@@ -899,7 +899,7 @@ class TrackerNode(LifecycleNode):
     def _step(self, now):
         tracker, trajectory = self._tracker, self._trajectory
         pose = self._control_pose(now)
-        pose = self._inputs.control_pose(pose, self._use_correction)
+        pose = self._inputs.control_pose(pose, self._use_correction, self._tracker)
         self._control = pose
         if self._needs_reset:
             if self._start is None:
