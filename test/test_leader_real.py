@@ -157,6 +157,44 @@ def test_played_backwards_no_static_structure_is_held(name):
         [(lat, yaw, score.static_locks) for lat, yaw, score, _ in runs if score.static_locks]
 
 
+@pytest.mark.parametrize('name', ['datmo_two_robots', 'datmo_intersection'])
+def test_a_recording_mirrored_left_to_right_scores_the_same(name):
+    """The recording reflected in the x axis (leader_replay.mirrored_records: poses, truths,
+    beams and the laser mounting): the tracker has no preferred side (a beam-order or sign
+    slip in segmentation, association or the outline would show), so every figure is the
+    original's: two_robots 315 on the truth, 13 elsewhere, error 63 mm both ways (the counts
+    exactly, the errors to 0.1 mm)."""
+    from robust_tracker.bags.leader_replay import mirrored_records, score_records
+    from robust_tracker.bags.scan_replay import read_scan_bag, read_truth_topics
+    from robust_tracker.evaluate.leader_truth import TruthTrack
+    from robust_tracker.perception.config import load_leader_follower_config
+    from robust_tracker.perception.leader_tracker import LeaderTracker
+    path = os.path.join(DATA, name)
+    if not os.path.isdir(path):
+        pytest.skip('real recording %s not present' % path)
+    offset, topics = BAGS[name]
+    mount = tuple(float(v) for v in offset.split(','))
+    config = load_leader_follower_config()
+    records, _, frame = read_scan_bag(path, '/scan', '/odom')
+    truths = [TruthTrack(topic, rows[:, 0], rows[:, 1:3])
+              for topic, rows in read_truth_topics(path, topics, frame)]
+
+    def figures(records, truths, mount):
+        tracker = LeaderTracker(config, laser_mount=mount)
+        estimates = [tracker.update(*record.tracker_args()) for record in records]
+        return score_records(records, estimates, mount, truths, config).summary()
+    original = figures(records, truths, mount)
+    mirrored = figures(*mirrored_records(records, truths, mount))
+    assert original['locked_on_truth'] > 0
+    # every count the same; errors and times within 1 mm and 1 ms (reflected beams sum in the
+    # other order: the floating point differs, measured 0.07 mm on the mean error)
+    def same(a, b):
+        if isinstance(a, dict):
+            return a.keys() == b.keys() and all(same(a[k], b[k]) for k in a)
+        return a is b is None or (a is not None and b is not None and abs(a - b) <= 1e-3)
+    assert same(original, mirrored), (original, mirrored)
+
+
 def test_a_box_whose_visible_face_drifts_as_the_car_circles_it_is_not_acquired():
     """two_robots played backwards with the laser yaw 0.03 rad off: the central box's centroid
     drifts at 0.13 m/s as the ego car drives round it, too slowly for free space to confirm within

@@ -108,6 +108,22 @@ def reversed_records(records, truths):
     return flipped, [TruthTrack(t.name, (mirror - t.stamps)[::-1], np.asarray(t.xy)[::-1]) for t in truths]
 
 
+def mirrored_records(records, truths, laser_offset):
+    """The recording mirrored left to right (y -> -y): every pose, truth and beam reflected in the
+    odometry frame's x axis, the beams in reverse order, the laser mounting reflected alike.
+    Returns ``(records, truths, laser_offset)``: the same scene in a mirrored room, which a
+    tracker without a preferred side scores exactly as the original."""
+    mirrored = []
+    for r in records:
+        last = r.angle_min + (len(r.ranges) - 1) * r.angle_increment
+        mirrored.append(dataclasses.replace(
+            r, ego_pose=(r.ego_pose[0], -r.ego_pose[1], -r.ego_pose[2]),
+            ranges=np.asarray(r.ranges)[::-1].copy(), angle_min=-last, angle_max=-r.angle_min))
+    flip = np.array([1.0, -1.0])
+    return (mirrored, [TruthTrack(t.name, t.stamps, np.asarray(t.xy) * flip) for t in truths],
+            (laser_offset[0], -laser_offset[1], -laser_offset[2]))
+
+
 def perturbed_runs(bag, laser_offset, truth_topics, latencies, yaw_offsets, config=None,
                    scan_topic='/scan', pose_topic='/odom', reverse=False):
     """The tracker over ``bag`` scored against ``truth_topics`` with the scan's timing and the laser's
