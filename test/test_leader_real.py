@@ -11,6 +11,7 @@ import csv
 import json
 import os
 
+import numpy as np
 import pytest
 
 from robust_tracker.bags.leader_replay import main
@@ -163,7 +164,7 @@ def test_a_recording_mirrored_left_to_right_scores_the_same(name):
     beams and the laser mounting): the tracker has no preferred side (a beam-order or sign
     slip in segmentation, association or the outline would show), so every figure is the
     original's: two_robots 315 on the truth, 13 elsewhere, error 63 mm both ways (the counts
-    exactly, the errors to 0.1 mm)."""
+    exactly, errors and times within 1 mm and 1 ms; measured 0.07 mm on the mean error)."""
     from robust_tracker.bags.leader_replay import mirrored_records, score_records
     from robust_tracker.bags.scan_replay import read_scan_bag, read_truth_topics
     from robust_tracker.evaluate.leader_truth import TruthTrack
@@ -184,7 +185,18 @@ def test_a_recording_mirrored_left_to_right_scores_the_same(name):
         estimates = [tracker.update(*record.tracker_args()) for record in records]
         return score_records(records, estimates, mount, truths, config).summary()
     original = figures(records, truths, mount)
-    mirrored = figures(*mirrored_records(records, truths, mount))
+    flipped = mirrored_records(records, truths, mount)
+    # the scene is mirrored: every return and the robot reflected in the x axis
+    from robust_tracker.evaluate.leader_truth import scan_points
+    from robust_tracker.reference.frames import compose
+    for k in (0, len(records) // 2):
+        there, here = records[k], flipped[0][k]
+        assert here.ego_pose[1] == -there.ego_pose[1] and here.ego_pose[2] == -there.ego_pose[2]
+        seen = [scan_points(r.ranges, r.angle_min, r.angle_increment, r.range_min, r.range_max,
+                            compose(r.ego_pose, m)) for r, m in ((there, mount), (here, flipped[2]))]
+        assert len(seen[0]) > 100
+        np.testing.assert_allclose(seen[1], seen[0][::-1] * [1.0, -1.0], atol=1e-9)
+    mirrored = figures(*flipped)
     assert original['locked_on_truth'] > 0
     # every count the same; errors and times within 1 mm and 1 ms (reflected beams sum in the
     # other order: the floating point differs, measured 0.07 mm on the mean error)

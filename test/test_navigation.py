@@ -449,7 +449,81 @@ def test_a_relocalisation_is_recovered_within_the_acceleration_limits(label, jum
     assert error[after][:3].max() > 0.15                 # the jump did move the path
     late = (run.times >= 12.0 + within) & (run.times <= line.duration - 2.0)
     assert late.sum() > 20 and error[late].max() < 0.02, label
-    steps = np.abs(np.diff(run.commands, axis=0)) / 0.1
-    during = (run.times[1:] > 11.5) & (run.times[1:] < 18.0)
+    period = run.tracker.tracker.sample_time
+    steps = np.abs(np.diff(run.commands, axis=0)) / period
+    # from the jump until well after the approach's horizon (the limit on command changes ends
+    # 4 s after the last move of the plan, about 16 s)
+    during = (run.times[1:] > 11.5) & (run.times[1:] < 24.0)
     assert steps[during, 0].max() <= LIMITS.max_linear_acceleration * (1 + 1e-9)
     assert steps[during, 1].max() <= LIMITS.max_angular_acceleration * (1 + 1e-9)
+
+
+def test_a_whole_relocalisation_moves_the_plan_by_the_correction_s_change():
+    """Without noise: the motions handed to the plan while a 0.2 m jump is absorbed compose to
+    the change of the correction from before the jump to the end (its last step included)."""
+    from robust_tracker.control.navigation import NavigationInputs
+    from robust_tracker.control.safety import load_safety_settings
+    settings = load_localization_settings()
+    inputs = NavigationInputs(settings, load_safety_settings(), localizing=True)
+    plan = _PlanMoves()
+    robot = (1.0, 0.5, 0.2)
+    before = None
+    for k in range(80):
+        t = 0.1 * k
+        inputs.add_odometry(t, robot)
+        seen = compose((0.0, 0.2, 0.0), robot) if k >= 20 else robot
+        inputs.correction.add_localization(t, seen, t)
+        inputs.correction.advance(0.1, robot)
+        inputs.control_pose(robot, True, plan)
+        if k == 19:
+            before = inputs.correction.applied
+    assert not inputs.correction.relocalising and inputs.correction.jumps == 1
+    total = (0.0, 0.0, 0.0)
+    for motion in plan.motions:
+        total = compose(motion, total)
+    expected = compose(inputs.correction.applied, inverse(before))
+    assert total == pytest.approx(expected, abs=1e-12)
+    assert math.hypot(expected[0], expected[1]) == pytest.approx(0.2, abs=1e-6)
+
+
+def test_the_plan_moves_only_while_the_preview_plans_and_a_safety_stop_brakes_freely():
+    """HinfTracker.move_frame: an untimed path (feed-forward 'lag', no plan) is left alone and
+    its commands are not held back; on a timed path the nominal base moves with the frame, the
+    commands then change by at most the acceleration limits per period, except that a safety
+    stop (speed scale 0) brakes as promptly as without the move; a new path ends the approach."""
+    timed = straight()
+    untimed = Trajectory.from_path('line', timed.x, timed.y, timed.theta)
+    period = make_hinf_tracker(LIMITS).sample_time
+
+    def driven(trajectory, seconds=3.0):
+        tracker = make_hinf_tracker(LIMITS)
+        tracker.reset(trajectory, (0.0, 0.0, 0.0), 0.0)
+        pose = [0.0, 0.0, 0.0]
+        for k in range(int(seconds / period)):
+            v, w = tracker.step(k * period, tuple(pose))
+            pose[0] += v * period
+        return tracker, tuple(pose), int(seconds / period)
+
+    tracker, pose, k = driven(untimed)
+    tracker.move_frame((0.0, 0.2, 0.0))
+    assert not tracker._moved and tracker._approach == 0
+
+    tracker, pose, k = driven(timed)
+    nominal = tracker._planner.pose
+    tracker.move_frame((0.0, 0.2, 0.0))
+    assert tracker._planner.pose[:2] == pytest.approx((nominal[0], nominal[1] + 0.2), abs=1e-12)
+    # the robot's pose moved alike: the next commands change by at most a_max T0
+    moved = (pose[0], pose[1] + 0.2, pose[2])
+    last = tracker.last_command
+    v, w = tracker.step(k * period, moved)
+    assert abs(v - last[0]) <= LIMITS.max_linear_acceleration * period * (1 + 1e-9)
+    assert abs(w - last[1]) <= LIMITS.max_angular_acceleration * period * (1 + 1e-9)
+    # a safety stop while the approach lasts brakes as it would without the move
+    free, _, _ = driven(timed)
+    braked = tracker.step((k + 1) * period, moved, speed_scale=0.0)
+    unmoved = free.step(k * period, pose, speed_scale=0.0)
+    assert free.last_command[0] > LIMITS.max_linear_acceleration * period     # it was moving
+    assert abs(braked[0]) <= abs(unmoved[0]) + 0.02
+    assert tracker._approach > 0
+    tracker.reset(timed, moved, (k + 2) * period)
+    assert tracker._approach == 0 and not tracker._moved

@@ -271,7 +271,7 @@ class HinfTracker(TrackingController):
         self._reset_on_arrival = True
         self._speed_scale = 1.0
         self.mode = 'idle'
-        self._moved, self._gentle_until = False, -math.inf
+        self._moved, self._approach = False, 0   # a relocalisation moved the plan; periods left
         self.last_command = (0.0, 0.0)
         self.last_error = None
         self.fault = None
@@ -298,10 +298,11 @@ class HinfTracker(TrackingController):
         frame (a relocalisation: the map->odom correction changed, and with it the robot's map
         pose): the preview's nominal base moves alike, so it stays where it was relative to the
         robot and the next plan is the approach from there to the path, within what the base can
-        do; the H-infinity loop is not handed the jump. Nothing for ``feedforward: lag``/``none``."""
-        planner = self._planner
-        if planner is None or planner.pose is None:
+        do; the H-infinity loop is not handed the jump. Nothing while the preview does not plan
+        (``feedforward: lag``/``none``, untimed paths, references replaced while tracking)."""
+        if not self._planning:
             return
+        planner = self._planner
         self._moved = True
         x, y, _ = compose(motion, planner.pose)
         planner.pose = (x, y, planner.pose[2] + motion[2])      # the plan's heading unwrapped
@@ -324,6 +325,8 @@ class HinfTracker(TrackingController):
             self._reset_controllers()
         self.trajectory = trajectory
         self._time_origin = float(time) - float(trajectory.t[0])
+        if not keep_state:
+            self._moved, self._approach = False, 0
         if trajectory.timed:
             # plain-Python copies for the per-step arc-length interpolation (cheaper than np.interp)
             self._times = trajectory.t.tolist()
@@ -603,14 +606,17 @@ class HinfTracker(TrackingController):
             return self._fail('the controller output is not finite (state %s)' % (
                 ', '.join('%.3g' % value for value in self._runner.x)))
         if self._moved:
-            # within a horizon of a relocalisation the plan is an approach: its commands
-            # change by no more than the acceleration limits per period
-            self._gentle_until, self._moved = time + self._planner.steps * self.sample_time, False
-        if time < self._gentle_until:
-            lv, lw = self.last_command
-            dt = self.sample_time
-            v = lv + clamp(v - lv, self.limits.max_linear_acceleration * dt)
-            w = lw + clamp(w - lw, self.limits.max_angular_acceleration * dt)
+            # for a horizon after a relocalisation the plan is an approach: its commands change
+            # by no more than the acceleration limits per period (not while a safety stop
+            # slows the robot: that braking stays as prompt as ever)
+            self._approach, self._moved = self._planner.steps, False
+        if self._approach > 0:
+            self._approach -= 1
+            if speed_scale >= 1.0:
+                lv, lw = self.last_command
+                dt = self.sample_time
+                v = lv + clamp(v - lv, self.limits.max_linear_acceleration * dt)
+                w = lw + clamp(w - lw, self.limits.max_angular_acceleration * dt)
         v, w = self._limit(v, w)
         self._feedback = (v - feedforward[0], w - feedforward[1])
         self._runner.advance(error, wanted, self._feedback)

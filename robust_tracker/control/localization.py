@@ -180,7 +180,7 @@ class MapOdomCorrection:
         remaining = max(math.hypot(difference[0], difference[1]) / settings.max_linear_rate,
                         abs(difference[2]) / settings.max_angular_rate)
         if remaining <= 0.0:
-            self._pace = self.relocalising = False
+            self._pace, self.relocalising = 0.0, False
             return self.applied
         # braking from pace p by d = dt / ramp_time a sample covers (p^2 / d + p) dt / 2
         # seconds-at-max: the largest p that still stops within the rest of the way

@@ -342,7 +342,8 @@ class NavigationInputs:
         self.scan = None           # (stamp, points in the laser frame)
         self.odometry = None       # the newest odometry pose
         self._control_correction = None   # the correction of the last control_pose in the map
-        self._control_jumps = 0           # ... and the relocalisations it had taken
+        self._control_jumps = 0           # ... the relocalisations it had taken
+        self._control_relocalising = False  # ... and whether it was absorbing one
 
     def add_odometry(self, stamp, pose):
         """Keep an odometry pose; returns why a localisation waiting for it was refused, or
@@ -366,14 +367,18 @@ class NavigationInputs:
         while that absorbs a relocalisation (:meth:`.hinf.HinfTracker.move_frame`: the plan is
         the robot's in the odometry frame); the low-passed localisation noise is the law's."""
         if not in_map:
+            self._control_correction = None
             return pose
         correction = self.correction
         applied = correction.applied
-        relocalised = correction.relocalising or correction.jumps != self._control_jumps
+        # (the last step of an absorption ends it: relocalising then was, and is no more)
+        relocalised = (correction.relocalising or self._control_relocalising
+                       or correction.jumps != self._control_jumps)
         if (tracker is not None and relocalised and self._control_correction is not None
                 and applied != self._control_correction):
             tracker.move_frame(compose(applied, inverse(self._control_correction)))
         self._control_correction, self._control_jumps = applied, correction.jumps
+        self._control_relocalising = correction.relocalising
         return correction.to_map(pose)
 
     def speed_scale(self, tracker, pose, now, in_map, slowdown_time, stop_distance, limits,

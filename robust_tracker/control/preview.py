@@ -41,7 +41,7 @@ from ..sim.simulator import velocity_lag_response
 
 def _solve_positive(matrix, vector):
     """x with ``matrix`` x = ``vector`` for a symmetric positive definite ``matrix`` (Cholesky,
-    LAPACK's dposv: a third of numpy.linalg.solve's overhead at this size)."""
+    LAPACK's dposv, called directly: less overhead than numpy.linalg.solve at this size)."""
     _, solution, info = dposv(matrix, vector)
     return solution if info == 0 else np.linalg.solve(matrix, vector)
 
@@ -94,6 +94,7 @@ class PreviewPlanner:
         # error along it (a corner is cut less, at the price of lagging more along the path)
         self.cross_scale = math.sqrt(1.0 + float(cross_weight))
         self._frame = None
+        self._reference = None      # the reference positions of the plan (x + i y, (N,))
         self._free_now = None
         # columns: [v now, c_-past .. c_-1, u_0 .. u_{N-1}]; rows: the mean velocity of each
         # substep, the velocity when each u_k takes effect, the velocity after one period

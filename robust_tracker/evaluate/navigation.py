@@ -92,7 +92,7 @@ def run_navigation(trajectory, limits, start_pose, offset=None, noise=(0.0, 0.0,
             ranges = world.scan(rng)[0]
             inputs.add_scan(now, scan_points(ranges, laser.angle_min, laser.angle_increment,
                                              laser.range_min, laser.range_max))
-        pose = inputs.control_pose(odom, in_map, tracker if started else None)
+        pose = inputs.control_pose(odom, in_map, tracker)
         if not started:
             tracker.reset(trajectory, pose, float(trajectory.t[0]))
             started = True
