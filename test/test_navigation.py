@@ -429,33 +429,42 @@ def test_a_relocalisation_moves_the_plan_and_the_localisation_noise_does_not():
     assert np.hypot(*total) == pytest.approx(0.2, abs=0.03)
 
 
-@pytest.mark.parametrize('label, jump, within', [('across', (0.0, 0.2), 5.0),
-                                                  ('along', (0.2, 0.0), 3.0)])
-def test_a_relocalisation_is_recovered_within_the_acceleration_limits(label, jump, within):
+_THREE_SECONDS = pytest.mark.xfail(strict=True, reason=(
+    'the issue\'s 3 s: across takes 3.0-3.2 s (seeds 0-2) with the jump absorbed at the bounded '
+    'rate, 2.7-2.8 s absorbed at once (bench/bench_navigation.py); docs/navigation.md'))
+
+
+@pytest.mark.parametrize('label, jump, within, seeds', [
+    ('across', (0.0, 0.2), 4.0, (0, 1, 2)), ('along', (0.2, 0.0), 3.0, (0, 1, 2)),
+    pytest.param('across', (0.0, 0.2), 3.0, (0, 1, 2), marks=_THREE_SECONDS),
+    ('diagonal', (0.2 / math.sqrt(2), 0.2 / math.sqrt(2)), 3.0, (0, 1, 2))])
+def test_a_relocalisation_is_recovered_within_the_acceleration_limits(label, jump, within, seeds):
     """A 0.2 m jump of map->odom 12 s into a 0.2 m/s line (bench_navigation.py, table 2):
-    the plan is moved with the robot and replans the approach, with no command step beyond the
-    acceleration limits; back under 2 cm for good within ``within`` s (measured 4.2-4.6 s
-    across, 2.1 s along; the law alone took 9 s to more than 10 s across)."""
+    the plan is moved with the robot and replans the approach with its command changes within
+    the acceleration limits; back under 2 cm for good within ``within`` s on every seed
+    (measured 3.0-3.2 s across, 2.3-2.4 s along, 3.0 s diagonal; the law alone took 9 s to
+    more than 10 s across; the 3 s across is a strict xfail)."""
     offset = (1.0, 0.0, 0.3)
     s = np.arange(0.0, 5.0 + 1e-9, 0.05)
     line = Trajectory('line', s / 0.2, s, np.zeros_like(s), np.zeros_like(s))
     start = compose(inverse(offset), line.initial_pose())
     jumped = (offset[0] + jump[0], offset[1] + jump[1], offset[2])
-    run = run_navigation(line, LIMITS, start, offset=offset, noise=(0.02, 0.02, 0.01),
-                         jumps=[(12.0, jumped)], seed=0)
-    xr, yr, _, _, _ = line.sample(run.times)
-    error = np.hypot(run.map_poses[:, 0] - xr, run.map_poses[:, 1] - yr)
-    after = run.times >= 12.0
-    assert error[after][:3].max() > 0.15                 # the jump did move the path
-    late = (run.times >= 12.0 + within) & (run.times <= line.duration - 2.0)
-    assert late.sum() > 20 and error[late].max() < 0.02, label
-    period = run.tracker.tracker.sample_time
-    steps = np.abs(np.diff(run.commands, axis=0)) / period
-    # from the jump until well after the approach's horizon (the limit on command changes ends
-    # 4 s after the last move of the plan, about 16 s)
-    during = (run.times[1:] > 11.5) & (run.times[1:] < 24.0)
-    assert steps[during, 0].max() <= LIMITS.max_linear_acceleration * (1 + 1e-9)
-    assert steps[during, 1].max() <= LIMITS.max_angular_acceleration * (1 + 1e-9)
+    for seed in seeds:
+        run = run_navigation(line, LIMITS, start, offset=offset, noise=(0.02, 0.02, 0.01),
+                             jumps=[(12.0, jumped)], seed=seed)
+        xr, yr, _, _, _ = line.sample(run.times)
+        error = np.hypot(run.map_poses[:, 0] - xr, run.map_poses[:, 1] - yr)
+        after = run.times >= 12.0
+        assert error[after][:3].max() > 0.15                 # the jump did move the path
+        late = (run.times >= 12.0 + within) & (run.times <= line.duration - 2.0)
+        assert late.sum() > 20 and error[late].max() < 0.02, (label, seed)
+        period = run.tracker.tracker.sample_time
+        steps = np.abs(np.diff(run.commands, axis=0)) / period
+        # from the jump until well after the approach's horizon (the limit on command changes
+        # ends 4 s after the last move of the plan, about 16 s)
+        during = (run.times[1:] > 11.5) & (run.times[1:] < 24.0)
+        assert steps[during, 0].max() <= LIMITS.max_linear_acceleration * (1 + 1e-9)
+        assert steps[during, 1].max() <= LIMITS.max_angular_acceleration * (1 + 1e-9)
 
 
 def test_a_whole_relocalisation_moves_the_plan_by_the_correction_s_change():

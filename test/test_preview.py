@@ -218,3 +218,33 @@ def test_the_cost_of_several_plans_at_once_is_each_plan_s_cost():
     alone = [planner._cost(plan, False)[0] for plan in plans]
     np.testing.assert_allclose(together, alone, rtol=1e-12)
     assert len(set(np.round(alone, 9))) == 3
+
+
+def test_bounded_command_changes_plan_a_gentler_approach_and_lift_without_a_trace():
+    """limit_changes: a reference 0.2 m to the side of a robot driving along x is approached
+    with every planned command change within the bound (the first one exactly, the rest as a
+    penalty, within a few per cent); lifted again, the plan is the unbounded planner's."""
+    step = (0.03, 0.175)
+
+    def planner_at_speed():
+        planner = PreviewPlanner(PIONEER, 0.1, 4.0, fine=1.0, block=0.3, cross_weight=1.5)
+        planner.reset((0.0, 0.0, 0.0), velocity=(0.2, 0.0))
+        return planner
+    n = planner_at_speed().steps
+    x = 0.2 * 0.1 * np.arange(1, n + 1)
+    side = np.full(n, 0.2)
+    free, bounded = planner_at_speed(), planner_at_speed()
+    bounded.limit_changes(step)
+    free.plan(x, side, np.zeros(n))
+    bounded.plan(x, side, np.zeros(n))
+    changes = np.abs(np.diff(np.vstack([[0.2, 0.0], bounded.commands]), axis=0))
+    assert np.all(changes[0] <= np.array(step) + 1e-12)
+    assert np.all(changes <= 1.05 * np.array(step)), changes.max(axis=0)
+    unbounded = np.abs(np.diff(np.vstack([[0.2, 0.0], free.commands]), axis=0))
+    assert unbounded[:, 1].max() > 1.5 * step[1]          # the bound did something
+    bounded.limit_changes(None)
+    again = planner_at_speed()
+    bounded.reset((0.0, 0.0, 0.0), velocity=(0.2, 0.0))
+    bounded.plan(x, side, np.zeros(n))
+    again.plan(x, side, np.zeros(n))
+    np.testing.assert_array_equal(bounded.commands, again.commands)

@@ -304,6 +304,9 @@ class HinfTracker(TrackingController):
             return
         planner = self._planner
         self._moved = True
+        # the approach it plans next: command changes within the acceleration limits
+        planner.limit_changes((self.limits.max_linear_acceleration * self.sample_time,
+                               self.limits.max_angular_acceleration * self.sample_time))
         x, y, _ = compose(motion, planner.pose)
         planner.pose = (x, y, planner.pose[2] + motion[2])      # the plan's heading unwrapped
         if planner.poses is not None:
@@ -327,6 +330,8 @@ class HinfTracker(TrackingController):
         self._time_origin = float(time) - float(trajectory.t[0])
         if not keep_state:
             self._moved, self._approach = False, 0
+            if self._planner is not None:
+                self._planner.limit_changes(None)
         if trajectory.timed:
             # plain-Python copies for the per-step arc-length interpolation (cheaper than np.interp)
             self._times = trajectory.t.tolist()
@@ -612,6 +617,8 @@ class HinfTracker(TrackingController):
             self._approach, self._moved = self._planner.steps, False
         if self._approach > 0:
             self._approach -= 1
+            if not self._approach:
+                self._planner.limit_changes(None)
             if speed_scale >= 1.0:
                 lv, lw = self.last_command
                 dt = self.sample_time

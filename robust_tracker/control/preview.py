@@ -19,7 +19,9 @@ The nominal base is the simulator's plant with the robot file's figures:
 * the pose follows eq. (1) with those mean velocities (midpoint heading per substep);
 * the speed limits bound the commands (box), the base's acceleration limit (a command further than
   gain x a_max x tau from the base's velocity when it takes effect makes the base ramp instead of
-  lag) is a penalty, and a small penalty on the command change keeps the plan smooth.
+  lag) is a penalty, and a small penalty on the command change keeps the plan smooth. While
+  :meth:`PreviewPlanner.limit_changes` bounds them (the approach after a relocalisation), the
+  command changes are band rows of their own, as the acceleration band.
 
 It is a linear time-varying least-squares problem around the warm start (the previous plan,
 shifted one period): ``iterations`` Gauss-Newton steps of the condensed problem per period, each
@@ -164,6 +166,13 @@ class PreviewPlanner:
         self._mean_z_complex = self._mean_z.astype(complex)
         self._mean_z_summed = np.cumsum(self._mean_z, axis=0)[self._ends]
         self._band_flat = np.concatenate([np.full(n, self.band[0]), np.full(n, self.band[1])])
+        # the command changes u_k - u_{k-1} as band rows too, bounded only while
+        # :meth:`limit_changes` says so (an approach after a relocalisation)
+        change_map = np.zeros((2 * n, 2 * m))
+        change_map[:n, :m] = change_map[n:, m:] = self._difference_z
+        self._rows_map = np.vstack([self._band_map, change_map])
+        self._change_step = None
+        self._rows_band = np.concatenate([self._band_flat, np.full(2 * n, np.inf)])
         self._low_flat = np.repeat(self.low, m)
         self._high_flat = np.repeat(self.high, m)
         self.reset((0.0, 0.0, 0.0))
@@ -187,6 +196,16 @@ class PreviewPlanner:
         self._issued = self.in_flight[-1] if self.past else settled
         self._damping = 1e-3
         self.poses = None
+
+    def limit_changes(self, step=None):
+        """Bound every planned command change u_k - u_{k-1} by ``step`` (dV, dW) per period
+        (as the acceleration band: a penalty on the rows it binds, the first command clipped),
+        or lift the bound (None)."""
+        n = self.steps
+        self._change_step = None if step is None else np.array(step, dtype=float)
+        change = (np.full(2 * n, np.inf) if step is None else
+                  np.concatenate([np.full(n, float(step[0])), np.full(n, float(step[1]))]))
+        self._rows_band = np.concatenate([self._band_flat, change])
 
     @property
     def last_issued(self):
@@ -243,8 +262,11 @@ class PreviewPlanner:
         residuals = np.concatenate([residual.real, scale * residual.imag], axis=-1)
         change = self._difference @ commands
         change[..., 0, :] -= self.last_issued
-        excess_value = np.swapaxes(applied - active, -1, -2).reshape(residuals.shape)
-        excess = np.maximum(np.abs(excess_value) - self._band_flat, 0.0)
+        # the band rows: gain u_k - v(when u_k acts), then the command changes, per channel
+        excess_value = np.concatenate([np.swapaxes(applied - active, -1, -2),
+                                       np.swapaxes(change, -1, -2)], axis=-2)
+        excess_value = excess_value.reshape(residuals.shape[:-1] + (2 * residuals.shape[-1],))
+        excess = np.maximum(np.abs(excess_value) - self._rows_band, 0.0)
         terms = np.concatenate([residuals, (change * self.smooth).reshape(residuals.shape),
                                 self.acceleration_weight * excess], axis=-1)
         cost = (terms * terms).sum(-1)
@@ -273,13 +295,14 @@ class PreviewPlanner:
         binding at the linearisation point with their terms."""
         position, jac, smooth_gradient, excess_value = linear
         weight = self.acceleration_weight ** 2
-        binding = np.abs(excess_value) > self._band_flat
+        band = self._rows_band
+        binding = np.abs(excess_value) > band
         sides = np.sign(excess_value)
         band_terms = None
         if binding.any():
-            rows = self._band_map[binding]
+            rows = self._rows_map[binding]
             side = sides[binding]
-            residual = side * excess_value[binding] - self._band_flat[binding]
+            residual = side * excess_value[binding] - band[binding]
             band_terms = (weight * (rows.T @ rows), weight * (rows.T @ (side * residual)))
         return (jac.T @ jac + self._smooth_hessian, jac.T @ position + smooth_gradient,
                 excess_value, binding, sides, band_terms)
@@ -297,7 +320,7 @@ class PreviewPlanner:
         diagonal = hessian0.reshape(-1)[::hessian0.shape[0] + 1]
         diagonal *= 1.0 + damping
         diagonal += 1e-12
-        band, band_map = self._band_flat, self._band_map
+        band, band_map = self._rows_band, self._rows_map
         low, high = self._low_flat, self._high_flat
         # the side of the band a row binds on (from the step that crossed it)
         sides = sides.copy()
@@ -438,6 +461,9 @@ class PreviewPlanner:
         active = self._free_now[self.steps * self.substeps]
         commands[0] = np.minimum(np.maximum(commands[0] * self.gains, active - self.band),
                                  active + self.band) / self.gains
+        if self._change_step is not None:
+            commands[0] = np.minimum(np.maximum(commands[0], self.last_issued - self._change_step),
+                                     self.last_issued + self._change_step)
         self.commands = commands
         self.cost = cost
         mean, _ = self._velocities(commands, self._free_now)
