@@ -405,9 +405,11 @@ def test_safety_box_stops_the_robot_short_of_it_and_it_goes_on_when_removed(safe
     assert 'collision' not in text, text
     after = samples(loop, events['box removed'] - 1.0, events['box removed'] + 5.0)
     assert moving_again(after, events['box removed']) <= 1.0, text
+    # the box's stop says why (a stop before the first scan has arrived, 'scan stale: none on
+    # /scan yet', may come first: the node can start before the simulator's scans reach it)
     stopped = [s for s in loop.statuses if s.message.startswith('safety_stop')]
-    assert stopped and 'obstacle' in value_of(stopped[0], 'stop reason'), [
-        s.message for s in loop.statuses[-20:]]
+    assert any('obstacle' in value_of(s, 'stop reason') for s in stopped), [
+        s.message for s in stopped[:5] + loop.statuses[-10:]]
 
 
 def test_safety_person_crossing_stops_the_robot_short_of_them(safety_run):
