@@ -515,7 +515,7 @@ def test_the_plan_moves_only_while_the_preview_plans_and_a_safety_stop_brakes_fr
 
     tracker, pose, k = driven(untimed)
     tracker.move_frame((0.0, 0.2, 0.0))
-    assert not tracker._moved and tracker._approach == 0
+    assert tracker._approach == 0
 
     tracker, pose, k = driven(timed)
     nominal = tracker._planner.pose
@@ -535,4 +535,4 @@ def test_the_plan_moves_only_while_the_preview_plans_and_a_safety_stop_brakes_fr
     assert abs(braked[0]) <= abs(unmoved[0]) + 0.02
     assert tracker._approach > 0
     tracker.reset(timed, moved, (k + 2) * period)
-    assert tracker._approach == 0 and not tracker._moved
+    assert tracker._approach == 0

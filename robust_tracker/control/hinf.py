@@ -271,7 +271,7 @@ class HinfTracker(TrackingController):
         self._reset_on_arrival = True
         self._speed_scale = 1.0
         self.mode = 'idle'
-        self._moved, self._approach = False, 0   # a relocalisation moved the plan; periods left
+        self._approach = 0   # periods left of the approach after a relocalisation moved the plan
         self.last_command = (0.0, 0.0)
         self.last_error = None
         self.fault = None
@@ -303,7 +303,7 @@ class HinfTracker(TrackingController):
         if not self._planning:
             return
         planner = self._planner
-        self._moved = True
+        self._approach = planner.steps
         # the approach it plans next: command changes within the acceleration limits
         planner.limit_changes((self.limits.max_linear_acceleration * self.sample_time,
                                self.limits.max_angular_acceleration * self.sample_time))
@@ -329,7 +329,7 @@ class HinfTracker(TrackingController):
         self.trajectory = trajectory
         self._time_origin = float(time) - float(trajectory.t[0])
         if not keep_state:
-            self._moved, self._approach = False, 0
+            self._approach = 0
             if self._planner is not None:
                 self._planner.limit_changes(None)
         if trajectory.timed:
@@ -610,12 +610,10 @@ class HinfTracker(TrackingController):
         if not (math.isfinite(v) and math.isfinite(w)):
             return self._fail('the controller output is not finite (state %s)' % (
                 ', '.join('%.3g' % value for value in self._runner.x)))
-        if self._moved:
+        if self._approach > 0:
             # for a horizon after a relocalisation the plan is an approach: its commands change
             # by no more than the acceleration limits per period (not while a safety stop
             # slows the robot: that braking stays as prompt as ever)
-            self._approach, self._moved = self._planner.steps, False
-        if self._approach > 0:
             self._approach -= 1
             if not self._approach:
                 self._planner.limit_changes(None)

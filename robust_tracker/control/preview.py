@@ -289,23 +289,27 @@ class PreviewPlanner:
         smooth_gradient = ((self._difference_z.T @ change) * self.smooth ** 2).T.ravel()
         return cost, (residuals, jac, smooth_gradient, excess_value)
 
+    def _band_terms(self, excess_value, binding, sides):
+        """The Hessian and gradient terms of the band rows that bind (``binding``, on the side
+        ``sides``), or None when none does."""
+        if not binding.any():
+            return None
+        weight = self.acceleration_weight ** 2
+        band = self._rows_band
+        rows = self._rows_map[binding]
+        side = sides[binding]
+        residual = side * excess_value[binding] - band[binding]
+        return weight * (rows.T @ rows), weight * (rows.T @ (side * residual))
+
     def _normal_equations(self, linear):
         """The damping-free parts of :meth:`_step` for one linearisation (the same for every
         damping tried): J^T J plus the command-change term, its gradient, and the band rows
         binding at the linearisation point with their terms."""
         position, jac, smooth_gradient, excess_value = linear
-        weight = self.acceleration_weight ** 2
-        band = self._rows_band
-        binding = np.abs(excess_value) > band
+        binding = np.abs(excess_value) > self._rows_band
         sides = np.sign(excess_value)
-        band_terms = None
-        if binding.any():
-            rows = self._rows_map[binding]
-            side = sides[binding]
-            residual = side * excess_value[binding] - band[binding]
-            band_terms = (weight * (rows.T @ rows), weight * (rows.T @ (side * residual)))
         return (jac.T @ jac + self._smooth_hessian, jac.T @ position + smooth_gradient,
-                excess_value, binding, sides, band_terms)
+                excess_value, binding, sides, self._band_terms(excess_value, binding, sides))
 
     def _step(self, flat, normal, damping):
         """The Gauss-Newton step of the linearised plan (``normal``: its
@@ -315,7 +319,6 @@ class PreviewPlanner:
         linear in the commands, so its rows are exact), with Levenberg-Marquardt ``damping``
         (eq. (1) is far from linear over a large turn)."""
         hessian0, gradient0, excess_value, binding, sides, band_terms = normal
-        weight = self.acceleration_weight ** 2
         hessian0 = hessian0.copy()
         diagonal = hessian0.reshape(-1)[::hessian0.shape[0] + 1]
         diagonal *= 1.0 + damping
@@ -326,20 +329,11 @@ class PreviewPlanner:
         sides = sides.copy()
         fixed = np.zeros(flat.size, dtype=bool)
         step = np.zeros(flat.size)
-        first = True
         for _ in range(4):
             hessian, gradient = hessian0, gradient0
-            if first:
-                first = False
-                if band_terms is not None:
-                    hessian = hessian + band_terms[0]
-                    gradient = gradient + band_terms[1]
-            elif binding.any():
-                rows = band_map[binding]
-                side = sides[binding]
-                residual = side * excess_value[binding] - band[binding]
-                hessian = hessian + weight * (rows.T @ rows)
-                gradient = gradient + weight * (rows.T @ (side * residual))
+            if band_terms is not None:
+                hessian = hessian + band_terms[0]
+                gradient = gradient + band_terms[1]
             # fixed commands: their rows and columns replaced by the identity, the step = target
             if fixed.any():
                 gradient = gradient + hessian[:, fixed] @ step[fixed]
@@ -361,6 +355,7 @@ class PreviewPlanner:
             step[leaving] = np.minimum(np.maximum(trial[leaving], low[leaving]),
                                        high[leaving]) - flat[leaving]
             binding = new_binding | binding
+            band_terms = self._band_terms(excess_value, binding, sides)
         return step
 
     def _refine(self, commands, damping):
