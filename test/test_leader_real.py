@@ -65,16 +65,25 @@ def test_a_vehicle_moving_in_the_gate_is_acquired_within_a_second_and_held(name,
 
 def test_the_locked_error_on_two_robots(tmp_path_factory):
     figures, _ = replay('datmo_two_robots', tmp_path_factory)
-    assert figures['p95_error_m'] <= 0.12, figures
-    # measured 63 mm (and no bias: +11 mm along the cars' headings, +4 mm across, std 5 cm each):
-    # the 1:10 cars return 2-7 points at 1-3 m on a 1-degree RPLIDAR
-    assert figures['mean_error_m'] <= 0.065, figures
+    # measured 66 mm: the 1:10 cars return 2-7 points at 1-3 m on a 1-degree RPLIDAR. It was 63 mm
+    # over 315 locked scans; the 12 scans after robot_1 vanishes at scan 104 are now held on it
+    # (they were on furniture), seen from behind with 0.10-0.145 m error (see below)
+    assert figures['mean_error_m'] <= 0.068, figures
 
 
-@pytest.mark.xfail(strict=True, reason='mean locked error 63 mm against the 60 mm target (see above)')
+@pytest.mark.xfail(strict=True, reason='mean locked error 66 mm against the 60 mm target (see above)')
 def test_the_mean_locked_error_target_on_two_robots(tmp_path_factory):
     figures, _ = replay('datmo_two_robots', tmp_path_factory)
     assert figures['mean_error_m'] <= 0.06, figures
+
+
+@pytest.mark.xfail(strict=True, reason='p95 130 mm against the 120 mm target: scans 108-121 hold robot_1 seen '
+                   'from behind, its centre placed half the outline\'s width (0.13 m) behind the rear face where '
+                   'the 0.45 m car has half its length (0.22 m): 0.10-0.145 m off, mostly along its heading; '
+                   'the car never counts as rigid on this lidar, so its length is not learnt (docs/leader_following.md)')
+def test_the_p95_locked_error_target_on_two_robots(tmp_path_factory):
+    figures, _ = replay('datmo_two_robots', tmp_path_factory)
+    assert figures['p95_error_m'] <= 0.12, figures
 
 
 @pytest.mark.xfail(strict=True, reason='the red car\'s mocap origin lies near its rear: 62 mm along its heading '
@@ -89,15 +98,18 @@ def test_the_crossing_car_is_never_lost_to_something_else(tmp_path_factory):
     assert figures['locked_elsewhere'] == 0 and figures['tracks'] == 1, figures
 
 
-def test_robot_1_vanishing_beside_the_central_box_costs_at_most_the_switch_demotion(tmp_path_factory):
-    """Scan 106 (9.83 s): robot_1 returns 1-3 points beside the central box, whose new-seen face
-    takes the gate. The filing-time tracker sat on the box for 68 scans; now the track moved onto
-    an object never seen moving is lost after tracker.switch_demote_time (1.0 s) and robot_1 is
-    acquired again."""
+def test_robot_1_vanishing_beside_the_central_box_keeps_its_track(tmp_path_factory):
+    """Scan 104 (9.67 s): robot_1, seen moving at 0.6 m/s, returns nothing (its dark body) beside the
+    central box; at scan 106 a return 0.72 m sideways of its path, no object's yet, takes the gate.
+    The filing-time tracker sat on the box for 68 scans; the track then moved onto it and was lost
+    only after tracker.switch_demote_time (13 scans elsewhere, 11 of them on static structure with
+    the scan timing 40 ms off). Now a return that a stopped single-body leader cannot reach is no
+    candidate until it is seen moving: the track stays OCCLUDED and re-finds robot_1 at scan 108."""
     _, rows = replay('datmo_two_robots', tmp_path_factory)
-    other = [i for i, r in enumerate(rows) if r['truth'] == 'other']
-    assert all(106 <= i <= 118 for i in other), other
-    assert any(rows[i]['truth'].startswith('/ground_truth/') for i in range(119, 126))
+    assert not [i for i, r in enumerate(rows) if r['truth'] == 'other']
+    assert {rows[i]['track_id'] for i in range(100, 130)} == {rows[100]['track_id']} != {'0'}
+    assert all(rows[i]['state'] == 'OCCLUDED' for i in range(104, 108)), [rows[i]['state'] for i in range(104, 108)]
+    assert all(rows[i]['truth'] == '/ground_truth/robot_1' for i in range(108, 126))
 
 
 def test_no_static_structure_is_acquired(tmp_path_factory):
@@ -135,11 +147,20 @@ def test_a_track_that_slid_onto_static_structure_while_occluded_is_not_held_ther
     assert score.static_locks == 0 and score.held >= 0.9, score.summary()
 
 
+def test_the_recording_at_its_measured_scan_latency_never_locks_the_box():
+    """two_robots with the pose taken 40 ms before each scan stamp (what leader_replay --scan-latency
+    auto measures, -0.039 s): robot_1 vanishes at scan 104 and the track jumped onto the central box
+    at scan 106, 11 scans of static structure (108-118) before the switch demotion. Now it waits for
+    robot_1 (see test_robot_1_vanishing_beside_the_central_box_keeps_its_track)."""
+    [(_, _, score, _)] = perturbed('datmo_two_robots', (-0.04,), (0.0,))
+    assert score.static_locks == 0 and score.locked_elsewhere == 0 and score.held >= 0.95, score.summary()
+
+
 @pytest.mark.parametrize('name', ['datmo_two_robots', 'datmo_intersection'])
 def test_perturbed_timing_and_mounting_never_hold_static_structure_past_the_switch_demotion(name):
     """Over +-80 ms of scan timing and +-0.03 rad of laser yaw (15 runs): no stretch of locks on
     static structure outlasts tracker.switch_demote_time, and two_robots holds its targets in every
-    run (measured: static locks in 2 runs, at most 0.82 s; held >= 0.903)."""
+    run (measured: static locks in 1 run, 4 scans, 0.09 s; held >= 0.919)."""
     from robust_tracker.perception.config import load_leader_follower_config
     bound = load_leader_follower_config().tracker.switch_demote_time
     runs = perturbed(name)
@@ -163,7 +184,7 @@ def test_a_recording_mirrored_left_to_right_scores_the_same(name):
     """The recording reflected in the x axis (leader_replay.mirrored_records: poses, truths,
     beams and the laser mounting): the tracker has no preferred side (a beam-order or sign
     slip in segmentation, association or the outline would show), so every figure is the
-    original's: two_robots 315 on the truth, 13 elsewhere, error 63 mm both ways (the counts
+    original's: two_robots 327 on the truth, 0 elsewhere, error 66 mm both ways (the counts
     exactly, errors and times within 1 mm and 1 ms; measured 0.07 mm on the mean error)."""
     from robust_tracker.bags.leader_replay import mirrored_records, score_records
     from robust_tracker.bags.scan_replay import read_scan_bag, read_truth_topics

@@ -209,3 +209,53 @@ def test_a_change_of_the_object_under_the_track_is_reported(results):
     t_switch = reported[0][0]
     lost = next(t for t, _, e, _ in history if e.event is not None and e.event.current == LeaderState.LOST)
     assert lost - t_switch == pytest.approx(config.tracker.switch_demote_time, abs=0.11)
+
+
+HIDDEN_AT = 4.0        # s, the crossing robot below is hidden from here for 0.4 s
+
+
+def crossing_robot(shape, stop_after=None, pillar_aside=None):
+    """A robot leader crossing 2 m in front of a standing ego at 0.6 m/s, hidden for 0.4 s at
+    HIDDEN_AT (its dark body: no return). ``stop_after``: it stops that long after it was hidden;
+    ``pillar_aside``: when it is hidden, a pillar no scan saw before appears this far behind its
+    path (seen from the ego), 0.1 m back along it: a surface it hid coming into view, as on the
+    real datmo_two_robots at scan 106."""
+    path = S._Path([(2.0, -2.0), (2.0, 2.5)])
+    speed = S._ramp(0.6, start=1.0, stop=None if stop_after is None else HIDDEN_AT + stop_after)
+    lead = lambda t: path(speed(t))             # noqa: E731
+
+    def movers(t):
+        if pillar_aside is None or t < HIDDEN_AT:
+            return (), ()
+        x, y, _ = lead(HIDDEN_AT)
+        return (), [(x + pillar_aside, y - 0.1, 0.08)]
+    return S.Scenario('crossing_robot', 'a %s crossing, hidden 0.4 s' % shape, 9.0, ego=lambda t: (0.0, 0.0, 0.0),
+                      leader=lead, shape=shape, walls=S._room(-2.0, -3.0, 6.0, 3.0), movers=movers,
+                      hidden=lambda t: HIDDEN_AT <= t < HIDDEN_AT + 0.4)
+
+
+@pytest.mark.parametrize('shape', ['pioneer', 'small_robot'])
+def test_a_return_a_stopped_leader_cannot_reach_does_not_take_the_track(shape):
+    """A pillar appears 0.6 m beside the hidden robot's path: the filter's gate, grown while it is
+    unseen, reaches it, and before the stopped-leader reach test (LeaderTracker._out_of_reach_when_still)
+    the track moved onto it after 0.2 s and sat there for 10 scans until the switch demotion. Now
+    it waits and re-finds the robot when it reappears."""
+    result, history = S.run_scenario(crossing_robot(shape, pillar_aside=0.6), load_leader_follower_config(),
+                                     load_laser_config(), simulate_scan, seed=0)
+    assert result.wrong_target == 0 and result.lock_rate == 1.0, result.row()
+    assert len({e.track_id for _, _, e, _ in history if e.track_id}) == 1
+    assert not [e.identity for _, _, e, _ in history if e.identity]
+
+
+@pytest.mark.parametrize('stop_after', [0.0, 0.2])
+@pytest.mark.parametrize('shape', ['pioneer', 'small_robot'])
+def test_a_leader_that_stops_while_hidden_keeps_its_track(shape, stop_after):
+    """The same robot stopping while it is hidden, and waiting: where it reappears is on its path
+    within what its speed carried it, so it is re-found and held standing still."""
+    result, history = S.run_scenario(crossing_robot(shape, stop_after=stop_after), load_leader_follower_config(),
+                                     load_laser_config(), simulate_scan, seed=0)
+    assert result.wrong_target == 0 and result.lock_rate == 1.0, result.row()
+    assert len({e.track_id for _, _, e, _ in history if e.track_id}) == 1
+    t, pose, estimate, _ = history[-1]
+    assert estimate.state == LeaderState.TRACKING and estimate.detected
+    assert math.hypot(estimate.position[0] - pose[0], estimate.position[1] - pose[1]) < 0.1

@@ -759,7 +759,8 @@ class LeaderTracker:
             return o is not None and o.leader_part >= previous
 
         candidates = [(d2, b) for d2, b in gated if not other(b)
-                      and (known(b) or not self._on_static(meas[b], stamp))]
+                      and (known(b) or not self._on_static(meas[b], stamp))
+                      and not self._out_of_reach_when_still(assigned.get(b), meas[b], stamp)]
         if not candidates:
             return [], None
         group, chosen = self._choose(candidates, meas, other)
@@ -781,6 +782,34 @@ class LeaderTracker:
                 return [], None
             self._beside = merged is None
         return group, chosen
+
+    def _out_of_reach_when_still(self, obj, m, stamp):
+        """Is measurement ``m`` (of ``obj``; None: a return no object explains yet) where a single-body
+        leader cannot be, when nothing says it moves? That is: ``obj`` is not the object under the
+        track and has never been seen moving, and ``m`` lies farther than ``association_distance``
+        off the path a leader that stopped since it was last seen can have taken: from where it was
+        last seen along its velocity, as far as that velocity (plus twice its std, at most
+        ``max_speed``) carries it in the time unseen. Such a return is static structure, or one not
+        known yet (a surface the leader itself hid); it becomes a candidate once its object is seen
+        moving. (two_robots, scan 106: a car lost in its own dropouts for 0.25 s, the track jumped
+        0.72 m sideways onto furniture and sat there for 1.1 s.) A person seen leg by leg is not
+        judged so: its legs are new objects that take turns standing still."""
+        leader = self._leader_obj
+        if (leader is None or not self._shape.single_body or obj is self._owner
+                or (obj is not None and (obj.moved or self._judge(obj, stamp)))):
+            return False
+        vx, vy = self._x[2], self._x[3]
+        speed = math.hypot(vx, vy)
+        cfg = self.config.tracker
+        travel = (min(speed + 2.0 * math.sqrt(self._P[2][2] + self._P[3][3]), cfg.max_speed)
+                  * (stamp - self._last_seen))
+        dx, dy = m[0] - leader.x, m[1] - leader.y
+        if speed > 1e-9:
+            along = min(max((dx * vx + dy * vy) / speed, 0.0), travel)
+            off = math.hypot(dx - along * vx / speed, dy - along * vy / speed)
+        else:
+            off = max(math.hypot(dx, dy) - travel, 0.0)
+        return off > cfg.association_distance
 
     def _choose(self, candidates, meas, other):
         """The leader's measurement among ``candidates`` [(Mahalanobis distance^2, index)]: ``(indices,
