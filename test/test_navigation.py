@@ -147,6 +147,27 @@ def test_parking_with_cusps_stays_on_the_path_and_turns_to_the_goal_heading(time
     assert abs(math.remainder(run.poses[-1, 2] - heading, 2 * math.pi)) <= 0.021
 
 
+def test_the_timed_parking_is_planned_through_its_cusps_within_1_3x_the_physical_limit():
+    """The preview plans each stretch on through the cusp ahead (the next stretch driven with
+    V < 0 in this one's frame), as the physical limit does: the robot starts reversing before the
+    timed reference does, instead of stopping at the cusp and starting from rest behind it.
+    Before: RMS 42.7 mm, 2.16x the limit; measured 20.7 mm, 1.11x (bench/bench_navigation.py)."""
+    from robust_tracker.evaluate.closed_loop import ClosedLoopRun
+    from robust_tracker.evaluate.limit import physical_limit, window_rms
+    parking = builtin_trajectory('parking')
+    run = run_navigation(parking, LIMITS, parking.initial_pose(), goal_heading_tolerance=0.02)
+    speed = run.commands[:, 0]
+    for piece in split_at_cusps(parking)[:-1]:
+        cusp = float(piece.trajectory.t[-1] - parking.t[0])
+        before = (run.times > cusp - 1.0) & (run.times <= cusp)
+        after = -1.0 if not piece.reverse else 1.0       # the sign of the next stretch's travel
+        assert (np.sign(speed[before]) == after).any(), (cusp, speed[before])
+    record = ClosedLoopRun(run.times, run.poses, run.poses, run.commands, np.zeros(len(run.times)),
+                           run.goal_time)
+    limit = physical_limit(parking, LIMITS, [run.commands]).rms_position_error_m
+    assert window_rms(record, parking) <= 1.3 * limit
+
+
 def test_goal_heading_turn_on_the_spot_within_the_limits():
     # a line whose last pose turns the heading by 1 rad: without a goal heading the robot ends
     # well off it; with one it turns on the spot to it, then declares the goal

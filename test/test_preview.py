@@ -151,6 +151,42 @@ def test_reversing_is_only_a_matter_of_the_speed_bounds():
     assert v >= 0.0
 
 
+def test_allow_reverse_switches_the_speed_bound_both_ways():
+    """allow_reverse (a plan through a navigation path's cusp) is the min_speed bound switched at
+    run time: the reference behind is reached backwards, and once switched back the plan is
+    forward only again."""
+    planner = PreviewPlanner(PIONEER, 0.1, 2.0)
+    planner.reset((0.0, 0.0, 0.0))
+    behind = -0.3 + 0.0 * np.arange(planner.steps)
+    planner.allow_reverse(True)
+    for _ in range(60):
+        planner.plan(behind, 0.0 * behind)
+        planner.advance()
+    x, y, theta = planner.pose
+    assert abs(x + 0.3) < 0.01 and abs(y) < 0.01 and abs(theta) < 0.05
+    planner.allow_reverse(False)
+    planner.reset((0.0, 0.0, 0.0))
+    v, _ = planner.plan(behind, 0.0 * behind)
+    assert v >= 0.0 and (planner.commands[:, 0] >= 0.0).all()
+
+
+def test_at_rest_at_the_path_s_end_the_plan_does_not_turn():
+    """A plan at rest on a reference that has ended: W moves nothing, so only ``ended`` stops the
+    command-change penalty holding a W it had (the nominal base turned on the spot for ever,
+    seen after a plan through a cusp)."""
+    def settle(ended):
+        planner = PreviewPlanner(PIONEER, 0.1, 2.0)
+        planner.reset((0.0, 0.0, 0.0), (0.0, 0.05), commands=np.tile((0.0, 0.05), (planner.steps, 1)))
+        here = np.zeros(planner.steps)
+        for _ in range(30):
+            planner.plan(here, here, ended=ended)
+            planner.advance()
+        return planner
+    assert abs(settle(False).commands[:, 1]).max() > 0.01       # the W it was given, held
+    done = settle(True)
+    assert abs(done.commands[:, 1]).max() == 0.0 and abs(done.velocity[1]) < 1e-3
+
+
 def test_bad_input_is_refused_with_a_clear_error():
     with pytest.raises(PreviewError, match='at least one period'):
         PreviewPlanner(PIONEER, 0.1, 0.05)

@@ -314,10 +314,13 @@ class HinfTracker(TrackingController):
                                       for pose in planner.poses])
 
     # -- reference ---------------------------------------------------------------------------
-    def reset(self, trajectory, pose, time=0.0, keep_state=False):
+    def reset(self, trajectory, pose, time=0.0, keep_state=False, preview_path=None):
         """Start tracking ``trajectory``; ``keep_state`` carries K_rd's state, the last command
         and the base's predicted velocity over (bumpless switch when a new reference replaces the
-        current one, e.g. every scan while following a leader)."""
+        current one, e.g. every scan while following a leader). ``preview_path``: a timed path on
+        the same clock that goes on beyond ``trajectory`` (a navigation path's next stretches
+        after a cusp, in this stretch's frame of travel: driven with V < 0), which the preview
+        plans along instead, reversing included."""
         x, y, _ = check_pose(pose)
         if not math.isfinite(time):
             raise TrackingInputError('time must be finite, got %r' % (time,))
@@ -351,6 +354,9 @@ class HinfTracker(TrackingController):
         # a leader: short paths, each a few samples long) keeps the 'lag' feed-forward: the
         # preview plans a whole timed path given at once
         self._planning = self._planner is not None and trajectory.timed and not keep_state
+        self._preview_path = preview_path if self._planning else None
+        if self._planner is not None:
+            self._planner.allow_reverse(self._preview_path is not None)
         if self._planning:
             self._start_plan((x, y, float(pose[2])), keep_state and self.fault is None,
                              last_command, base_velocity)
@@ -378,9 +384,36 @@ class HinfTracker(TrackingController):
         self._plan_time = None
         start = float(self.trajectory.t[0])
         times = start + self.sample_time * np.arange(planner.steps) + self._preview
-        _, _, _, vr, wr = self.trajectory.sample(times)
+        _, _, _, vr, wr = self._plan_path.sample(times)
         in_flight = np.tile(last_command, (planner.past, 1)) if keep_state else None
         planner.reset(pose, base_velocity, in_flight, np.stack([vr, wr], axis=1))
+
+    @property
+    def _plan_path(self):
+        """The timed path the preview plans along (see :meth:`reset`)."""
+        return self.trajectory if self._preview_path is None else self._preview_path
+
+    def plan_state(self):
+        """The preview's nominal base and plan, to go on with after a cusp (:meth:`resume_plan`),
+        or None while it does not plan."""
+        if not self._planning or self._plan_time is None:
+            return None
+        planner = self._planner
+        return (planner.pose, planner.velocity.copy(), planner.in_flight.copy(), planner.commands.copy(),
+                self._plan_time)
+
+    def resume_plan(self, state, mirrored=False):
+        """Go on with the preview's nominal base and plan ``state`` (:meth:`plan_state`) of the
+        stretch before a cusp, in the mirrored frame (heading + pi, V negated) when ``mirrored``,
+        instead of a plan from rest: the plan through the cusp keeps its reversal."""
+        if state is None or not self._planning:
+            return
+        pose, velocity, in_flight, commands, plan_time = state
+        flip = np.array([-1.0, 1.0]) if mirrored else np.ones(2)
+        x, y, theta = pose
+        self._planner.reset((x, y, theta + math.pi if mirrored else theta), velocity * flip,
+                            in_flight * flip, commands * flip)
+        self._plan_time = plan_time
 
     def _planned_reference(self, tau):
         """The preview's (nominal x, y, heading, aim x, aim y, first command V, W, ended) at
@@ -400,7 +433,7 @@ class HinfTracker(TrackingController):
         # feed-forward over the horizon (the second warm start)
         n = planner.steps
         times = self._plan_time + period * np.arange(n + 1)
-        x, y, heading, v, w = self.trajectory.sample(np.concatenate([times,
+        x, y, heading, v, w = self._plan_path.sample(np.concatenate([times,
                                                                      times[:n] + self._preview]))
         ref_x, ref_y, ref_heading = x[1:n + 1], y[1:n + 1], heading[1:n + 1]
         ff_v, ff_w = v[n + 1:], w[n + 1:]
@@ -410,7 +443,7 @@ class HinfTracker(TrackingController):
         x0, y0 = x[0], y[0]
         on_path = math.hypot(xn - x0, yn - y0) <= self.settings.max_cross_error
         vr, wr = planner.plan(ref_x, ref_y, ref_heading if on_path else None,
-                              np.stack([ff_v, ff_w], axis=1))
+                              np.stack([ff_v, ff_w], axis=1), ended=self._plan_time >= self._times[-1])
         xr, yr, thr = planner.pose
         aim = planner.poses[min(self.settings.aim_samples, planner.steps) - 1]
         end = self._times[-1]

@@ -34,6 +34,7 @@ from ..config import config_path, load_yaml, require, require_section
 from ..reference.angles import wrap_angle
 from ..reference.cusps import split_at_cusps
 from ..reference.frames import PoseHistory, compose, inverse
+from ..reference.trajectories import Trajectory
 from . import safety
 from .interface import TrackingController, TrackingInputError, check_pose, check_time, clamp
 from .localization import MapOdomCorrection
@@ -226,10 +227,24 @@ class NavigationTracker(TrackingController):
         self._index, self._sign = index, sign
         due = (self._time_origin + float(piece.trajectory.t[0]) if self.trajectory.timed
                else time)
+        plan = self.tracker.plan_state() if keep_state and not same else None
         self.tracker.reset(piece.trajectory, _mirror(pose) if piece.reverse else pose, due,
-                           keep_state=keep_state and same)
+                           keep_state=keep_state and same, preview_path=self._preview_path(piece, index))
         if keep_state and not same:
             self._hand_over(command, base_velocity)
+            self.tracker.resume_plan(plan, mirrored=True)
+
+    def _preview_path(self, piece, index):
+        """The timed path from stretch ``index`` (``piece``) on to the goal, in its frame of travel
+        (headings turned by pi for a stretch driven backwards): the preview plans through the
+        cusps ahead, the reversal at each (V < 0 in this frame), as the physical limit does. None
+        for the last stretch and untimed paths."""
+        path = self.trajectory
+        if not path.timed or index + 1 >= len(self._pieces) or path.theta is None:
+            return None
+        k = piece.first
+        return Trajectory(piece.trajectory.name, path.t[k:], path.x[k:], path.y[k:],
+                          np.asarray(path.theta[k:]) + (math.pi if piece.reverse else 0.0))
 
     # -- control -----------------------------------------------------------------------------
     def step(self, time, pose, speed_scale=1.0):

@@ -30,8 +30,10 @@ projection. Positions are complex numbers x + i y, so eq. (1) and its Jacobian a
 vector operations; the cost is computed for several command sequences at once where the plan
 compares warm starts. Pure numpy and LAPACK (scipy), no rclpy.
 
-Reversing (V < 0) is a matter of the V bounds (``min_speed``) and nothing else in the model: the
-kinematics and the velocity filter are signed. Today the tracker plans forward motion only.
+Reversing (V < 0) is a matter of the V bounds (``min_speed``, :meth:`PreviewPlanner.allow_reverse`)
+and nothing else in the model: the kinematics and the velocity filter are signed. The tracker
+plans forward motion, and through a cusp of a navigation path (:mod:`.navigation`) the reversal
+after it.
 """
 import math
 
@@ -83,7 +85,8 @@ class PreviewPlanner:
         # commands issued before now that still act within the horizon (in flight, or the one
         # the base follows now): those issued 1 .. ceil(delay / T0) periods ago
         self.past = past = int(math.ceil(delay / self.period - 1e-9))
-        self.low = np.array([float(min_speed), -limits.max_angular_velocity])
+        self._min_speed = float(min_speed)
+        self.low = np.array([self._min_speed, -limits.max_angular_velocity])
         self.high = np.array([limits.max_linear_velocity, limits.max_angular_velocity])
         # the base ramps instead of lagging beyond gain x a_max x max(tau, T0) (as HinfTracker
         # limits its commands)
@@ -196,6 +199,13 @@ class PreviewPlanner:
         self._issued = self.in_flight[-1] if self.past else settled
         self._damping = 1e-3
         self.poses = None
+
+    def allow_reverse(self, allowed):
+        """Let the planned V go down to minus the speed limit (a plan through a cusp, where the
+        reference reverses) or only to ``min_speed``."""
+        self.low[0] = -self.high[0] if allowed else self._min_speed
+        self._low_flat = np.repeat(self.low, self.blocks)
+        self.commands = np.clip(self.commands, self.low, self.high)
 
     def limit_changes(self, step=None):
         """Bound every planned command change u_k - u_{k-1} by ``step`` (dV, dW) per period
@@ -404,11 +414,12 @@ class PreviewPlanner:
         return turn, seeded
 
     # -- plan --------------------------------------------------------------------------------
-    def plan(self, ref_x, ref_y, ref_heading=None, alternative=None):
+    def plan(self, ref_x, ref_y, ref_heading=None, alternative=None, ended=False):
         """Plan against the reference positions of the next N samples (``ref_x``, ``ref_y``
         (N,), the k-th one period k after now; ``ref_heading`` their headings, for the
         cross-track weight), refined from the better of the shifted previous plan and
-        ``alternative`` ((N, 2) commands); returns the first command (V, W). Afterwards
+        ``alternative`` ((N, 2) commands); ``ended``: the reference has come to its end (a plan
+        at rest there does not turn); returns the first command (V, W). Afterwards
         :attr:`commands` (N, 2) is the plan and :attr:`poses` (N, 3) its nominal poses at the
         samples 1 .. N."""
         ref_x = np.asarray(ref_x, dtype=float)
@@ -435,7 +446,7 @@ class PreviewPlanner:
             if costs[0] < costs[1]:
                 commands = alternative
         starts.append(commands)
-        if (commands[:, 0] < 0.01 * self.high[0]).all():
+        if (np.abs(commands[:, 0]) < 0.01 * self.high[0]).all():
             # a plan at rest has no gradient in W (a turn on the spot does not move the robot),
             # so alone it never starts the turn that a stop before a corner needs: refine a
             # turn on the spot towards the reference too (if it has moved off), keep the better
@@ -450,6 +461,13 @@ class PreviewPlanner:
             if best is None or result[1] < best[1]:
                 best = result
         commands, cost, self._damping = best
+        if ended and (np.abs(commands[:, 0]) < 0.01 * self.high[0]).all() and \
+                abs(self._reference[-1] - complex(*self.pose[:2])) < self.high[0] * self.period:
+            # at rest at the path's end, a turn moves nothing: the positions leave W undetermined
+            # and the command-change penalty would hold whatever W it had (a nominal base turning
+            # on the spot for ever, as after a plan through a cusp)
+            commands = commands.copy()
+            commands[:, 1] = 0.0
         # the first command within the band around the base's velocity when it takes effect
         # (exact: the commands in flight were held to it too), so the nominal base never ramps
         # and stays the linear model's
