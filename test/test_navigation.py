@@ -168,6 +168,46 @@ def test_the_timed_parking_is_planned_through_its_cusps_within_1_3x_the_physical
     assert window_rms(record, parking) <= 1.3 * limit
 
 
+def test_a_path_taken_over_in_the_other_direction_plans_on_its_own_clock():
+    """A path that replaces the one in force (keep_state) and starts in the other direction is
+    not a cusp: the plan of the old path, 10 s into its clock, is not handed over mirrored; the
+    new path's plan runs on its own clock from 0."""
+    tracker = navigation_tracker()
+    tracker.reset(straight(length=3.0), (0.0, 0.0, 0.0), 0.0)
+    for k in range(100):
+        tracker.step(0.1 * k, (0.02 * k, 0.0, 0.0))
+    assert tracker.tracker._plan_time > 9.0
+    backwards = straight(length=1.0, direction=-1.0)
+    here = (2.0, 0.0, 0.0)
+    moved = Trajectory('back', backwards.t, backwards.x + here[0], backwards.y, backwards.theta)
+    tracker.reset(moved, here, 10.0, keep_state=True)
+    tracker.step(10.0, here)
+    assert tracker.tracker._plan_time == pytest.approx(0.0, abs=1e-9)
+    assert tracker.tracker._planner.pose[:2] == pytest.approx(here[:2], abs=1e-6)
+
+
+def test_an_approach_after_a_relocalisation_goes_on_through_a_cusp():
+    """The plan moved by a relocalisation just before a cusp keeps its bounded command changes
+    on the next stretch, where it goes on mirrored (not a plan from rest at the robot)."""
+    parking = builtin_trajectory('parking')
+    tracker = navigation_tracker()
+    pose = parking.initial_pose()
+    tracker.reset(parking, pose, 0.0)
+    cusp = float(split_at_cusps(parking)[0].trajectory.t[-1] - parking.t[0])
+    time = 0.0
+    while time < cusp - 0.5:
+        x, y, theta, _, _ = parking.sample(parking.t[0] + time)
+        tracker.step(time, (x, y, theta))
+        time += 0.1
+    tracker.move_frame((0.05, 0.0, 0.0))
+    while time < cusp + 0.3:
+        x, y, theta, _, _ = parking.sample(parking.t[0] + time)
+        tracker.step(time, (x, y, theta))
+        time += 0.1
+    assert tracker.stretches[0] == 2 and tracker.reversing
+    assert tracker.tracker._planner.change_step is not None and tracker.tracker._approach > 0
+
+
 def test_goal_heading_turn_on_the_spot_within_the_limits():
     # a line whose last pose turns the heading by 1 rad: without a goal heading the robot ends
     # well off it; with one it turns on the spot to it, then declares the goal

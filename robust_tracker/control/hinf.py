@@ -400,20 +400,23 @@ class HinfTracker(TrackingController):
             return None
         planner = self._planner
         return (planner.pose, planner.velocity.copy(), planner.in_flight.copy(), planner.commands.copy(),
-                self._plan_time)
+                self._plan_time, self._approach, planner.change_step)
 
     def resume_plan(self, state, mirrored=False):
         """Go on with the preview's nominal base and plan ``state`` (:meth:`plan_state`) of the
         stretch before a cusp, in the mirrored frame (heading + pi, V negated) when ``mirrored``,
-        instead of a plan from rest: the plan through the cusp keeps its reversal."""
+        instead of a plan from rest: the plan through the cusp keeps its reversal (and the
+        bounded command changes of an approach after a relocalisation, if one is under way)."""
         if state is None or not self._planning:
             return
-        pose, velocity, in_flight, commands, plan_time = state
+        pose, velocity, in_flight, commands, plan_time, approach, change_step = state
         flip = np.array([-1.0, 1.0]) if mirrored else np.ones(2)
         x, y, theta = pose
         self._planner.reset((x, y, theta + math.pi if mirrored else theta), velocity * flip,
                             in_flight * flip, commands * flip)
         self._plan_time = plan_time
+        self._approach = approach
+        self._planner.limit_changes(change_step)
 
     def _planned_reference(self, tau):
         """The preview's (nominal x, y, heading, aim x, aim y, first command V, W, ended) at

@@ -215,19 +215,20 @@ class NavigationTracker(TrackingController):
         self.goal_reached = False
         self.fault = None
         self.mode = 'tracking'
-        self._start_piece(0, pose, time, keep_state, command, base_velocity)
+        self._start_piece(0, pose, time, keep_state, command, base_velocity, at_cusp=False)
 
-    def _start_piece(self, index, pose, time, keep_state, command, base_velocity):
+    def _start_piece(self, index, pose, time, keep_state, command, base_velocity, at_cusp=True):
         """Reset the law on stretch ``index`` (mirrored if backwards) at node time ``time``;
         the motion in force (``command``, ``base_velocity``, unmirrored) is handed over when
-        ``keep_state``; K_rd's state only when the direction stays."""
+        ``keep_state``; K_rd's state only when the direction stays; the preview's plan, mirrored,
+        only ``at_cusp`` of the same path (a new path has a clock of its own)."""
         piece = self._pieces[index]
         sign = -1.0 if piece.reverse else 1.0
         same = sign == self._sign
         self._index, self._sign = index, sign
         due = (self._time_origin + float(piece.trajectory.t[0]) if self.trajectory.timed
                else time)
-        plan = self.tracker.plan_state() if keep_state and not same else None
+        plan = self.tracker.plan_state() if at_cusp and keep_state and not same else None
         self.tracker.reset(piece.trajectory, _mirror(pose) if piece.reverse else pose, due,
                            keep_state=keep_state and same, preview_path=self._preview_path(piece, index))
         if keep_state and not same:

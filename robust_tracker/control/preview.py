@@ -207,6 +207,11 @@ class PreviewPlanner:
         self._low_flat = np.repeat(self.low, self.blocks)
         self.commands = np.clip(self.commands, self.low, self.high)
 
+    @property
+    def change_step(self):
+        """The bound of :meth:`limit_changes` in force ((dV, dW) per period), or None."""
+        return None if self._change_step is None else tuple(self._change_step)
+
     def limit_changes(self, step=None):
         """Bound every planned command change u_k - u_{k-1} by ``step`` (dV, dW) per period
         (as the acceleration band: a penalty on the rows it binds, the first command clipped),

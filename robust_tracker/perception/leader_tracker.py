@@ -786,7 +786,9 @@ class LeaderTracker:
     def _out_of_reach_when_still(self, obj, m, stamp):
         """Is measurement ``m`` (of ``obj``; None: a return no object explains yet) where a single-body
         leader cannot be, when nothing says it moves? That is: ``obj`` is not the object under the
-        track and has never been seen moving, and ``m`` lies farther than ``association_distance``
+        track and has never been seen moving (``moved``, as judged where another decision needed
+        it: judged here, before this scan is added to it, a drifting box face could be latched as a
+        mover), and ``m`` lies farther than ``association_distance``
         off the path a leader that stopped since it was last seen can have taken: from where it was
         last seen along its velocity, as far as that velocity (plus twice its std, at most
         ``max_speed``) carries it in the time unseen. Such a return is static structure, or one not
@@ -795,8 +797,7 @@ class LeaderTracker:
         0.72 m sideways onto furniture and sat there for 1.1 s.) A person seen leg by leg is not
         judged so: its legs are new objects that take turns standing still."""
         leader = self._leader_obj
-        if (leader is None or not self._shape.single_body or obj is self._owner
-                or (obj is not None and (obj.moved or self._judge(obj, stamp)))):
+        if leader is None or not self._shape.single_body or obj is self._owner or (obj is not None and obj.moved):
             return False
         vx, vy = self._x[2], self._x[3]
         speed = math.hypot(vx, vy)
