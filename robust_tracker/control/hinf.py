@@ -402,18 +402,17 @@ class HinfTracker(TrackingController):
         return (planner.pose, planner.velocity.copy(), planner.in_flight.copy(), planner.commands.copy(),
                 self._plan_time, self._approach, planner.change_step)
 
-    def resume_plan(self, state, mirrored=False):
+    def resume_plan(self, state):
         """Go on with the preview's nominal base and plan ``state`` (:meth:`plan_state`) of the
-        stretch before a cusp, in the mirrored frame (heading + pi, V negated) when ``mirrored``,
+        stretch before a cusp, in the mirrored frame of this one (heading + pi, V negated),
         instead of a plan from rest: the plan through the cusp keeps its reversal (and the
         bounded command changes of an approach after a relocalisation, if one is under way)."""
         if state is None or not self._planning:
             return
         pose, velocity, in_flight, commands, plan_time, approach, change_step = state
-        flip = np.array([-1.0, 1.0]) if mirrored else np.ones(2)
+        flip = np.array([-1.0, 1.0])
         x, y, theta = pose
-        self._planner.reset((x, y, theta + math.pi if mirrored else theta), velocity * flip,
-                            in_flight * flip, commands * flip)
+        self._planner.reset((x, y, theta + math.pi), velocity * flip, in_flight * flip, commands * flip)
         self._plan_time = plan_time
         self._approach = approach
         self._planner.limit_changes(change_step)
@@ -445,11 +444,11 @@ class HinfTracker(TrackingController):
         xn, yn, _ = planner.pose
         x0, y0 = x[0], y[0]
         on_path = math.hypot(xn - x0, yn - y0) <= self.settings.max_cross_error
+        end = self._times[-1]
         vr, wr = planner.plan(ref_x, ref_y, ref_heading if on_path else None,
-                              np.stack([ff_v, ff_w], axis=1), ended=self._plan_time >= self._times[-1])
+                              np.stack([ff_v, ff_w], axis=1), ended=self._plan_time >= end)
         xr, yr, thr = planner.pose
         aim = planner.poses[min(self.settings.aim_samples, planner.steps) - 1]
-        end = self._times[-1]
         resting = max(abs(planner.velocity[0]), abs(planner.velocity[1]), abs(vr), abs(wr)) < \
             self.settings.goal_speed
         ended = tau >= end and (resting or tau >= end + planner.steps * period)

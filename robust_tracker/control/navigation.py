@@ -233,7 +233,7 @@ class NavigationTracker(TrackingController):
                            keep_state=keep_state and same, preview_path=self._preview_path(piece, index))
         if keep_state and not same:
             self._hand_over(command, base_velocity)
-            self.tracker.resume_plan(plan, mirrored=True)
+            self.tracker.resume_plan(plan)
 
     def _preview_path(self, piece, index):
         """The timed path from stretch ``index`` (``piece``) on to the goal, in its frame of travel

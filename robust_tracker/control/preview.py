@@ -203,7 +203,10 @@ class PreviewPlanner:
     def allow_reverse(self, allowed):
         """Let the planned V go down to minus the speed limit (a plan through a cusp, where the
         reference reverses) or only to ``min_speed``."""
-        self.low[0] = -self.high[0] if allowed else self._min_speed
+        low = -self.high[0] if allowed else self._min_speed
+        if low == self.low[0]:
+            return                  # every reset of the tracker asks (each scan while following)
+        self.low[0] = low
         self._low_flat = np.repeat(self.low, self.blocks)
         self.commands = np.clip(self.commands, self.low, self.high)
 
@@ -419,6 +422,10 @@ class PreviewPlanner:
         return turn, seeded
 
     # -- plan --------------------------------------------------------------------------------
+    def _at_rest(self, commands):
+        """Does the plan ``commands`` (N, 2) keep V within 1 % of the speed limit (either way)?"""
+        return bool((np.abs(commands[:, 0]) < 0.01 * self.high[0]).all())
+
     def plan(self, ref_x, ref_y, ref_heading=None, alternative=None, ended=False):
         """Plan against the reference positions of the next N samples (``ref_x``, ``ref_y``
         (N,), the k-th one period k after now; ``ref_heading`` their headings, for the
@@ -451,7 +458,7 @@ class PreviewPlanner:
             if costs[0] < costs[1]:
                 commands = alternative
         starts.append(commands)
-        if (np.abs(commands[:, 0]) < 0.01 * self.high[0]).all():
+        if self._at_rest(commands):
             # a plan at rest has no gradient in W (a turn on the spot does not move the robot),
             # so alone it never starts the turn that a stop before a corner needs: refine a
             # turn on the spot towards the reference too (if it has moved off), keep the better
@@ -466,7 +473,7 @@ class PreviewPlanner:
             if best is None or result[1] < best[1]:
                 best = result
         commands, cost, self._damping = best
-        if ended and (np.abs(commands[:, 0]) < 0.01 * self.high[0]).all() and \
+        if ended and self._at_rest(commands) and \
                 abs(self._reference[-1] - complex(*self.pose[:2])) < self.high[0] * self.period:
             # at rest at the path's end, a turn moves nothing: the positions leave W undetermined
             # and the command-change penalty would hold whatever W it had (a nominal base turning
