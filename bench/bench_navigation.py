@@ -10,9 +10,10 @@ Prints one table per workflow:
 1. map frame: the abrupt path in a map frame offset by (1 m, 0, 0.3 rad) from odom, AMCL-like
    localisation noise (2 cm, 2 cm, 0.01 rad at 10 Hz), against the same path in the odom frame;
 2. relocalisation: a 0.2 m jump of the map->odom transform 12 s into a 0.2 m/s line (across,
-   along and diagonal to it), with the configured absorption and with none (ablation): how long
-   until the true error stays under 2 cm, and the largest command change per sample during it
-   against the acceleration limits;
+   along and diagonal to it): on a timed path the correction taken at once with the plan moved
+   (shipped) and at its bounded rate (ablation), on an untimed one (no plan) at the bounded rate;
+   how long until the true error stays under 2 cm, and the largest command change per sample
+   during it against the acceleration limits;
 3. parking (config/trajectories.yaml parking: two cusps, backwards round a quarter circle),
    timed and untimed, with goal_heading_tolerance 0.02 rad: the largest distance from the path,
    the RMS against the physical limit (timed; robust_tracker.evaluate.limit, the optimiser free
@@ -28,14 +29,11 @@ import argparse
 import math
 import os
 import sys
-import tempfile
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 import numpy as np  # noqa: E402
-import yaml  # noqa: E402
 
-from robust_tracker.config import config_path  # noqa: E402
 from robust_tracker.control.hinf import make_hinf_tracker  # noqa: E402
 from robust_tracker.control.navigation import NavigationTracker, load_navigation_settings  # noqa: E402
 from robust_tracker.evaluate.closed_loop import evaluate, run_closed_loop, run_metrics  # noqa: E402
@@ -115,55 +113,48 @@ def map_frame(limits, seeds):
             cross / base['rms_cross_track_error_m'], pick([r['goal'] for r in rows])))
 
 
-def _instant_file():
-    """A navigation file whose applied correction follows its target at once (the ablation of
-    the bounded rate)."""
-    with open(config_path('navigation.yaml')) as handle:
-        data = yaml.safe_load(handle)
-    data['localization'].update(max_linear_rate=1e3, max_angular_rate=1e3, ramp_time=1e-3)
-    handle = tempfile.NamedTemporaryFile('w', suffix='.yaml', delete=False)
-    yaml.safe_dump(data, handle)
-    handle.close()
-    return handle.name
-
-
 def relocalisation(limits, seeds):
-    path = line()
-    start = compose(inverse(OFFSET), path.initial_pose())
     print('\n2. relocalisation: a %.1f m jump of map->odom %.0f s into a 0.2 m/s line, %d seeds; '
           'acceleration limits %.2f m/s^2, %.2f rad/s^2' % (
               JUMP, JUMP_TIME, seeds, limits.max_linear_acceleration,
               limits.max_angular_acceleration))
-    print('| jump | rate-limited absorption | under 2 cm for good after [s] (per seed, within 10 s) '
-          '| largest abs(dV)/T0 [m/s^2] | largest abs(dW)/T0 [rad/s^2] | before the jump: '
-          'abs(dV)/T0, abs(dW)/T0 |')
-    print('|---|---|---|---|---|---|')
-    instant = _instant_file()
-    try:
-        for label, (dx, dy) in (('across', (0.0, JUMP)), ('along', (JUMP, 0.0)),
-                                ('diagonal', (JUMP / math.sqrt(2), JUMP / math.sqrt(2)))):
-            jumped = (OFFSET[0] + dx, OFFSET[1] + dy, OFFSET[2])
-            for absorption, navigation_file in (('yes', None), ('no (ablation)', instant)):
-                settles, dv, dw, dv0, dw0 = [], [], [], [], []
-                for seed in range(seeds):
-                    run = run_navigation(path, limits, start, offset=OFFSET, noise=NOISE,
-                                         jumps=[(JUMP_TIME, jumped)], seed=seed,
-                                         navigation_file=navigation_file)
-                    xr, yr, _, _, _ = path.sample(run.times)
-                    error = np.hypot(run.map_poses[:, 0] - xr, run.map_poses[:, 1] - yr)
-                    settles.append(settle_time(run.times, error, JUMP_TIME, SETTLE))
-                    rate = np.abs(np.diff(run.commands, axis=0)) / 0.1
-                    during = (run.times[1:] > JUMP_TIME - 0.5) & (run.times[1:] < JUMP_TIME + 6.0)
-                    before = (run.times[1:] > JUMP_TIME - 6.0) & (run.times[1:] < JUMP_TIME - 0.5)
-                    dv.append(rate[during, 0].max())
-                    dw.append(rate[during, 1].max())
-                    dv0.append(rate[before, 0].max())
-                    dw0.append(rate[before, 1].max())
-                print('| %s | %s | %s | %.2f | %.2f | %.2f, %.2f |' % (
-                    label, absorption, ', '.join('%.1f' % s for s in settles), max(dv), max(dw),
-                    max(dv0), max(dw0)))
-    finally:
-        os.unlink(instant)
+    print('| path | jump | relocalisation absorbed | under 2 cm for good after [s] (per seed, '
+          'within 10 s) | largest abs(dV)/T0 [m/s^2] | largest abs(dW)/T0 [rad/s^2] | before the '
+          'jump: abs(dV)/T0, abs(dW)/T0 |')
+    print('|---|---|---|---|---|---|---|')
+    jumps = (('across', (0.0, JUMP)), ('along', (JUMP, 0.0)),
+             ('diagonal', (JUMP / math.sqrt(2), JUMP / math.sqrt(2))))
+    # timed: the plan moved with the correction taken at once (shipped), against the
+    # correction's bounded rate (the ablation); untimed: no plan, the bounded rate and the law
+    cases = [('timed', label, shift, way, at_rate) for label, shift in jumps
+             for way, at_rate in (('at once, the plan moved', False),
+                                  ('at the bounded rate (ablation)', True))]
+    cases += [('untimed', label, shift, 'at the bounded rate (no plan)', True)
+              for label, shift in jumps if label != 'along']
+    for kind, label, (dx, dy), way, at_rate in cases:
+        path = line(timed=kind == 'timed')
+        start = compose(inverse(OFFSET), path.initial_pose())
+        jumped = (OFFSET[0] + dx, OFFSET[1] + dy, OFFSET[2])
+        settles, dv, dw, dv0, dw0 = [], [], [], [], []
+        for seed in range(seeds):
+            run = run_navigation(path, limits, start, offset=OFFSET, noise=NOISE,
+                                 jumps=[(JUMP_TIME, jumped)], seed=seed, absorb_at_rate=at_rate)
+            if path.timed:
+                xr, yr, _, _, _ = path.sample(run.times)
+                error = np.hypot(run.map_poses[:, 0] - xr, run.map_poses[:, 1] - yr)
+            else:                       # an untimed path: the distance from the line
+                error = np.abs(run.map_poses[:, 1])
+            settles.append(settle_time(run.times, error, JUMP_TIME, SETTLE))
+            rate = np.abs(np.diff(run.commands, axis=0)) / 0.1
+            during = (run.times[1:] > JUMP_TIME - 0.5) & (run.times[1:] < JUMP_TIME + 6.0)
+            before = (run.times[1:] > JUMP_TIME - 6.0) & (run.times[1:] < JUMP_TIME - 0.5)
+            dv.append(rate[during, 0].max())
+            dw.append(rate[during, 1].max())
+            dv0.append(rate[before, 0].max())
+            dw0.append(rate[before, 1].max())
+        print('| %s | %s | %s | %s | %.2f | %.2f | %.2f, %.2f |' % (
+            kind, label, way, ', '.join('%.1f' % s for s in settles), max(dv), max(dw),
+            max(dv0), max(dw0)), flush=True)
 
 
 def parking(limits, with_limit):

@@ -22,7 +22,9 @@ localization:                 # robust_tracker.control.localization.MapOdomCorre
   jump_confirm: 3             # [-] localisations in a row (0.3 s at 10 Hz)
   # the robot's map pose moves to the corrected one at most this fast, the rate reached in
   # ramp_time: after a relocalisation the path moves in the odometry frame at a speed the base
-  # follows within its acceleration limits, a 0.2 m jump absorbed in ~1.8 s (bench/bench_navigation.py)
+  # follows within its acceleration limits, a 0.2 m jump absorbed in ~1.8 s. Only without a plan
+  # (untimed paths, feedforward lag): a tracker that plans takes a relocalisation at once and its
+  # plan's approach keeps the commands within the limits (bench/bench_navigation.py, table 2)
   max_linear_rate: 0.15       # [m/s]
   max_angular_rate: 0.15      # [rad/s]
   ramp_time: 0.5              # [s]

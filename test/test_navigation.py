@@ -1,6 +1,7 @@
 """The navigation core without ROS: frames, cusps, the reversing tracker, the goal heading, the
 map->odom correction, the safety stop and the simulator's obstacles (docs/navigation.md)."""
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -323,6 +324,35 @@ def test_jump_is_taken_after_confirmation_and_absorbed_at_a_bounded_rate():
         settings.ramp_time
 
 
+def test_a_relocalisation_is_taken_at_once_only_while_the_tracker_plans():
+    """NavigationInputs.advance: for a tracker whose preview plans (its plan moves with the
+    correction), a confirmed relocalisation is applied whole on the next sample; for one that
+    does not (an untimed path, feedforward lag), at the bounded rate as before. The filtered
+    localisations before it move the same either way."""
+    from robust_tracker.control.navigation import NavigationInputs
+    from robust_tracker.control.safety import load_safety_settings
+    settings = load_localization_settings()
+    applied = {}
+    for plans in (True, False):
+        inputs = NavigationInputs(settings, load_safety_settings(), localizing=True)
+        tracker = SimpleNamespace(plans=plans)
+        rows = []
+        for k in range(30):
+            t = 0.1 * k
+            inputs.add_odometry(t, (0.0, 0.0, 0.0))
+            seen = (0.0, 0.2, 0.0) if k >= 10 else (0.001 * (k % 3), 0.0, 0.0)
+            inputs.correction.add_localization(t, seen, t)
+            rows.append(inputs.advance(0.1, (0.0, 0.0, 0.0), tracker))
+        applied[plans] = np.array(rows)
+    confirmed = 10 + settings.jump_confirm - 1
+    assert applied[True][:confirmed] == pytest.approx(applied[False][:confirmed], abs=1e-12)
+    assert applied[True][confirmed, 1] == pytest.approx(0.2, abs=2e-3)
+    steps = np.diff(applied[False][:, 1])
+    assert steps.max() <= settings.max_linear_rate * 0.1 + 1e-12
+    assert applied[False][confirmed, 1] < 0.05
+    assert applied[False][-1, 1] == pytest.approx(applied[True][-1, 1], abs=1e-9)
+
+
 def test_heading_correction_far_from_the_odom_origin_moves_the_robot_by_its_angle():
     """Judged at the robot: a 0.15 rad heading correction 10 m from the odom origin is a turn of
     the robot's map pose, absorbed at the angular rate, not a 1.5 m translation."""
@@ -490,21 +520,15 @@ def test_a_relocalisation_moves_the_plan_and_the_localisation_noise_does_not():
     assert np.hypot(*total) == pytest.approx(0.2, abs=0.03)
 
 
-_THREE_SECONDS = pytest.mark.xfail(strict=True, reason=(
-    'the issue\'s 3 s: across takes 3.0-3.2 s (seeds 0-2) with the jump absorbed at the bounded '
-    'rate, 2.7-2.8 s absorbed at once (bench/bench_navigation.py); docs/navigation.md'))
-
-
 @pytest.mark.parametrize('label, jump, within, seeds', [
-    ('across', (0.0, 0.2), 4.0, (0, 1, 2)), ('along', (0.2, 0.0), 3.0, (0, 1, 2)),
-    pytest.param('across', (0.0, 0.2), 3.0, (0, 1, 2), marks=_THREE_SECONDS),
+    ('across', (0.0, 0.2), 3.0, (0, 1, 2)), ('along', (0.2, 0.0), 3.0, (0, 1, 2)),
     ('diagonal', (0.2 / math.sqrt(2), 0.2 / math.sqrt(2)), 3.0, (0, 1, 2))])
 def test_a_relocalisation_is_recovered_within_the_acceleration_limits(label, jump, within, seeds):
     """A 0.2 m jump of map->odom 12 s into a 0.2 m/s line (bench_navigation.py, table 2):
-    the plan is moved with the robot and replans the approach with its command changes within
-    the acceleration limits; back under 2 cm for good within ``within`` s on every seed
-    (measured 3.0-3.2 s across, 2.3-2.4 s along, 3.0 s diagonal; the law alone took 9 s to
-    more than 10 s across; the 3 s across is a strict xfail)."""
+    the correction is taken at once, the plan is moved with the robot and replans the approach
+    with its command changes within the acceleration limits; back under 2 cm for good within
+    ``within`` s on every seed (measured 2.6-2.7 s across and diagonal, 2.1 s along; at the
+    correction's bounded rate 3.0-3.2 s across; the law alone took 9 s to more than 10 s)."""
     offset = (1.0, 0.0, 0.3)
     s = np.arange(0.0, 5.0 + 1e-9, 0.05)
     line = Trajectory('line', s / 0.2, s, np.zeros_like(s), np.zeros_like(s))

@@ -256,19 +256,21 @@ def test_relocalisation_jump_is_absorbed_within_the_acceleration_limits(map_run)
     xr, yr, _, _, _ = line.sample(rows[:, 0] - begin)
     error = np.hypot(poses[:, 0] - xr, poses[:, 1] - yr)
     assert error[0] > 0.15, error[:5]          # the jump did move the path
-    # the plan's approach takes about 3 s across (bench); before the path's end, where the
+    # the plan's approach takes under 3 s across (bench); before the path's end, where the
     # robot brakes ahead of the reference (the feed-forward one lag ahead)
     late = (rows[:, 0] >= jump + 12.0) & (rows[:, 0] <= begin + line.duration - 2.0)
     assert late.sum() > 20 and error[late].max() < 0.02, (error[late], text)
 
 
-def test_relocalisation_error_back_under_2cm_within_4s(map_run):
-    """Over DDS, the 0.2 m jump across the line: the plan moved with the robot approaches the
-    path and stays within 2 cm of it 4 s after the jump (measured 3.1 s here; the issue's 3 s is
-    a strict xfail of the offline runs, test_navigation.py, which are deterministic)."""
+def test_relocalisation_error_back_under_2cm_within_3_5s(map_run):
+    """Over DDS, the 0.2 m jump across the line: the correction taken at once and the plan moved
+    with the robot approach the path, within 2 cm of it for good 3.5 s after the jump was asked
+    of the simulator (measured 2.8 s here, the simulator's and the localiser's latency included;
+    the issue's 3 s is asserted on the offline runs, test_navigation.py, which are
+    deterministic: 2.6-2.7 s)."""
     result, loop, _, _ = map_run
     begin, jump, line, jumped = result['line']
-    rows = samples(loop, jump + 4.0, begin + line.duration - 2.0)
+    rows = samples(loop, jump + 3.5, begin + line.duration - 2.0)
     poses = in_map(rows, jumped)
     xr, yr, _, _, _ = line.sample(rows[:, 0] - begin)
     assert np.hypot(poses[:, 0] - xr, poses[:, 1] - yr).max() < 0.02

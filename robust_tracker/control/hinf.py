@@ -293,6 +293,13 @@ class HinfTracker(TrackingController):
         self.last_command = previous.last_command
         self._base_velocity = previous._base_velocity
 
+    @property
+    def plans(self):
+        """True while the preview plans the commands (a timed path, ``feedforward: preview``):
+        then :meth:`move_frame` moves the plan, whose approach keeps the command changes within
+        the acceleration limits."""
+        return self._planning
+
     def move_frame(self, motion):
         """The poses handed to :meth:`step` moved by the rigid ``motion`` (x, y, theta) of their
         frame (a relocalisation: the map->odom correction changed, and with it the robot's map

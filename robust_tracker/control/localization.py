@@ -16,7 +16,8 @@ robot's map pose C * O), so that a heading change far from the odom origin is no
 * the correction *applied* moves towards the target with bounded velocity and acceleration
   (``max_linear_rate``, ``max_angular_rate``, reached in ``ramp_time``): a relocalisation jump
   moves the path, seen from the odometry, smoothly, so the commands stay within the
-  acceleration limits and the robot is back on the path once the jump is absorbed.
+  acceleration limits and the robot is back on the path once the jump is absorbed; or, for a
+  tracker whose plan moves with it and bounds the approach itself, whole (``advance(at_once=)``).
 
 A map-frame pose p is tracked as C * p_odom against the path in the map frame: the errors the
 law sees are those of the odom-frame robot against the path moved into the odom frame by C^-1
@@ -166,12 +167,17 @@ class MapOdomCorrection:
         self.last_refusal = reason
         return reason
 
-    def advance(self, dt, pose):
+    def advance(self, dt, pose, at_once=False):
         """Move the applied correction towards the target over ``dt`` [s], as seen by the robot
         at odometry ``pose``: its map pose moves along the straight line in (x, y, theta), at a
         pace (fraction of the maximum rates) that grows and falls by at most dt / ramp_time per
-        second and lets it stop at the target."""
+        second and lets it stop at the target. ``at_once``: a relocalisation being absorbed is
+        taken whole (for a tracker whose plan moves with it)."""
         if self.applied is None or not dt > 0.0:
+            return self.applied
+        if at_once and self.relocalising:
+            self.applied = self.target
+            self._pace, self.relocalising = 0.0, False
             return self.applied
         settings = self.settings
         here = compose(self.applied, pose)

@@ -106,6 +106,12 @@ class NavigationTracker(TrackingController):
         v, w = self.tracker._base_velocity
         return self._sign * v, w
 
+    @property
+    def plans(self):
+        """True while the law's preview plans the commands (:attr:`.hinf.HinfTracker.plans`),
+        not in the turn to the goal heading."""
+        return self.tracker.plans and not self.turning
+
     def move_frame(self, motion):
         """The poses handed to :meth:`step` moved by the rigid ``motion`` of their frame: the law's
         plan moves alike (:meth:`.hinf.HinfTracker.move_frame`; a mirrored stretch's plan too: the
@@ -376,6 +382,16 @@ class NavigationInputs:
             return 'out of order: stamp %.3f s after %.3f s' % (stamp, self.scan[0])
         self.scan = (float(stamp), points)
         return None
+
+    def advance(self, dt, pose, tracker=None):
+        """Move the map->odom correction on by ``dt`` [s] at odometry ``pose``
+        (:meth:`.localization.MapOdomCorrection.advance`). A relocalisation is taken at once
+        while ``tracker`` plans: :meth:`control_pose` then moves the plan with it, and the plan's
+        approach, not the correction's rate, keeps the commands within the acceleration limits
+        (the rate would only delay the approach; bench/bench_navigation.py, table 2)."""
+        if self.correction is None:
+            return None
+        return self.correction.advance(dt, pose, at_once=tracker is not None and tracker.plans)
 
     def control_pose(self, pose, in_map, tracker=None):
         """The odometry ``pose`` in the path's frame: through the correction when ``in_map``.

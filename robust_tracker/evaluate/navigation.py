@@ -45,7 +45,8 @@ class NavigationRun:
 def run_navigation(trajectory, limits, start_pose, offset=None, noise=(0.0, 0.0, 0.0),
                    jumps=(), obstacles=None, safety=False, goal_heading_tolerance=0.0,
                    slowdown_time=2.0, stop_distance=0.2, duration=None, seed=0,
-                   lead_time=0.0, substeps=5, hold_time=3.0, navigation_file=None):
+                   lead_time=0.0, substeps=5, hold_time=3.0, navigation_file=None,
+                   absorb_at_rate=False):
     """Track ``trajectory`` from the world pose ``start_pose`` as tracker_node would.
 
     ``offset``: the map->odom transform of a simulated localiser (10 Hz, ``noise`` std of x, y,
@@ -53,7 +54,9 @@ def run_navigation(trajectory, limits, start_pose, offset=None, noise=(0.0, 0.0,
     (time, new offset) one-off relocalisation jumps. ``obstacles``: a function of time giving the
     obstacle box rows (or None). ``safety``: the safety stop on the simulated 10 Hz laser.
     Runs until ``hold_time`` after the goal, or ``duration`` [s] (default: the reference's
-    duration, or its length at the virtual-time speed, plus 30 s).
+    duration, or its length at the virtual-time speed, plus 30 s). ``absorb_at_rate``: the
+    ablation of :meth:`.control.navigation.NavigationInputs.advance`, a relocalisation absorbed at
+    the correction's bounded rate even while the tracker plans.
     """
     tracker = NavigationTracker(make_hinf_tracker(limits),
                                 load_navigation_settings(navigation_file), goal_heading_tolerance)
@@ -87,7 +90,7 @@ def run_navigation(trajectory, limits, start_pose, offset=None, noise=(0.0, 0.0,
         if in_map:
             inputs.correction.add_localization(now, localization_pose(truth, offset, noise, rng),
                                                now)
-            inputs.correction.advance(period, odom)
+            inputs.advance(period, odom, None if absorb_at_rate else tracker)
         if safety:
             ranges = world.scan(rng)[0]
             inputs.add_scan(now, scan_points(ranges, laser.angle_min, laser.angle_increment,

@@ -845,7 +845,7 @@ class TrackerNode(LifecycleNode):
                               self._terminal, self._odom_received, self._odom_valid, now,
                               self._params['odom_timeout'])
         if self._correction is not None and self._last_tick is not None and self._pose:
-            self._correction.advance(now - self._last_tick, self._pose)
+            self._inputs.advance(now - self._last_tick, self._pose, self._tracker)
         self._last_tick = now
         if state == 'tracking':
             localised = self._correction is not None and self._correction.available
