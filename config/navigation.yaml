@@ -22,8 +22,9 @@ localization:                 # robust_tracker.control.localization.MapOdomCorre
   jump_confirm: 3             # [-] localisations in a row (0.3 s at 10 Hz)
   # the robot's map pose moves to the corrected one at most this fast, the rate reached in
   # ramp_time: after a relocalisation the path moves in the odometry frame at a speed the base
-  # follows within its acceleration limits, a 0.2 m jump absorbed in ~1.8 s. Only without a plan
-  # (untimed paths, feedforward lag): a tracker that plans takes a relocalisation at once and its
+  # follows within its acceleration limits, a 0.2 m jump absorbed in ~1.8 s. Only while the law
+  # follows no plan (untimed paths, feedforward lag, the arrival at a path's end, the goal-heading
+  # turn, a path replaced while tracking): one that does takes a relocalisation at once and its
   # plan's approach keeps the commands within the limits (bench/bench_navigation.py, table 2)
   max_linear_rate: 0.15       # [m/s]
   max_angular_rate: 0.15      # [rad/s]

@@ -580,6 +580,37 @@ def test_a_whole_relocalisation_moves_the_plan_by_the_correction_s_change():
     assert math.hypot(expected[0], expected[1]) == pytest.approx(0.2, abs=1e-6)
 
 
+def test_the_tracker_plans_only_while_it_follows_the_plan():
+    """HinfTracker.plans (what NavigationInputs.advance takes a relocalisation at once for):
+    True while a timed path is tracked along its plan, False on an untimed path, and False from
+    the arrival at a timed path's end, where the law steers to the final pose and no plan would
+    take the jump; move_frame then leaves the plan alone. NavigationTracker.plans follows it."""
+    timed = straight()
+    untimed = Trajectory.from_path('line', timed.x, timed.y, timed.theta)
+    tracker = make_hinf_tracker(LIMITS)
+    period = tracker.sample_time
+    tracker.reset(untimed, (0.0, 0.0, 0.0), 0.0)
+    tracker.step(0.0, (0.0, 0.0, 0.0))
+    assert not tracker.plans
+    navigation = NavigationTracker(make_hinf_tracker(LIMITS), load_navigation_settings())
+    navigation.reset(timed, (0.0, 0.0, 0.0), 0.0)
+    pose = [0.0, 0.0, 0.0]
+    seen = []
+    for k in range(int((timed.duration + 5.0) / period)):
+        v, w = navigation.step(k * period, tuple(pose))
+        seen.append((navigation.tracker.mode, navigation.plans, navigation.tracker.plans))
+        pose[0] += v * period * math.cos(pose[2])
+        pose[1] += v * period * math.sin(pose[2])
+        pose[2] += w * period
+    assert seen[0] == ('tracking', True, True)
+    assert all(plans == (mode == 'tracking') and outer == plans for mode, plans, outer in seen)
+    assert seen[-1][0] == 'arriving'
+    inner = navigation.tracker
+    nominal = inner._planner.pose
+    navigation.move_frame((0.0, 0.2, 0.0))
+    assert inner._planner.pose == nominal and inner._approach == 0
+
+
 def test_the_plan_moves_only_while_the_preview_plans_and_a_safety_stop_brakes_freely():
     """HinfTracker.move_frame: an untimed path (feed-forward 'lag', no plan) is left alone and
     its commands are not held back; on a timed path the nominal base moves with the frame, the

@@ -295,10 +295,10 @@ class HinfTracker(TrackingController):
 
     @property
     def plans(self):
-        """True while the preview plans the commands (a timed path, ``feedforward: preview``):
-        then :meth:`move_frame` moves the plan, whose approach keeps the command changes within
-        the acceleration limits."""
-        return self._planning
+        """True while the law follows the preview's plan (a timed path, ``feedforward:
+        preview``, before the arrival at its end): then :meth:`move_frame` moves the plan, whose
+        approach keeps the command changes within the acceleration limits."""
+        return self._planning and self.mode == 'tracking'
 
     def move_frame(self, motion):
         """The poses handed to :meth:`step` moved by the rigid ``motion`` (x, y, theta) of their
@@ -306,8 +306,9 @@ class HinfTracker(TrackingController):
         pose): the preview's nominal base moves alike, so it stays where it was relative to the
         robot and the next plan is the approach from there to the path, within what the base can
         do; the H-infinity loop is not handed the jump. Nothing while the preview does not plan
-        (``feedforward: lag``/``none``, untimed paths, references replaced while tracking)."""
-        if not self._planning:
+        (``feedforward: lag``/``none``, untimed paths, references replaced while tracking, the
+        arrival at a path's end: :attr:`plans`)."""
+        if not self.plans:
             return
         planner = self._planner
         self._approach = planner.steps

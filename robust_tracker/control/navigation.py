@@ -115,8 +115,9 @@ class NavigationTracker(TrackingController):
     def move_frame(self, motion):
         """The poses handed to :meth:`step` moved by the rigid ``motion`` of their frame: the law's
         plan moves alike (:meth:`.hinf.HinfTracker.move_frame`; a mirrored stretch's plan too: the
-        mirror turns headings only)."""
-        self.tracker.move_frame(motion)
+        mirror turns headings only); nothing while it does not plan (:attr:`plans`)."""
+        if self.plans:
+            self.tracker.move_frame(motion)
 
     def take_over(self, previous):
         """Continue from the motion of ``previous`` (a tracker this one replaces): its last
