@@ -12,6 +12,7 @@ import ast
 import glob
 import os
 import re
+import signal
 import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
@@ -109,9 +110,20 @@ def test_documented_command_exists(kind, target, helps):
 
 
 def _check(doc):
-    done = subprocess.run([sys.executable, GENERATOR, '--check', '--doc', doc], cwd=ROOT,
-                          capture_output=True, text=True, timeout=120)
-    return done.returncode, done.stdout + done.stderr
+    """(exit code, output) of the generator's --check on ``doc``. It takes about 8 s; once in a
+    full-suite run it did not end within 120 s, so past that it is aborted with SIGABRT, which
+    faulthandler turns into every thread's stack in the failure message."""
+    process = subprocess.Popen([sys.executable, '-X', 'faulthandler', GENERATOR, '--check',
+                                '--doc', doc], cwd=ROOT, stdout=subprocess.PIPE,
+                               stderr=subprocess.STDOUT, text=True)
+    try:
+        output, _ = process.communicate(timeout=120)
+    except subprocess.TimeoutExpired:
+        process.send_signal(signal.SIGABRT)
+        output, _ = process.communicate(timeout=30)
+        pytest.fail('docs/generate_nodes.py --check did not end within 120 s; its stacks:\n%s'
+                    % output[-6000:])
+    return process.returncode, output
 
 
 def test_nodes_md_is_what_the_executables_declare():
