@@ -108,16 +108,15 @@ class NavigationTracker(TrackingController):
 
     @property
     def plans(self):
-        """True while the law's preview plans the commands (:attr:`.hinf.HinfTracker.plans`),
-        not in the turn to the goal heading."""
-        return self.tracker.plans and not self.turning
+        """True while the law's preview plans the commands (:attr:`.hinf.HinfTracker.plans`; not
+        in the turn to the goal heading, which starts after the law's arrival)."""
+        return self.tracker.plans
 
     def move_frame(self, motion):
         """The poses handed to :meth:`step` moved by the rigid ``motion`` of their frame: the law's
         plan moves alike (:meth:`.hinf.HinfTracker.move_frame`; a mirrored stretch's plan too: the
         mirror turns headings only); nothing while it does not plan (:attr:`plans`)."""
-        if self.plans:
-            self.tracker.move_frame(motion)
+        self.tracker.move_frame(motion)
 
     def take_over(self, previous):
         """Continue from the motion of ``previous`` (a tracker this one replaces): its last
