@@ -747,6 +747,67 @@ def test_a_rigid_leader_is_not_a_leg_in_front_of_it(config):
     assert shape.compatible(_rectangle_view(centre, 0.0, 0.44, 0.38, (0.0, 0.0)), (0.0, 0.0), centre)
 
 
+def test_a_narrow_view_between_dropouts_may_still_be_the_rigid_leader(config):
+    """An uncut outline narrower than the learnt rectangle proves a passer-by only when farther
+    returns bound both its edges; between beams that returned nothing (a real lidar's dropouts on
+    a dark body: two_robots, scans 102-103) its extent is a lower bound, and it stays a candidate."""
+    from robust_tracker.perception.leader_shape import LeaderShape, LeaderView
+    shape = LeaderShape(config.tracker, config.shape, config.gate.max_width, heading=0.0)
+    centre = (2.0, 0.0)
+    for _ in range(8):
+        shape.measure(_rectangle_view(centre, 0.0, 0.44, 0.38, (0.0, 0.0)), (0.0, 0.0), centre, (0.4, 0.0))
+    assert shape.rigid
+    piece = (np.full(3, 1.78), np.array([-0.04, 0.0, 0.04]))
+    bounded = LeaderView(1.78, 0.0, ((1.78, 0.0),), piece, True, True, 0.1, 1.78, True, bounded=True)
+    assert not shape.compatible(bounded, (0.0, 0.0), centre)
+    between_dropouts = LeaderView(1.78, 0.0, ((1.78, 0.0),), piece, True, True, 0.1, 1.78, True, bounded=False)
+    assert shape.compatible(between_dropouts, (0.0, 0.0), centre)
+
+
+def test_a_face_seen_at_grazing_incidence_does_not_place_the_centre(config):
+    """Seen from 3.6 deg off a 0.2 m side at 1 m, that side subtends less than two 1-degree beams and
+    returns none: the returns are the back face, whose middle gives the centre across (taking its
+    end for the side face placed a real car 0.17 m sideways, two_robots scan 198)."""
+    from robust_tracker.perception.leader_shape import LeaderShape
+    spacing = math.radians(1.0)
+    assert not LeaderShape._face_seen(-0.17, -0.94, 0.22, 0.20, spacing)
+    assert LeaderShape._face_seen(-0.17, -0.94, 0.22, 0.20, None)     # no beam spacing known: beyond it is seen
+    assert LeaderShape._face_seen(-0.60, -0.94, 0.22, 0.20, spacing)  # well off to the side
+    assert not LeaderShape._face_seen(-0.05, -0.94, 0.22, 0.20, spacing)   # within its width: not beyond it
+    shape = LeaderShape(config.tracker, config.shape, config.gate.max_width, heading=0.0)
+    centre = (2.0, 0.0)
+    for _ in range(8):
+        shape.measure(_rectangle_view(centre, 0.0, 0.20, 0.22, (0.0, 0.0)), (0.0, 0.0), centre, (0.7, 0.0))
+    assert shape.rigid
+    sensor = (centre[0] - 1.04, centre[1] - 0.17)      # behind, 0.17 m to the right: the side at grazing angle
+    view = _rectangle_view(centre, 0.0, 0.20, 0.22, (0.0, 0.0))     # only the back face's returns
+    view.spacing = spacing
+    x, y, _ = shape.measure(view, sensor, centre, (0.7, 0.0))
+    assert abs(y - centre[1]) < 0.003, y
+
+
+def test_the_heading_follows_a_leader_that_turned_while_no_face_could_steer_it(config):
+    """The heading, steered only by faces within max_turn of it, is restarted from the face nearest
+    the direction of motion once the motion lies more than max_turn from it (two_robots: the car
+    turned 90 deg at acquisition while its heading stayed at -18 deg; every face was then rejected
+    and the rectangle judged across the wrong axes for 10 s)."""
+    from robust_tracker.perception.leader_shape import LeaderShape
+    shape = LeaderShape(config.tracker, config.shape, config.gate.max_width, heading=math.radians(-18.0))
+    turned = math.radians(80.0)
+    centre = (2.0, 0.0)
+    velocity = (0.7 * math.cos(turned), 0.7 * math.sin(turned))
+    for _ in range(3):
+        shape.measure(_rectangle_view(centre, turned, 0.40, 0.22, (0.0, 0.0)), (0.0, 0.0), centre, velocity)
+    assert abs(math.remainder(shape.heading - turned, math.pi)) < math.radians(5.0), math.degrees(shape.heading)
+    # a motion within max_turn of the heading does not restart it: a face of something else merged
+    # into the view (more than max_turn off) is still ignored
+    shape = LeaderShape(config.tracker, config.shape, config.gate.max_width, heading=0.0)
+    for _ in range(3):
+        shape.measure(_rectangle_view(centre, math.radians(40.0), 0.40, 0.22, (0.0, 0.0)), (0.0, 0.0), centre,
+                      (0.7, 0.1))
+    assert abs(shape.heading) < math.radians(1.0), math.degrees(shape.heading)
+
+
 def test_a_person_with_one_leg_hidden_is_placed_behind_it(config):
     """A person (two-leg detections teach the leg size and separation): a scan that shows one leg,
     with the other where the prediction puts it in that leg's shadow, places the person half the

@@ -65,32 +65,65 @@ def test_a_vehicle_moving_in_the_gate_is_acquired_within_a_second_and_held(name,
 
 def test_the_locked_error_on_two_robots(tmp_path_factory):
     figures, _ = replay('datmo_two_robots', tmp_path_factory)
-    # measured 66 mm: the 1:10 cars return 2-7 points at 1-3 m on a 1-degree RPLIDAR. It was 63 mm
-    # over 315 locked scans; the 12 scans after robot_1 vanishes at scan 104 are now held on it
-    # (they were on furniture), seen from behind with 0.10-0.145 m error (see below)
-    assert figures['mean_error_m'] <= 0.068, figures
+    # measured 64 mm: the 1:10 cars return 2-7 points at 1-3 m on a 1-degree RPLIDAR, most of its
+    # beams dropouts. It was 66 mm with the rectangle's heading stuck where robot_1 turned 90 deg at
+    # acquisition (test_the_leaders_heading_follows_robot_1_through_its_turns)
+    assert figures['mean_error_m'] <= 0.066, figures
 
 
-@pytest.mark.xfail(strict=True, reason='mean locked error 66 mm against the 60 mm target (see above)')
+@pytest.mark.xfail(strict=True, reason='mean locked error 64 mm against the 60 mm target: at the laser\'s height '
+                   'robot_1\'s back face lies 0.09-0.10 m behind its mocap origin and its learnt length is 0.25-0.27 m, '
+                   'so a view from behind places it 3-5 cm ahead; views of 2-4 returns between dropouts leave its '
+                   'centre across to the filter (docs/leader_following.md)')
 def test_the_mean_locked_error_target_on_two_robots(tmp_path_factory):
     figures, _ = replay('datmo_two_robots', tmp_path_factory)
     assert figures['mean_error_m'] <= 0.06, figures
 
 
-@pytest.mark.xfail(strict=True, reason='p95 130 mm against the 120 mm target: scans 108-121 hold robot_1 seen '
-                   'from behind, its centre placed half the outline\'s width (0.13 m) behind the rear face where '
-                   'the 0.45 m car has half its length (0.22 m): 0.10-0.145 m off, mostly along its heading; '
-                   'the car never counts as rigid on this lidar, so its length is not learnt (docs/leader_following.md)')
+@pytest.mark.xfail(strict=True, reason='p95 121 mm against the 120 mm target: the largest errors (0.10-0.15 m, '
+                   'across the car) are views of 2-4 returns between dropouts while the car is not judged rigid, its '
+                   'widths spread by partial views (IQR up to 0.13 m against shape.rigid_spread 0.05 m)')
 def test_the_p95_locked_error_target_on_two_robots(tmp_path_factory):
     figures, _ = replay('datmo_two_robots', tmp_path_factory)
     assert figures['p95_error_m'] <= 0.12, figures
 
 
 @pytest.mark.xfail(strict=True, reason='the red car\'s mocap origin lies near its rear: 62 mm along its heading '
-                   'on average, and 0.28 m while only its front is seen at acquisition (mean 100 mm, p95 277 mm)')
+                   'on average, and 0.28 m while only its front is seen at acquisition (mean 94 mm, p95 274 mm)')
 def test_the_locked_error_target_on_intersection(tmp_path_factory):
     figures, _ = replay('datmo_intersection', tmp_path_factory)
     assert figures['mean_error_m'] <= 0.06 and figures['p95_error_m'] <= 0.12, figures
+
+
+def test_the_leaders_heading_follows_robot_1_through_its_turns():
+    """The rectangle's heading is steered by faces within shape.max_turn of it. robot_1 turned 90 deg
+    while it was being acquired, so every face was then more than max_turn off and rejected: the
+    heading stayed at -18 deg while the car drove round (median 26 deg off its direction of motion
+    over scans 50-130, within 30 deg on 53 % of them). Restarted from the face nearest the direction
+    of motion once that lies more than max_turn away, it follows the car: median 4 deg, 78 %."""
+    import math
+    from robust_tracker.bags.scan_replay import read_scan_bag, read_truth_topics
+    from robust_tracker.perception.config import load_leader_follower_config
+    from robust_tracker.perception.leader_tracker import LeaderState, LeaderTracker
+    bag = os.path.join(DATA, 'datmo_two_robots')
+    if not os.path.isdir(bag):
+        pytest.skip('real recording %s not present' % bag)
+    records, _, frame = read_scan_bag(bag, '/scan', '/odom', 0.0)
+    (_, truth), = read_truth_topics(bag, ['/ground_truth/robot_1'], frame)
+    mount = tuple(float(v) for v in BAGS['datmo_two_robots'][0].split(','))
+    tracker = LeaderTracker(load_leader_follower_config(), laser_mount=mount)
+    off = []
+    for i, record in enumerate(records):
+        estimate = tracker.update(*record.tracker_args())
+        if 50 <= i < 130 and estimate.state == LeaderState.TRACKING and estimate.detected:
+            t = record.stamp
+            dx = np.interp(t + 0.1, truth[:, 0], truth[:, 1]) - np.interp(t - 0.1, truth[:, 0], truth[:, 1])
+            dy = np.interp(t + 0.1, truth[:, 0], truth[:, 2]) - np.interp(t - 0.1, truth[:, 0], truth[:, 2])
+            off.append(abs(math.remainder(tracker._shape.heading - math.atan2(dy, dx), math.pi)))
+    off = np.degrees(off)
+    assert len(off) >= 60
+    assert np.median(off) <= 10.0, np.median(off)
+    assert np.mean(off <= 30.0) >= 0.7, np.mean(off <= 30.0)
 
 
 def test_the_crossing_car_is_never_lost_to_something_else(tmp_path_factory):
@@ -242,7 +275,7 @@ def test_people_walking_past_a_standing_lidar_keep_one_track(tmp_path_factory):
     tracks = {r['track_id'] for r in rows} - {'0'}
     assert len(tracks) == 1
     locked = sum(1 for r in rows if r['state'] == 'TRACKING')
-    assert locked >= 0.85 * len(rows), locked          # measured 1139 of 1265 (filing time: 1175)
+    assert locked >= 0.85 * len(rows), locked          # measured 1121 of 1265 (filing time: 1175)
 
 
 def test_people_demo_never_locks_static_structure(tmp_path_factory):

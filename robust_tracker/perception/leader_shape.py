@@ -18,7 +18,8 @@ Two kinds of leader, told apart by how they look (numbers: section ``shape:`` of
   from behind agree (``rigid_spread``). A rectangle ``width x length`` aligned with its heading
   (the direction of its best-seen face, turned to the nearest multiple of 90 deg from the
   direction of motion; kept while it stands). Which faces a scan sees follows from where the sensor
-  is relative to the predicted rectangle: a face that is seen gives the centre's coordinate across
+  is relative to the predicted rectangle (a face seen at grazing incidence, subtending less than two
+  beams, returns nothing and counts as unseen): a face that is seen gives the centre's coordinate across
   it as that face plus half the rectangle's extent (the depth a view from behind never shows); an
   axis along which only a side is seen takes the middle of its visible span, or, when one end of the
   outline is cut by an occluder or the field of view, its own edge plus half the extent. The
@@ -123,13 +124,18 @@ class LeaderShape:
         rectangle shows at least that), wider than ``max_visible`` of its diagonal once its length
         is known, or, seen from within its width behind or ahead, whose face toward the sensor spans
         less than ``min_visible`` of its width (something else in front of it, merged into the
-        cluster). A cut outline (occluded, at the edge of the view) may be any size."""
+        cluster). A cut outline (occluded, at the edge of the view) may be any size, and an uncut one
+        beside a dropout (``view.bounded`` False) any width that is not too wide."""
         if len(view.legs) != 1:
             return False
         if not (view.own_first and view.own_last):
             return True
         width, length = self.size()
-        if view.extent < self.shape.min_visible * min(width, length):
+        # an edge beside a dropout may be the leader's dark surface: the visible extent is then a
+        # lower bound and proves nothing too narrow (two_robots, scans 102-103: robot_1 as 3 returns
+        # between dropouts, 0.08 m of its 0.22 m)
+        unproven = not view.bounded
+        if not unproven and view.extent < self.shape.min_visible * min(width, length):
             return False
         if (len(self._lengths) >= self.shape.min_samples
                 and view.extent > self.shape.max_visible * math.hypot(width, length)):
@@ -140,7 +146,7 @@ class LeaderShape:
         ch, sh = math.cos(heading), math.sin(heading)
         tx, ty = sensor
         sv, pv = ty * ch - tx * sh, predicted[1] * ch - predicted[0] * sh
-        if abs(sv - pv) > 0.5 * width:
+        if unproven or abs(sv - pv) > 0.5 * width:
             return True
         u, v, umin, umax = view.project(heading)[:4]
         su, pu = tx * ch + ty * sh, predicted[0] * ch + predicted[1] * sh
@@ -195,9 +201,13 @@ class LeaderShape:
         rigid body turns gradually; a face of something merged into the view does not count), by
         ``heading_gain`` of the difference; the
         direction of motion until there is a heading; unchanged while the leader is slower than
-        ``min_speed``."""
+        ``min_speed``. A heading more than ``max_turn`` from the direction of motion is stale: the
+        leader turned while no face could steer it (two_robots: robot_1 turned 90 deg while it was
+        acquired, and its heading stayed at -18 deg for 10 s, every face rejected); the face turned
+        nearest the motion then replaces it, when within ``max_turn`` of the motion."""
         vx, vy = velocity
-        if math.hypot(vx, vy) >= self.shape.min_speed:
+        moving = math.hypot(vx, vy) >= self.shape.min_speed
+        if moving:
             motion = math.atan2(vy, vx)
         elif self.heading is None:
             return
@@ -205,6 +215,10 @@ class LeaderShape:
             motion = self.heading
         uncut = len(view.legs) == 1 and view.own_first and view.own_last
         face = self._face_direction(view) if uncut else None
+        # stale: the motion lies more than max_turn from the heading (mod 180 deg: a leader that
+        # reverses keeps its rectangle), so every face of the leader would be rejected below
+        stale = (self.heading is not None and moving
+                 and abs(math.remainder(motion - self.heading, math.pi)) > self.shape.max_turn)
         if face is None:
             if self.heading is None:
                 self.heading = motion
@@ -213,6 +227,12 @@ class LeaderShape:
         heading = face + turns * 0.5 * math.pi
         if self.heading is None:
             self.heading = heading
+            return
+        if stale:
+            # the leader turned while no face could steer the heading: restart it from the face
+            # nearest the direction of motion, as at the start of the track
+            if abs(math.remainder(heading - motion, math.pi)) <= self.shape.max_turn:
+                self.heading = heading
             return
         change = math.remainder(heading - self.heading, 2.0 * math.pi)
         if abs(change) <= self.shape.max_turn:
@@ -337,8 +357,8 @@ class LeaderShape:
         width, length = self.size()
         if width is None:
             return None
-        back = su < pu - 0.5 * length or su > pu + 0.5 * length      # a face across the heading is seen
-        side = sv < pv - 0.5 * width or sv > pv + 0.5 * width        # a face along the heading is seen
+        back = self._face_seen(su - pu, sv - pv, length, width, view.spacing)   # a face across the heading
+        side = self._face_seen(sv - pv, su - pu, width, length, view.spacing)   # a face along the heading
         count = len(u)
         uncut = view.own_first and view.own_last and len(view.legs) == 1 and count >= 2
         near_u = near_v = None                         # the returns of the faces toward the sensor
@@ -372,6 +392,20 @@ class LeaderShape:
         a, b = std_u * std_u, std_v * std_v
         return x, y, (a * ch * ch + b * sh * sh, (a - b) * ch * sh, a * sh * sh + b * ch * ch)
 
+    @staticmethod
+    def _face_seen(off, along, depth, span, spacing):
+        """Does a sensor at ``off`` across and ``along`` along a face's axes from the rectangle's
+        centre (depth ``depth`` across the face, ``span`` along it) see that face? It lies beyond the
+        face, and the face subtends at least two beam ``spacing`` s [rad] (None: any angle): a face
+        seen at grazing incidence returns no beam (two_robots, scan 198: the sensor 3.6 deg off a
+        0.2 m side at 1 m; the back face's left end taken for it placed the car 0.17 m sideways)."""
+        beyond = abs(off) - 0.5 * depth
+        if beyond <= 0.0:
+            return False
+        if spacing is None:
+            return True
+        return abs(math.atan2(0.5 * span - along, beyond) + math.atan2(0.5 * span + along, beyond)) >= 2.0 * spacing
+
     def _face(self, w, wmin, wmax, low):
         """The coordinates ``w`` (a list) of the returns within ``face_band`` of the lowest
         (``low``) or the highest of them, ``wmin``/``wmax``: the face toward the sensor."""
@@ -404,16 +438,22 @@ class LeaderView:
     ``points`` (x array, y array) of its returns in beam order (odom), ``own_first``/``own_last``
     whether its ends are its own edges, ``extent`` the visible extent and ``near`` the nearest range
     of a single cluster [m], ``leg_sized`` whether it is (a group of) leg-sized clusters; ``z``:
-    the points as complex numbers x + i y, if at hand (made from ``points`` otherwise)."""
+    the points as complex numbers x + i y, if at hand (made from ``points`` otherwise);
+    ``bounded``: both its own edges are proven by a farther return on the next beam, not by a beam
+    that returned nothing (a real lidar's dropout on a dark surface looks the same as open space);
+    ``spacing``: the scan's beam spacing [rad], if known."""
 
     __slots__ = ('x', 'y', 'legs', 'points', 'own_first', 'own_last', 'extent', 'near', 'leg_sized', '_projections',
-                 'faces', 'z')
+                 'faces', 'z', 'bounded', 'spacing')
 
-    def __init__(self, x, y, legs, points, own_first, own_last, extent, near, leg_sized, z=None):
+    def __init__(self, x, y, legs, points, own_first, own_last, extent, near, leg_sized, z=None, bounded=True,
+                 spacing=None):
         self.x, self.y, self.legs, self.points = x, y, legs, points
         self.own_first, self.own_last, self.extent, self.near = own_first, own_last, extent, near
         self.leg_sized = leg_sized
         self.z = z
+        self.bounded = bounded
+        self.spacing = spacing
         self._projections = {}
         self.faces = {}        # LeaderShape._face_direction's results, by the heading it worked in
 

@@ -403,7 +403,8 @@ class LeaderTracker:
         Returns ``(meas, points, valid_idx)``: ``meas`` a list of tuples (x, y odom centre, base
         range, base bearing, both edges own, odom centres of its clusters, first cluster index,
         (segments, cluster indices as a list), leg-sized, (own first end, own last end, visible
-        extent, nearest range) of a single cluster or None, a group's members as single-cluster
+        extent, nearest range, both edges proven by a return beyond them rather than a dropout) of a
+        single cluster or None, a group's members as single-cluster
         tuples or None); ``points`` the odom points of every valid return (complex x + i y) and
         their map cells, ``valid_idx`` their beam indices.
         """
@@ -489,6 +490,7 @@ class LeaderTracker:
                     own_l = False
                 else:
                     own_l = not rn < inf or not continues(a0, a0 + 1, nb % n, rn)
+            bounded = own_l and rn < inf
             nb = last + 1
             if nb >= n and not full:
                 own_r = False
@@ -499,11 +501,12 @@ class LeaderTracker:
                     own_r = False
                 else:
                     own_r = not rn < inf or not continues(a1, a1 - 1, nb, rn)
+            bounded = bounded and own_r and rn < inf
             chord = 0.5 * (zget(a0) + zget(a1)) - t       # the chord's middle, from the sensor
             mid = max(abs(chord), 1e-9)
             extent = width + mid * angle_increment
             centre = t + chord * ((near + 0.5 * extent) / mid)
-            cand.append((centre.real, centre.imag, own_l, own_r, extent, width <= small_width))
+            cand.append((centre.real, centre.imag, own_l, own_r, extent, width <= small_width, bounded))
         # leg-sized candidates within group_radius of a group's first member join it (a person's legs)
         g = 0
         for j in range(1, nk + 1):
@@ -514,7 +517,7 @@ class LeaderTracker:
                     continue
             if j - g == 1:
                 gx, gy = cg[0], cg[1]
-                shape = (cg[2], cg[3], cg[4], nears[g])
+                shape = (cg[2], cg[3], cg[4], nears[g], cg[6])
                 legs = ((gx, gy),)
                 subs = None
             else:
@@ -529,7 +532,7 @@ class LeaderTracker:
                     subs.append((cq[0], cq[1], math.hypot(qdx, qdy),
                                  math.atan2(-se * qdx + ce * qdy, ce * qdx + se * qdy), cq[2] and cq[3],
                                  ((cq[0], cq[1]),), klist[q], (seg, klist[q:q + 1]), cq[5],
-                                 (cq[2], cq[3], cq[4], nears[q]), None))
+                                 (cq[2], cq[3], cq[4], nears[q], cq[6]), None))
             gdx, gdy = gx - ex, gy - ey
             meas.append((gx, gy, math.hypot(gdx, gdy), math.atan2(-se * gdx + ce * gdy, ce * gdx + se * gdy),
                          cg[2] and cand[j - 1][3], legs, klist[g], (seg, klist[g:j]), cg[5], shape, subs))
@@ -1226,10 +1229,12 @@ class LeaderTracker:
         if shape is None:
             own_first = own_last = m[4]
             extent = near = 0.0
+            bounded = False
         else:
-            own_first, own_last, extent, near = shape
+            own_first, own_last, extent, near, bounded = shape
         points, z = view_points(seg, ks)
-        return LeaderView(m[0], m[1], m[5], points, own_first, own_last, extent, near, m[8], z)
+        return LeaderView(m[0], m[1], m[5], points, own_first, own_last, extent, near, m[8], z, bounded,
+                          abs(self._scan_now[5]))
 
     def _shape_measure(self, m, view=None):
         """The leader's outline model (:class:`.leader_shape.LeaderShape`) learns from measurement
