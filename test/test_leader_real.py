@@ -270,6 +270,19 @@ def test_a_box_whose_visible_face_drifts_as_the_car_circles_it_is_not_acquired()
     assert score.time_to_acquire <= 1.0 and score.held >= 0.9, score.summary()
 
 
+@pytest.mark.xfail(strict=True, reason='the central box\'s face, drifting at 0.16 m/s as the car circles it, is '
+                   'acquired as a mover and followed for 15 s: 176 and 0 scans on robot_1 with the pose 40 and 80 ms '
+                   'late. Demoting a single-body track that goes nowhere while free space says "stays put" fixed '
+                   'both (300 and 264) but is not shipped: a genuine leader at 0.15-0.25 m/s draws "stays put" too '
+                   '(the shipped leader_following bag lost its leader twice under one variant), and it cost 10 % per '
+                   'scan; docs/leader_following.md')
+@pytest.mark.parametrize('latency', [0.04, 0.08])
+def test_a_track_held_on_a_drifting_box_face_is_demoted(latency):
+    """two_robots played backwards, the pose 40 or 80 ms late and the laser yaw -0.03 rad."""
+    [(_, _, score, _)] = perturbed('datmo_two_robots', (latency,), (-0.03,), reverse=True)
+    assert score.locked_on_truth >= 250 and score.held >= 0.95, score.summary()
+
+
 def test_people_walking_past_a_standing_lidar_keep_one_track(tmp_path_factory):
     _, rows = replay('leg_tracker_people_demo', tmp_path_factory)
     tracks = {r['track_id'] for r in rows} - {'0'}
