@@ -206,6 +206,29 @@ def test_fallback_time_headway_is_string_stable_for_this_base():
         assert convoy.error_gain(0.0, gain, lag, max(delays), preview, omega).max() > 1.001
 
 
+def test_three_robot_figure_eight_is_string_stable_offline():
+    """The cooperative 3-robot convoy on the figure-eight step, offline (bench_convoy's run_convoy,
+    seeds 0, 4, 17, 18): every follower in the band once caught up, never on another robot, and
+    robot_2's string-stability ratio at most 1. bench_convoy.py --seeds 24 gives ratio <= 1 in 24
+    of 24 (max 0.95). Seeds 4, 17 and 18 were 1.01, 1.03 and 1.18 while the leader tracker's
+    rectangle kept a stale heading on the lobes (issue 20; now 0.61, 0.87, 0.71)."""
+    import sys
+    sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                                    'bench'))
+    import bench_convoy
+    params = bench_convoy.node_parameters(cooperative=True)
+    for seed in (0, 4, 17, 18):
+        run = bench_convoy.run_convoy(3, seed, params)
+        result = convoy.convoy_metrics(run['names'], run['truths'], run['estimates'], CONFIG.metrics,
+                                       reference=run['reference'],
+                                       gaps={k: v[:, :2] for k, v in run['gaps'].items()})
+        for follower in result['followers']:
+            assert follower['max_spacing_error_m'] <= METRICS.band, (seed, _describe(result))
+            assert follower['wrong_target_scans'] == 0, (seed, _describe(result))
+        ratio = result['followers'][1]['string_stability_ratio']
+        assert ratio is not None and ratio <= 1.0, (seed, _describe(result))
+
+
 def test_back_in_band_after_the_link_returns():
     t = np.arange(0.0, 30.0, 0.1)
     distance = np.where((t > 10.0) & (t < 17.0), 1.25, 1.0)
@@ -348,8 +371,9 @@ STRING_STABILITY_XFAIL = pytest.mark.xfail(
     reason='cooperative, the speed step no longer propagates (the transient above each '
            "follower's pre-step spacing is 5-11 mm offline, against 40-60 mm laser-only), so the "
            "ratio of peak errors compares the laser's static centre bias (about 3 cm, from behind) "
-           'and noise: bench_convoy.py --seeds 24 gives ratio <= 1 in 20 of 24 runs on the '
-           'figure-eight (max 1.18) and 22 of 24 on the line (max 1.03); docs/convoy.md',
+           'and noise: bench_convoy.py --seeds 24 gives ratio <= 1 in 24 of 24 runs on the '
+           'figure-eight with 3 robots (max 0.95), 22 of 24 on the line (max 1.03) and 14-20 of 24 '
+           'per follower with 5 robots on the line (max 1.06); docs/convoy.md',
     strict=False)
 
 
