@@ -78,9 +78,12 @@ shape:
                             #    (a person's vary between one leg and both)
   heading_gain: 0.5         # -, share of a new face direction taken into the heading
   max_turn_deg: 28.6        # deg, a face direction farther than this from the heading is not the leader's
-                            #    (a rigid body turns gradually; something merged into the view)
+                            #    (a rigid body turns gradually; something merged into the view); a heading
+                            #    this far from the direction of motion is stale and restarts from the face
+                            #    nearest the motion
   min_visible: 0.6          # -, an uncut view of a rigid leader spans at least this share of its smaller
-                            #    side (a passer-by's leg in front of it does not)
+                            #    side (a passer-by's leg in front of it does not), when farther returns bound
+                            #    both its edges (beside a dropout its extent is only a lower bound)
   max_visible: 1.2          # -, ... and at most this share of its diagonal, once its length is known
   face_band: 0.04           # m, returns within this of the nearest return across a face of the rectangle
                             #    form that face (its position is their mean: the nearest return alone lies
