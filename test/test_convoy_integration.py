@@ -178,15 +178,21 @@ def test_bad_series_are_refused(tmp_path):
 # ---------------------------------------------------------------------------------------------
 # The time headway of the fallback, derived for this base (docs/convoy.md)
 # ---------------------------------------------------------------------------------------------
+def _bench_convoy():
+    """bench/bench_convoy.py as a module: its offline convoy (run_convoy) and node parameters."""
+    import sys
+    sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                                    'bench'))
+    import bench_convoy
+    return bench_convoy
+
+
 def test_fallback_time_headway_is_string_stable_for_this_base():
     """The fallback's time headway against the bound of docs/convoy.md, with the base's lag from
     config/pioneer2dx.yaml and the laser-only feed-forward delay measured on an offline
     line_step convoy (bench_convoy's run_convoy, one seed): h >= lag + delay - preview, and the
     linear model's error gain at most 1 at every frequency for feedback gains 0.1-10 1/s."""
-    import sys
-    sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
-                                    'bench'))
-    import bench_convoy
+    bench_convoy = _bench_convoy()
     from robust_tracker.perception.config import load_leader_follower_config
     from robust_tracker.sim.robot import load_robot_limits
     limits = load_robot_limits()
@@ -212,10 +218,7 @@ def test_three_robot_figure_eight_is_string_stable_offline():
     robot_2's string-stability ratio at most 1. bench_convoy.py --seeds 24 gives ratio <= 1 in 24
     of 24 (max 0.95). Seeds 4, 17 and 18 were 1.01, 1.03 and 1.18 while the leader tracker's
     rectangle kept a stale heading on the lobes (issue 20; now 0.61, 0.87, 0.71)."""
-    import sys
-    sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
-                                    'bench'))
-    import bench_convoy
+    bench_convoy = _bench_convoy()
     params = bench_convoy.node_parameters(cooperative=True)
     for seed in (0, 4, 17, 18):
         run = bench_convoy.run_convoy(3, seed, params)

@@ -27,6 +27,11 @@ BAGS = {
 _RUNS = {}
 
 
+def laser_mount(name):
+    """The laser mounting (x, y, yaw) of recording ``name`` (BAGS)."""
+    return tuple(float(v) for v in BAGS[name][0].split(','))
+
+
 def replay(name, tmp_path_factory):
     """(figures printed by --json or None without truth, CSV rows) of one recording, once per session."""
     path = os.path.join(DATA, name)
@@ -110,8 +115,7 @@ def test_the_leaders_heading_follows_robot_1_through_its_turns():
         pytest.skip('real recording %s not present' % bag)
     records, _, frame = read_scan_bag(bag, '/scan', '/odom', 0.0)
     (_, truth), = read_truth_topics(bag, ['/ground_truth/robot_1'], frame)
-    mount = tuple(float(v) for v in BAGS['datmo_two_robots'][0].split(','))
-    tracker = LeaderTracker(load_leader_follower_config(), laser_mount=mount)
+    tracker = LeaderTracker(load_leader_follower_config(), laser_mount=laser_mount('datmo_two_robots'))
     off = []
     for i, record in enumerate(records):
         estimate = tracker.update(*record.tracker_args())
@@ -165,9 +169,7 @@ def perturbed(name, latencies=PERTURBED_LATENCIES, yaws=PERTURBED_YAWS, reverse=
     path = os.path.join(DATA, name)
     if not os.path.isdir(path):
         pytest.skip('real recording %s not present' % path)
-    offset, truths = BAGS[name]
-    return perturbed_runs(path, tuple(float(v) for v in offset.split(',')), truths, latencies, yaws,
-                          reverse=reverse)
+    return perturbed_runs(path, laser_mount(name), BAGS[name][1], latencies, yaws, reverse=reverse)
 
 
 def test_a_track_that_slid_onto_static_structure_while_occluded_is_not_held_there():
@@ -227,8 +229,8 @@ def test_a_recording_mirrored_left_to_right_scores_the_same(name):
     path = os.path.join(DATA, name)
     if not os.path.isdir(path):
         pytest.skip('real recording %s not present' % path)
-    offset, topics = BAGS[name]
-    mount = tuple(float(v) for v in offset.split(','))
+    topics = BAGS[name][1]
+    mount = laser_mount(name)
     config = load_leader_follower_config()
     records, _, frame = read_scan_bag(path, '/scan', '/odom')
     truths = [TruthTrack(topic, rows[:, 0], rows[:, 1:3])

@@ -134,8 +134,7 @@ class LeaderShape:
         # an edge beside a dropout may be the leader's dark surface: the visible extent is then a
         # lower bound and proves nothing too narrow (two_robots, scans 102-103: robot_1 as 3 returns
         # between dropouts, 0.08 m of its 0.22 m)
-        unproven = not view.bounded
-        if not unproven and view.extent < self.shape.min_visible * min(width, length):
+        if view.bounded and view.extent < self.shape.min_visible * min(width, length):
             return False
         if (len(self._lengths) >= self.shape.min_samples
                 and view.extent > self.shape.max_visible * math.hypot(width, length)):
@@ -146,7 +145,7 @@ class LeaderShape:
         ch, sh = math.cos(heading), math.sin(heading)
         tx, ty = sensor
         sv, pv = ty * ch - tx * sh, predicted[1] * ch - predicted[0] * sh
-        if unproven or abs(sv - pv) > 0.5 * width:
+        if not view.bounded or abs(sv - pv) > 0.5 * width:
             return True
         u, v, umin, umax = view.project(heading)[:4]
         su, pu = tx * ch + ty * sh, predicted[0] * ch + predicted[1] * sh
@@ -215,10 +214,6 @@ class LeaderShape:
             motion = self.heading
         uncut = len(view.legs) == 1 and view.own_first and view.own_last
         face = self._face_direction(view) if uncut else None
-        # stale: the motion lies more than max_turn from the heading (mod 180 deg: a leader that
-        # reverses keeps its rectangle), so every face of the leader would be rejected below
-        stale = (self.heading is not None and moving
-                 and abs(math.remainder(motion - self.heading, math.pi)) > self.shape.max_turn)
         if face is None:
             if self.heading is None:
                 self.heading = motion
@@ -228,9 +223,10 @@ class LeaderShape:
         if self.heading is None:
             self.heading = heading
             return
-        if stale:
-            # the leader turned while no face could steer the heading: restart it from the face
-            # nearest the direction of motion, as at the start of the track
+        if moving and abs(math.remainder(motion - self.heading, math.pi)) > self.shape.max_turn:
+            # stale (mod 180 deg: a leader that reverses keeps its rectangle): the leader turned
+            # while no face could steer the heading, and every face of it would be rejected below;
+            # restart it from the face nearest the direction of motion, as at the start of the track
             if abs(math.remainder(heading - motion, math.pi)) <= self.shape.max_turn:
                 self.heading = heading
             return

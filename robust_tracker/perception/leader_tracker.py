@@ -403,10 +403,10 @@ class LeaderTracker:
         Returns ``(meas, points, valid_idx)``: ``meas`` a list of tuples (x, y odom centre, base
         range, base bearing, both edges own, odom centres of its clusters, first cluster index,
         (segments, cluster indices as a list), leg-sized, (own first end, own last end, visible
-        extent, nearest range, both edges proven by a return beyond them rather than a dropout) of a
-        single cluster or None, a group's members as single-cluster
-        tuples or None); ``points`` the odom points of every valid return (complex x + i y) and
-        their map cells, ``valid_idx`` their beam indices.
+        extent, nearest range, both edges proven by a return beyond them rather than a dropout) of
+        a single cluster or None, a group's members as single-cluster tuples or None); ``points``
+        the odom points of every valid return (complex x + i y) and their map cells, ``valid_idx``
+        their beam indices.
         """
         seg_cfg = self.config.segmentation
         c, s, tx, ty = self._to_odom(ego)
