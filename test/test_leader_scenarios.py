@@ -171,6 +171,7 @@ def test_a_person_crossing_never_feeds_the_leader(results):
 
 # -- issue 25: a person crossing in front of, through and behind a walking leader -------------------
 CROSSING_SEEDS = range(4)
+CROSSING_LEADER_SPEEDS = (0.3, 0.5, 0.8)    # m/s, as in bench/bench_detection.py's crossing table
 
 
 @pytest.fixture(scope='module')
@@ -178,7 +179,7 @@ def crossings():
     config = load_leader_follower_config()
     laser = load_laser_config()
     return {(scenario.name, seed): S.run_scenario(scenario, config, laser, simulate_scan, seed=seed)
-            for scenario in S.crossing_suite() for seed in CROSSING_SEEDS}
+            for scenario in S.crossing_suite(leader_speeds=CROSSING_LEADER_SPEEDS) for seed in CROSSING_SEEDS}
 
 
 def test_the_crossing_suite_covers_places_and_speeds():
@@ -188,15 +189,35 @@ def test_the_crossing_suite_covers_places_and_speeds():
 
 
 def test_a_person_crossing_the_leader_never_takes_its_track(crossings):
-    """Every wrong-target scan counted: 36 runs (in front of, through and behind a leader walking
-    0.5 m/s; crossers at 0.5, 0.8, 1.2 m/s; 4 noise seeds). Before the merge handling
-    (LeaderTracker._merged) the 0.8 m/s crosser through the leader took the track in 4 of 4 seeds."""
+    """Every wrong-target scan counted: 108 runs (in front of, through and behind a leader walking
+    0.3, 0.5 and 0.8 m/s; crossers at 0.5, 0.8, 1.2 m/s; 4 noise seeds). Before the merge handling
+    (LeaderTracker._merged) the 0.8 m/s crosser through a leader walking 0.5 m/s took the track in 4
+    of 4 seeds; before the merge partner was remembered, 4 runs had 56 wrong-target scans (0.8 m/s
+    through a leader walking 0.3 m/s: 26 scans in 2 seeds, and a second track)."""
     wrong = {key: result.wrong_target for key, (result, _) in crossings.items()}
     assert not any(wrong.values()), {k: v for k, v in wrong.items() if v}
     for key, (_, history) in crossings.items():
         t, pose, estimate, _ = history[-1]
         assert estimate.valid and math.hypot(estimate.position[0] - pose[0], estimate.position[1] - pose[1]) < 0.3, key
         assert len({e.track_id for _, _, e, _ in history if e.track_id}) == 1, key
+
+
+@pytest.mark.parametrize('leader_speed', [0.2, 0.3, 0.4])
+def test_a_slow_leader_keeps_its_track_while_a_crosser_walks_through_it(leader_speed):
+    """A crosser at 0.5 or 0.8 m/s through a person leader walking 0.2-0.4 m/s: their returns stay
+    merged longer than object_timeout, and in 7 of these 24 runs the track ended up following the
+    crosser for 26-31 scans (the crosser's object forgotten in the merge and its returns taken by new
+    objects without a velocity; the crosser's leg grouped with the leader's; the crosser's object
+    handed the leader's own return by the nearest-neighbour association). Now no wrong-target scan,
+    one track."""
+    config = load_leader_follower_config()
+    laser = load_laser_config()
+    for crosser_speed in (0.5, 0.8):
+        scenario = S.crossing_scenario('through', crosser_speed, leader_speed=leader_speed)
+        for seed in CROSSING_SEEDS:
+            result, history = S.run_scenario(scenario, config, laser, simulate_scan, seed=seed)
+            assert result.wrong_target == 0, (scenario.name, seed, result.row())
+            assert len({e.track_id for _, _, e, _ in history if e.track_id}) == 1, (scenario.name, seed)
 
 
 def test_a_change_of_the_object_under_the_track_is_reported(results):

@@ -167,14 +167,15 @@ class LeaderTracker:
        constant-velocity Kalman filter (state x, y, vx, vy; white-acceleration density
        ``accel_psd``) takes the measurement of smallest Mahalanobis distance inside its gate
        (``gate_chi2`` and ``association_distance + max_speed * time unseen``) with the leg-sized
-       ones within ``group_radius`` of it. A measurement that belongs to another established mover
-       (one moving more than ``velocity_gate`` off the leader filter's velocity, or one that was
-       ``distinct_distance`` from the leader and explains it better: a person crossing between the
-       robots, :meth:`_associate_leader`) is never the leader's, nor one on static structure
+       ones within ``group_radius`` of it. A measurement that another established mover explains
+       better (one moving more than ``velocity_gate`` off the leader filter's velocity, or one that
+       was ``distinct_distance`` from the leader: a person crossing between the robots,
+       :meth:`_associate_leader`) is never the leader's, nor one on static structure
        (:meth:`_on_static`: most of its returns were hit earlier by returns not the leader's and
        never seen through since). While another distinct mover overlaps the leader (their returns
-       merged, :meth:`_merged`), the leader is predicted on at its velocity; beside it, the
-       measurement places the leader without steering its velocity. A rigid leader (its learnt widths
+       merged, :meth:`_merged`; it is remembered and predicted through the merge), the leader is
+       predicted on at its velocity; beside it, the measurement places the leader without steering
+       its velocity, and a person leader takes the legs whose centre it predicts best. A rigid leader (its learnt widths
        agree, it is not a group of legs) takes single clusters only, a group's members one by one,
        and only outlines compatible with its rectangle (:meth:`.leader_shape.LeaderShape.compatible`:
        not a passer-by's leg in front of it, nor a leg merged into its cluster), so the track holds
@@ -224,6 +225,7 @@ class LeaderTracker:
         self._parted = False      # the last scan was such a merge
         self._merged_since = -math.inf  # ... since when
         self._beside = False      # another mover beside the leader in this scan (_merged)
+        self._partners = {}       # id -> the established movers that came within reach of the leader (_merged)
         self._n_beams = None
         self._geometry = (None, None)   # (scan geometry arguments, validated) of the last scan
         self._objects = []
@@ -325,6 +327,7 @@ class LeaderTracker:
         obj.leader_part = stamp
         self._leader_obj = obj
         self._owner = None
+        self._partners = {}
         self._shape = LeaderShape(cfg, self.config.shape, self.config.gate.max_width,
                                   heading=math.atan2(vy, vx) if math.hypot(vx, vy) > 0.0 else None)
 
@@ -693,9 +696,13 @@ class LeaderTracker:
         object predicts better than the leader's filter, when that object is an established mover
         that has not been part of the leader within ``acquire_window`` but was at least
         ``distinct_distance`` from it (a person crossing between the robots: a person's other leg is
-        never that far), are left to it; the one of smallest Mahalanobis distance is
-        the leader, together with the measurements within ``group_radius`` of it (a person's other
-        leg), whose centres are averaged.
+        never that far) or moves faster than ``velocity_gate`` off it, are left to it; the one of
+        smallest Mahalanobis distance is the leader, together with the measurements within
+        ``group_radius`` of it (a person's other leg), whose centres are averaged. While another
+        mover is beside the leader (:meth:`_merged`), a person leader takes instead the candidate,
+        or the two within ``group_radius``, whose centre its filter predicts best: the crosser's leg
+        next to the leader's, or the leader's leg merged into one cluster with the crosser's, would
+        pull the centre towards the crosser.
         """
         cfg = self.config.tracker
         if not meas:
@@ -735,15 +742,14 @@ class LeaderTracker:
 
         def other(b):
             """Measurement ``b`` belongs to another established mover: one that moves with a velocity
-            more than ``velocity_gate`` from the leader filter's, or explains it better than the leader's
-            filter after having been ``distinct_distance`` from it."""
+            more than ``velocity_gate`` from the leader filter's, or was ``distinct_distance`` from it
+            within ``acquire_window``, and explains it better than the leader's filter (the
+            nearest-neighbour association may hand a crosser's object the leader's own return)."""
             o = assigned.get(b)
             if parted or o is None or not (o.hits >= cfg.acquire_scans and stamp - o.leader_part > cfg.acquire_window
                                  and self._judge(o, stamp)):
                 return False
-            if faster(o):
-                return True
-            if stamp - o.apart > cfg.acquire_window:
+            if not faster(o) and stamp - o.apart > cfg.acquire_window:
                 return False
             age = stamp - o.stamp
             m = meas[b]
@@ -770,7 +776,7 @@ class LeaderTracker:
         self._beside = False
         if chosen is not None:
             merged = self._merged(stamp, meas, group, chosen, assigned,
-                                  lambda o: (o.vx - vx) ** 2 + (o.vy - vy) ** 2 > vgate2)
+                                  lambda o: (o.vx - vx) ** 2 + (o.vy - vy) ** 2 > vgate2, parted)
             if merged is True and not parted:
                 self._merged_since = stamp
             elif merged is True and stamp - self._merged_since > cfg.occlusion_timeout:
@@ -784,6 +790,18 @@ class LeaderTracker:
                 self._chosen_view = None
                 return [], None
             self._beside = merged is None
+            if self._beside and not self._shape.rigid:
+                # another mover beside the leader: a measurement near the leader's may be the other's
+                # (their objects' identities swap as they pass, their legs' clusters merge): of the
+                # candidates, alone or two within group_radius (a person's legs), the set whose
+                # centre the leader's filter predicts best
+                near = [b for _, b in candidates]
+                radius2 = cfg.group_radius ** 2
+                options = [group] + [[b] for b in near] + [
+                    [b, k] for i, b in enumerate(near) for k in near[i + 1:]
+                    if (meas[b][0] - meas[k][0]) ** 2 + (meas[b][1] - meas[k][1]) ** 2 <= radius2]
+                group = min(options, key=lambda g: self._mahalanobis(self._merge(meas, g)))
+                chosen = self._merge(meas, group)
         return group, chosen
 
     def _out_of_reach_when_still(self, obj, m, stamp):
@@ -853,7 +871,7 @@ class LeaderTracker:
                 group.append(b)
         return group, self._merge(meas, group)
 
-    def _merged(self, stamp, meas, group, chosen, assigned, slow_leader):
+    def _merged(self, stamp, meas, group, chosen, assigned, slow_leader, merging):
         """Is the leader's measurement ``chosen`` (of the measurements ``group``) merged with another
         mover's? An established moving object that has not
         been part of the leader within ``acquire_window`` and was ``distinct_distance`` from it since
@@ -870,25 +888,42 @@ class LeaderTracker:
         held, as after ``occlusion_timeout`` unseen). Otherwise such an object beside the leader
         (None) may still hide part of it: the measurement then places the leader, but does not steer
         its velocity (:meth:`_update`). After they part, the crosser's
-        measurement is told apart by its velocity (:meth:`_associate_leader`)."""
+        measurement is told apart by its velocity (:meth:`_associate_leader`).
+
+        Such an object is remembered as the leader's partner while it stays within reach, for up to
+        ``acquire_window`` s since its last measurement of its own (``merging``: the last scan was
+        merged): a crosser whose returns are in the leader's is forgotten by the association after
+        ``object_timeout``, and its returns then start new objects that know no velocity. Predicted at
+        its last velocity, a partner unseen that long keeps the merge going while its prediction lies
+        within ``group_radius`` of the leader's measurement, and is beside the leader otherwise."""
         cfg = self.config.tracker
         reach2 = (2.0 * cfg.group_radius) ** 2
         near2 = cfg.group_radius ** 2
         kx, ky = self._x[0], self._x[1]
         leader = self._leader_obj
         measured = {id(obj): b for b, obj in assigned.items()}
+        partners = self._partners
+        alive = {id(o) for o in self._objects}
         beside = False
-        for o in self._objects:
+        for o in self._objects + [p for key, p in partners.items() if key not in alive]:
             b = measured.get(id(o))
-            if (o is leader or o.hits < cfg.acquire_scans or stamp - o.leader_part <= cfg.acquire_window
-                    or (b is None and stamp - o.stamp > cfg.object_timeout)):
-                continue
             age = stamp - o.stamp
-            if (o.x + o.vx * age - kx) ** 2 + (o.y + o.vy * age - ky) ** 2 > reach2:
+            hidden = b is None and age > cfg.object_timeout   # forgotten, or about to be: a partner's predicted
+            if (o is leader or o.hits < cfg.acquire_scans or stamp - o.leader_part <= cfg.acquire_window
+                    or (hidden and id(o) not in partners) or age > cfg.acquire_window
+                    or (o.x + o.vx * age - kx) ** 2 + (o.y + o.vy * age - ky) ** 2 > reach2):
+                partners.pop(id(o), None)
                 continue
-            if not (self._judge(o, stamp) and (o.apart > o.leader_part or slow_leader(o))):
+            moving = o.moving if hidden else self._judge(o, stamp)
+            if not (moving and (o.apart > o.leader_part or slow_leader(o))):
                 continue
-            if (b is None or b in group
+            partners[id(o)] = o
+            if hidden:
+                # the merge goes on while its prediction lies in the leader's measurement
+                if merging and ((o.x + o.vx * age - chosen[0]) ** 2 + (o.y + o.vy * age - chosen[1]) ** 2
+                                <= near2):
+                    return True
+            elif (b is None or b in group
                     or (meas[b][0] - chosen[0]) ** 2 + (meas[b][1] - chosen[1]) ** 2 <= near2):
                 return True
             beside = None
