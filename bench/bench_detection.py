@@ -27,13 +27,16 @@ Prints
   5. with --profile: where LeaderTracker.update spends its time on real-361 (synthetic-361 without
      the data): cProfile's functions by own time (numpy calls count in the function calling them).
 
-  6. with --passes N --workload NAME: only N replays of that workload (synthetic-361 or real-361), no
+  6. with --crossing-angles: only crossings beyond the suite (a person or a Pioneer leader, a person
+     or a Pioneer crossing at 45/90/135 deg in front of, through and behind it; 4 seeds), per pair
+     and angle the runs with a wrong-target scan or a second track;
+  7. with --passes N --workload NAME: only N replays of that workload (synthetic-361 or real-361), no
      output, for an instruction count that does not depend on the machine's load:
        valgrind --tool=callgrind --trace-children=yes .venv/bin/python bench/bench_detection.py --workload real-361 --passes 2
      minus the same with --passes 0, divided by 2 x the scans, is the instructions per scan.
 
 Usage: .venv/bin/python bench/bench_detection.py [--repeat N] [--no-table] [--baseline DIR] [--profile]
-       [--workload NAME --passes N]
+       [--crossing-angles] [--workload NAME --passes N]
 """
 import argparse
 import cProfile
@@ -190,6 +193,36 @@ def crossing_table(seeds=4, leader_speeds=(0.3, 0.5, 0.8)):
     print('%d runs, %d wrong-target scans\n' % (runs, total))
 
 
+def crossing_angles_table(seeds=4, leader_speeds=(0.3, 0.6), crosser_speeds=(0.5, 1.0), angles=(45, 90, 135)):
+    """Crossings beyond the suite: a person or a Pioneer leader, a person or a Pioneer crossing at
+    45/90/135 deg in front of, through and behind it: per pair and angle, runs with a wrong-target
+    scan or a second track, and the wrong-target scans."""
+    config = load_leader_follower_config()
+    laser = load_laser_config()
+    print('Crossings at an angle (%d seeds; leader %s m/s, crosser %s m/s; in front, through, behind;'
+          ' default config):' % (seeds, '/'.join('%.1f' % v for v in leader_speeds),
+                                 '/'.join('%.1f' % v for v in crosser_speeds)))
+    print('| leader | crosser | angle deg | runs with a wrong-target scan or a second track | wrong-target scans |')
+    print('|---|---|---|---|---|')
+    for shape, crosser in (('person', 'person'), ('pioneer', 'person'), ('person', 'pioneer'), ('pioneer', 'pioneer')):
+        for angle in angles:
+            bad = wrong = runs = 0
+            for u in leader_speeds:
+                for place in scenarios.CROSSING_PLACES:
+                    for v in crosser_speeds:
+                        scenario = scenarios.crossing_scenario(place, v, leader_speed=u, angle=angle,
+                                                               crosser=crosser, shape=shape)
+                        for seed in range(seeds):
+                            result, history = scenarios.run_scenario(scenario, config, laser, simulate_scan,
+                                                                     seed=seed)
+                            tracks = len({e.track_id for _, _, e, _ in history if e.track_id})
+                            bad += result.wrong_target > 0 or tracks > 1
+                            wrong += result.wrong_target
+                            runs += 1
+            print('| %s | %s | %d | %d of %d | %d |' % (shape, crosser, angle, bad, runs, wrong))
+    print()
+
+
 def neato_laser():
     return laser_config_from(scenarios.NEATO_LASER, 'NEATO_LASER')
 
@@ -316,6 +349,8 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--repeat', type=int, default=20, help='passes over each sequence (median reported)')
     parser.add_argument('--no-table', action='store_true', help='only the timings')
+    parser.add_argument('--crossing-angles', action='store_true',
+                        help='only the crossings at an angle, with person and Pioneer leaders and crossers')
     parser.add_argument('--baseline', metavar='DIR',
                         help='a copy of an earlier robust_tracker/perception/ to time against this one')
     parser.add_argument('--profile', action='store_true', help='print where LeaderTracker.update spends its time')
@@ -328,6 +363,9 @@ def main():
             tracker = LeaderTracker(config, laser_mount=mount)
             for scan in scans:
                 tracker.update(*scan)
+        return
+    if args.crossing_angles:
+        crossing_angles_table()
         return
     if args.baseline or args.profile:
         if args.baseline:

@@ -188,6 +188,21 @@ def test_the_crossing_suite_covers_places_and_speeds():
     assert {'crossing_in_front_0.8_0.5', 'crossing_through_0.8_0.5', 'crossing_behind_0.8_0.5'} <= names
 
 
+def test_a_crossing_at_an_angle_drives_along_its_heading():
+    """bench_detection.py --crossing-angles: the crosser meets the leader's path where the place
+    says, at meet_time, and drives along ``angle``; a Pioneer crosser is a box."""
+    square = S.crossing_scenario('through', 0.8)
+    assert square.name == 'crossing_through_0.8_0.5' and square.shape == 'person'
+    scenario = S.crossing_scenario('in_front', 1.0, leader_speed=0.5, angle=45.0, crosser='pioneer', shape='pioneer')
+    assert scenario.name == 'crossing_in_front_1.0_0.5_pioneer_pioneer_45' and scenario.shape == 'pioneer'
+    (meet,), legs = scenario.movers(9.0)
+    (later,), _ = scenario.movers(10.0)
+    assert not legs
+    assert meet[0] == pytest.approx(scenario.leader(9.0)[0] + S.CROSSING_PLACES['in_front']) and meet[1] == 0.0
+    assert (later[0] - meet[0], later[1] - meet[1]) == pytest.approx((math.sqrt(0.5), math.sqrt(0.5)))
+    assert later[2] == pytest.approx(math.pi / 4)
+
+
 def test_a_person_crossing_the_leader_never_takes_its_track(crossings):
     """Every wrong-target scan counted: 108 runs (in front of, through and behind a leader walking
     0.3, 0.5 and 0.8 m/s; crossers at 0.5, 0.8, 1.2 m/s; 4 noise seeds). Before the merge handling

@@ -365,25 +365,35 @@ def default_suite():
 CROSSING_PLACES = {'in_front': -0.7, 'through': 0.0, 'behind': 0.7}
 
 
-def crossing_scenario(place, crosser_speed, leader_speed=0.5, gap=1.5, meet_time=9.0):
-    """A person leader walks ``leader_speed`` [m/s] along a straight line, the ego following ``gap``
-    m behind on its track; a second person walks ``crosser_speed`` [m/s] square across it and meets
-    the leader's path at ``meet_time`` s, ``CROSSING_PLACES[place]`` m ahead of where the leader
-    then is: between the robots, through the leader, or beyond it. The crosser is in the room only
-    within 2.5 m of the line (it comes in after the leader has been acquired)."""
+def crossing_scenario(place, crosser_speed, leader_speed=0.5, gap=1.5, meet_time=9.0, angle=90.0,
+                      crosser='person', shape='person'):
+    """A ``shape`` leader ('person' or 'pioneer') drives ``leader_speed`` [m/s] along a straight line,
+    the ego following ``gap`` m behind on its track; a ``crosser`` ('person' or 'pioneer') drives
+    ``crosser_speed`` [m/s] across it at ``angle`` [deg] to the leader's heading (90: square, from
+    its right) and meets the leader's path at ``meet_time`` s, ``CROSSING_PLACES[place]`` m ahead of
+    where the leader then is: between the robots, through the leader, or beyond it. The crosser is
+    in the room only within 2.5 m of the line (it comes in after the leader has been acquired)."""
     line = _Path([(0.0, 0.0), (16.0, 0.0)])
     lead, ego = _follow(line, _ramp(leader_speed, start=1.0), gap)
     x_meet = lead(meet_time)[0] + CROSSING_PLACES[place]
+    heading = math.radians(angle)
+    c, s = math.cos(heading), math.sin(heading)
 
     def movers(t):
-        y = crosser_speed * (t - meet_time)
+        d = crosser_speed * (t - meet_time)
+        y = d * s
         if -2.5 < y < 2.5:
-            return (), person_legs((x_meet, y, math.pi / 2), crosser_speed * t)
+            pose = (x_meet + d * c, y, heading)
+            if crosser == 'person':
+                return (), person_legs(pose, crosser_speed * t)
+            return leader_obstacles(crosser, pose, 0.0)
         return (), ()
-    return Scenario('crossing_%s_%.1f_%.1f' % (place, crosser_speed, leader_speed),
-                    'a person leader walks %.1f m/s, another person crosses %s it at %.1f m/s'
-                    % (leader_speed, place.replace('_', ' '), crosser_speed),
-                    meet_time + 9.0, ego=ego, leader=lead, shape='person', walls=_room(-2.0, -4.0, 18.0, 4.0),
+    name = 'crossing_%s_%.1f_%.1f' % (place, crosser_speed, leader_speed)
+    if (angle, crosser, shape) != (90.0, 'person', 'person'):
+        name += '_%s_%s_%.0f' % (shape, crosser, angle)
+    return Scenario(name, 'a %s leader drives %.1f m/s, a %s crosses %s it at %.1f m/s, %.0f deg'
+                    % (shape, leader_speed, crosser, place.replace('_', ' '), crosser_speed, angle),
+                    meet_time + 9.0, ego=ego, leader=lead, shape=shape, walls=_room(-2.0, -4.0, 18.0, 4.0),
                     movers=movers)
 
 
