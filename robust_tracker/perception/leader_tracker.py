@@ -175,9 +175,10 @@ class LeaderTracker:
        never seen through since). While another distinct mover overlaps the leader (their returns
        merged, :meth:`_merged`; it is remembered and predicted through the merge), the leader is
        predicted on at its velocity; beside it, the measurement places the leader without steering
-       its velocity, and a person leader takes the legs whose centre it predicts best. A rigid leader (its learnt widths
-       agree, it is not a group of legs) takes single clusters only, a group's members one by one,
-       and only outlines compatible with its rectangle (:meth:`.leader_shape.LeaderShape.compatible`:
+       its velocity, and a person leader takes the legs whose centre it predicts best. A rigid
+       leader (its learnt widths agree, it is not a group of legs) takes single clusters only, a
+       group's members one by one, and only outlines compatible with its rectangle
+       (:meth:`.leader_shape.LeaderShape.compatible`:
        not a passer-by's leg in front of it, nor a leg merged into its cluster), so the track holds
        by prediction while the leader is hidden and is re-found after the crossing or a short
        occlusion. Unseen:
@@ -908,10 +909,11 @@ class LeaderTracker:
         for o in self._objects + [p for key, p in partners.items() if key not in alive]:
             b = measured.get(id(o))
             age = stamp - o.stamp
+            px, py = o.x + o.vx * age, o.y + o.vy * age
             hidden = b is None and age > cfg.object_timeout   # forgotten, or about to be: a partner's predicted
             if (o is leader or o.hits < cfg.acquire_scans or stamp - o.leader_part <= cfg.acquire_window
                     or (hidden and id(o) not in partners) or age > cfg.acquire_window
-                    or (o.x + o.vx * age - kx) ** 2 + (o.y + o.vy * age - ky) ** 2 > reach2):
+                    or (px - kx) ** 2 + (py - ky) ** 2 > reach2):
                 partners.pop(id(o), None)
                 continue
             moving = o.moving if hidden else self._judge(o, stamp)
@@ -920,8 +922,7 @@ class LeaderTracker:
             partners[id(o)] = o
             if hidden:
                 # the merge goes on while its prediction lies in the leader's measurement
-                if merging and ((o.x + o.vx * age - chosen[0]) ** 2 + (o.y + o.vy * age - chosen[1]) ** 2
-                                <= near2):
+                if merging and (px - chosen[0]) ** 2 + (py - chosen[1]) ** 2 <= near2:
                     return True
             elif (b is None or b in group
                     or (meas[b][0] - chosen[0]) ** 2 + (meas[b][1] - chosen[1]) ** 2 <= near2):

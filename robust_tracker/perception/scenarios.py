@@ -383,10 +383,7 @@ def crossing_scenario(place, crosser_speed, leader_speed=0.5, gap=1.5, meet_time
         d = crosser_speed * (t - meet_time)
         y = d * s
         if -2.5 < y < 2.5:
-            pose = (x_meet + d * c, y, heading)
-            if crosser == 'person':
-                return (), person_legs(pose, crosser_speed * t)
-            return leader_obstacles(crosser, pose, 0.0)
+            return leader_obstacles(crosser, (x_meet + d * c, y, heading), crosser_speed * t)
         return (), ()
     name = 'crossing_%s_%.1f_%.1f' % (place, crosser_speed, leader_speed)
     if (angle, crosser, shape) != (90.0, 'person', 'person'):
