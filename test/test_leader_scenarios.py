@@ -247,6 +247,36 @@ def test_a_change_of_the_object_under_the_track_is_reported(results):
     assert lost - t_switch == pytest.approx(config.tracker.switch_demote_time, abs=0.11)
 
 
+
+@pytest.mark.parametrize('gap', [0.38, 0.40, 0.44])
+@pytest.mark.parametrize('speed', [0.2, 0.3, 0.5, 0.8])
+def test_a_leader_vanishing_close_in_front_of_a_box_hands_it_no_track(speed, gap):
+    """The forced capture with the leader vanishing nearer the box it hid (centre to centre
+    ``gap``; 0.37 m is touching), at several speeds. Two defects kept the track on the box:
+    - the box's face lay within the object association's reach of the leader's last returns and
+      continued the leader's object, seen moving, so the track sat on it as on a leader that
+      stopped and was never lost (0.38-0.40 m at 0.2-0.5 m/s; the DDS test of leader_follower_node
+      failed so when its scans came late). The box is what the leader hid
+      (LeaderTracker._uncovered): another object;
+    - after the switch demotion, the leader's own object, fed the box's returns since the switch
+      on top of the leader's positions before it, was re-acquired as a mover at once (0.44 m at
+      0.2 m/s, the suite's own speed 0.4 m/s at 0.39 m). It now goes with the track.
+    The switch is reported, the track lost switch_demote_time later, and nothing acquired again."""
+    box_x = 3.95
+    vanish = 1.0 + (box_x - gap - 1.5) / speed
+    scenario = S.Scenario('leader_vanishes_close_to_box', 'vanishes %.2f m before the box' % gap, vanish + 4.0,
+                          ego=lambda t: (0.0, 0.0, 0.0),
+                          leader=lambda t: (1.5 + speed * min(max(t - 1.0, 0.0), vanish - 1.0), 0.0, 0.0),
+                          walls=S._room(-2.0, -3.0, 12.0, 3.0), boxes=((box_x, 0.0, 0.0, 0.3, 0.3),),
+                          hidden=lambda t: t >= vanish)
+    config = load_leader_follower_config()
+    _, history = S.run_scenario(scenario, config, load_laser_config(), simulate_scan, seed=0)
+    reported = [(t, e) for t, _, e, _ in history if e.identity]
+    assert reported and 'never seen moving' in reported[0][1].identity
+    lost = [t for t, _, e, _ in history if e.event is not None and e.event.current == LeaderState.LOST]
+    assert len(lost) == 1 and lost[0] - vanish <= config.tracker.switch_demote_time + 0.35
+    assert all(e.state == LeaderState.LOST for t, _, e, _ in history if t >= lost[0])
+
 HIDDEN_AT = 4.0        # s, the crossing robot below is hidden from here for 0.4 s
 
 

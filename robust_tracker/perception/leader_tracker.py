@@ -235,6 +235,8 @@ class LeaderTracker:
         self._background = BackgroundMap(self.config.background)
         self._memory = ScanMemory(self.config.tracker.acquire_window, self.config.free_space.hit_tolerance)
         self._scan_now = None     # this scan as ScanMemory remembers scans
+        self._tf = None           # sensor -> odom of the last scan (cos, sin, tx, ty)
+        self._previous_sensor = (None, None)   # (stamp, odom position) of the previous scan's sensor
         self._prev_points, self._prev_stamp = None, -math.inf   # the last scan's learnt returns
         self._centred = False
         self._leader_obj = None   # the leader's _Object
@@ -680,15 +682,55 @@ class LeaderTracker:
         pairs.sort()                              # by distance, then index
         assigned, taken = {}, set()
         most = min(len(objects), nm)
-        for _, p in pairs:
+        jump2 = self.config.background.clear_margin ** 2
+        for d2, p in pairs:
             a, b = divmod(p, nm)
             if a in taken or b in assigned:
+                continue
+            if d2 > jump2 and self._uncovered(objects[a], meas[b], stamp):
                 continue
             taken.add(a)
             assigned[b] = objects[a]
             if len(taken) == most:                # every object or every measurement has its pair
                 break
         return assigned
+
+    def _uncovered(self, obj, m, stamp):
+        """Is measurement ``m`` what ``obj`` hid in the previous scan rather than ``obj`` itself? At
+        least ``free_space.min_share`` of its returns (and ``segmentation.min_points``) lie, seen
+        from the previous scan's sensor, behind ``obj``'s returns of that scan by more than
+        ``background.clear_margin`` plus how far ``tracker.max_speed`` carries anything in between
+        (a walking person's swinging leg moves faster than that, but not so far). A surface can
+        only appear behind an object's own returns when the object has left them, and then the
+        object is elsewhere: a leader that vanishes in front of a box it hid would otherwise hand
+        the box its object, seen moving, and the track would sit on the box as on a leader that
+        stopped."""
+        views = obj.views
+        previous, sensor = self._previous_sensor
+        if not views or views[-1][0] != previous:
+            return False
+        centre = complex(obj.x, obj.y) - sensor
+        reach = abs(centre)
+        margin = self.config.background.clear_margin
+        away = self.config.tracker.max_speed * (stamp - previous)
+        if abs(complex(m[0], m[1]) - sensor) <= reach + margin + away:
+            return False                  # not farther than the object was: not behind it
+        zb = view_points(*m[7])[1]
+        need = self.config.segmentation.min_points
+        if zb.shape[0] < need:
+            return False
+        zo = view_points(*views[-1][1])[1] - sensor
+        turn = centre.conjugate() / max(reach, 1e-9)     # obj's direction -> angle 0
+        wo = zo * turn
+        order = np.argsort(np.angle(wo))
+        ao, ro = np.angle(wo)[order], np.abs(wo)[order]
+        wb = (zb - sensor) * turn
+        ab = np.angle(wb)
+        behind = (ab >= ao[0]) & (ab <= ao[-1])
+        if np.count_nonzero(behind) < need:
+            return False
+        behind &= np.abs(wb) > np.interp(ab, ao, ro) + margin + away
+        return np.count_nonzero(behind) >= max(need, self.config.free_space.min_share * zb.shape[0])
 
     def _associate_leader(self, stamp, meas, assigned):
         """The leader's measurements of this scan (indices), or [].
@@ -967,6 +1009,7 @@ class LeaderTracker:
 
     def _step(self, stamp, dt, ego, r, angle_min, angle_increment, range_min, range_max):
         cfg = self.config.tracker
+        self._previous_sensor = (self._previous_stamp, None if self._tf is None else complex(self._tf[2], self._tf[3]))
         meas, points, valid_idx = self._measurements(r, angle_min, angle_increment, range_min, range_max,
                                                      ego, stamp)
         tracking = self._state in (LeaderState.TRACKING, LeaderState.OCCLUDED)
@@ -1226,6 +1269,9 @@ class LeaderTracker:
     def _lose(self, stamp, reason):
         event = self._event(stamp, LeaderState.LOST, reason)
         self._lost_at = (stamp, float(self._x[0]), float(self._x[1]))
+        # the leader's own object goes with its track: its history since a switch is the object the
+        # track sat on, and its positions before it the leader's, a motion no object made
+        self._objects = [o for o in self._objects if o is not self._leader_obj]
         self._x = self._P = None
         self._leader_obj = self._owner = None
         self._track_id = 0
