@@ -277,6 +277,25 @@ def test_a_leader_vanishing_close_in_front_of_a_box_hands_it_no_track(speed, gap
     assert len(lost) == 1 and lost[0] - vanish <= config.tracker.switch_demote_time + 0.35
     assert all(e.state == LeaderState.LOST for t, _, e, _ in history if t >= lost[0])
 
+
+@pytest.mark.parametrize('shape', ['person', 'pioneer'])
+def test_the_follower_stops_behind_a_leader_stopped_at_the_path_end(shape):
+    """A leader at 1.0 m/s reaches the crossing scenario's path end, 2 m from the wall, and
+    stands there for 2.5 s. The simulated follower stops gap behind it; before, it drove on into
+    the standing leader (the scenario's ego followed the clamped path to its end), its legs fell
+    behind the laser and the track was re-found on the wall: 89 of 96 such runs ended off the
+    leader, read at first as a tracker defect."""
+    scenario = S.crossing_scenario('behind', 0.5, leader_speed=1.0, shape=shape)
+    t_end = scenario.duration - 0.1
+    gap = math.hypot(*(a - b for a, b in zip(scenario.leader(t_end)[:2], scenario.ego(t_end)[:2])))
+    assert gap == pytest.approx(1.5, abs=1e-6)
+    result, history = S.run_scenario(scenario, load_leader_follower_config(), load_laser_config(),
+                                     simulate_scan, seed=0)
+    assert result.wrong_target == 0, result.row()
+    t, pose, estimate, _ = history[-1]
+    assert estimate.state == LeaderState.TRACKING and estimate.detected
+    assert math.hypot(estimate.position[0] - pose[0], estimate.position[1] - pose[1]) < 0.1
+
 HIDDEN_AT = 4.0        # s, the crossing robot below is hidden from here for 0.4 s
 
 

@@ -257,8 +257,10 @@ def _smooth_curve(fn, t0, t1, n=2000):
 
 def _follow(path, speed_s, gap):
     """(leader, ego): the leader at arc length ``gap + s(t)`` on ``path``, the ego at ``s(t)``, i.e.
-    ``gap`` m behind it along the same path (ego's odometry = ground truth)."""
-    return (lambda t: path(gap + speed_s(t))), (lambda t: path(speed_s(t)))
+    ``gap`` m behind it along the same path (ego's odometry = ground truth). At the path's end the
+    leader stops and the ego stops ``gap`` behind it (it does not drive on into the leader)."""
+    end = path.arc[-1] - gap
+    return (lambda t: path(gap + speed_s(t))), (lambda t: path(min(speed_s(t), end)))
 
 
 def _ramp(v, start=0.0, stop=None, resume=None):
