@@ -193,33 +193,61 @@ def crossing_table(seeds=4, leader_speeds=(0.3, 0.5, 0.8)):
     print('%d runs, %d wrong-target scans\n' % (runs, total))
 
 
+# m, centre to centre: closer than this, the crosser and the leader touch or overlap (a person's
+# 0.25 m radius and a Pioneer's 0.19 m half width; two Pioneers side by side: 0.38 m)
+BODIES_TOUCH = 0.45
+
+
+def closest_approach(scenario, period=0.1):
+    """Smallest distance [m] between the leader's and the crosser's centres (a person crosser's: the
+    mean of its legs) over ``scenario``, sampled every ``period`` s."""
+    closest = math.inf
+    for k in range(int(round(scenario.duration / period))):
+        t = k * period
+        boxes, circles = scenario.movers(t)
+        if boxes:
+            centre = boxes[0][:2]
+        elif circles:
+            centre = (sum(c[0] for c in circles) / len(circles), sum(c[1] for c in circles) / len(circles))
+        else:
+            continue
+        x, y = scenario.leader(t)[:2]
+        closest = min(closest, math.hypot(centre[0] - x, centre[1] - y))
+    return closest
+
+
 def crossing_angles_table(seeds=4, leader_speeds=(0.3, 0.6), crosser_speeds=(0.5, 1.0), angles=(45, 90, 135)):
     """Crossings beyond the suite: a person or a Pioneer leader, a person or a Pioneer crossing at
     45/90/135 deg in front of, through and behind it: per pair and angle, runs with a wrong-target
-    scan or a second track, and the wrong-target scans."""
+    scan or a second track, how many of those the crosser touched or overlapped the leader in
+    (:data:`BODIES_TOUCH`), and the wrong-target scans."""
     config = load_leader_follower_config()
     laser = load_laser_config()
     print('Crossings at an angle (%d seeds; leader %s m/s, crosser %s m/s; in front, through, behind;'
           ' default config):' % (seeds, '/'.join('%.1f' % v for v in leader_speeds),
                                  '/'.join('%.1f' % v for v in crosser_speeds)))
-    print('| leader | crosser | angle deg | runs with a wrong-target scan or a second track | wrong-target scans |')
-    print('|---|---|---|---|---|')
+    print('| leader | crosser | angle deg | runs with a wrong-target scan or a second track | of them, the bodies '
+          'within %.2f m | wrong-target scans |' % BODIES_TOUCH)
+    print('|---|---|---|---|---|---|')
     for shape, crosser in (('person', 'person'), ('pioneer', 'person'), ('person', 'pioneer'), ('pioneer', 'pioneer')):
         for angle in angles:
-            bad = wrong = runs = 0
+            bad = touching = wrong = runs = 0
             for u in leader_speeds:
                 for place in scenarios.CROSSING_PLACES:
                     for v in crosser_speeds:
                         scenario = scenarios.crossing_scenario(place, v, leader_speed=u, angle=angle,
                                                                crosser=crosser, shape=shape)
+                        touch = closest_approach(scenario) < BODIES_TOUCH
                         for seed in range(seeds):
                             result, history = scenarios.run_scenario(scenario, config, laser, simulate_scan,
                                                                      seed=seed)
                             tracks = len({e.track_id for _, _, e, _ in history if e.track_id})
-                            bad += result.wrong_target > 0 or tracks > 1
+                            failed = result.wrong_target > 0 or tracks > 1
+                            bad += failed
+                            touching += failed and touch
                             wrong += result.wrong_target
                             runs += 1
-            print('| %s | %s | %d | %d of %d | %d |' % (shape, crosser, angle, bad, runs, wrong))
+            print('| %s | %s | %d | %d of %d | %d | %d |' % (shape, crosser, angle, bad, runs, touching, wrong))
     print()
 
 

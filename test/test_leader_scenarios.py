@@ -217,6 +217,20 @@ def test_a_person_crossing_the_leader_never_takes_its_track(crossings):
         assert len({e.track_id for _, _, e, _ in history if e.track_id}) == 1, key
 
 
+
+@pytest.mark.parametrize('leader_speed', [0.3, 0.6])
+def test_a_robot_driving_beside_a_person_never_takes_its_track(leader_speed):
+    """A Pioneer crossing at 45 deg and 0.5 m/s drives beside a walking person leader for seconds
+    (0.57-0.69 m away, its velocity within velocity_gate of the person's) and hides it from the
+    follower, crossing 0.7 m in front of it. Before a cluster wider than a leg beyond group_radius
+    of a person counted as another body, the Pioneer took the track (32-65 wrong-target scans)."""
+    config = load_leader_follower_config()
+    for seed in range(2):
+        scenario = S.crossing_scenario('in_front', 0.5, leader_speed=leader_speed, angle=45.0, crosser='pioneer')
+        result, history = S.run_scenario(scenario, config, load_laser_config(), simulate_scan, seed=seed)
+        assert result.wrong_target == 0, (seed, result.row())
+        assert len({e.track_id for _, _, e, _ in history if e.track_id}) == 1, seed
+
 @pytest.mark.parametrize('leader_speed', [0.2, 0.3, 0.4])
 def test_a_slow_leader_keeps_its_track_while_a_crosser_walks_through_it(leader_speed):
     """A crosser at 0.5 or 0.8 m/s through a person leader walking 0.2-0.4 m/s: their returns stay

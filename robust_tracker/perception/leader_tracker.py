@@ -107,7 +107,7 @@ class _Object:
         self.moved = False       # ... whenever it was judged during its life
         self.judged = -math.inf  # stamp of the last judgement
         self.leader_part = -math.inf   # last time its measurement was (part of) the leader's
-        self.apart = -math.inf         # last time it was distinct_distance from the detected leader
+        self.apart = -math.inf         # last time it was seen as another body than the detected leader
 
 
 class LeaderTracker:
@@ -169,7 +169,8 @@ class LeaderTracker:
        (``gate_chi2`` and ``association_distance + max_speed * time unseen``) with the leg-sized
        ones within ``group_radius`` of it. A measurement that another established mover explains
        better (one moving more than ``velocity_gate`` off the leader filter's velocity, or one that
-       was ``distinct_distance`` from the leader: a person crossing between the robots,
+       was seen as another body: ``distinct_distance`` from the leader, or beside a person a
+       cluster wider than a leg beyond ``group_radius``; a person crossing between the robots,
        :meth:`_associate_leader`) is never the leader's, nor one on static structure
        (:meth:`_on_static`: most of its returns were hit earlier by returns not the leader's and
        never seen through since). While another distinct mover overlaps the leader (their returns
@@ -737,11 +738,13 @@ class LeaderTracker:
 
         Among the measurements in the filter's gate (:meth:`_leader_gate`), those that another
         object predicts better than the leader's filter, when that object is an established mover
-        that has not been part of the leader within ``acquire_window`` but was at least
-        ``distinct_distance`` from it (a person crossing between the robots: a person's other leg is
-        never that far) or moves faster than ``velocity_gate`` off it, are left to it; the one of
-        smallest Mahalanobis distance is the leader, together with the measurements within
-        ``group_radius`` of it (a person's other leg), whose centres are averaged. While another
+        that has not been part of the leader within ``acquire_window`` but was seen as another body
+        (at least ``distinct_distance`` from it: a person crossing between the robots, a person's
+        other leg is never that far; beside a person leader, a cluster wider than a leg beyond
+        ``group_radius``: a robot driving beside it) or moves faster than ``velocity_gate`` off it,
+        are left to it; the one of smallest Mahalanobis distance is the leader, together with the
+        measurements within ``group_radius`` of it (a person's other leg), whose centres are
+        averaged. While another
         mover is beside the leader (:meth:`_merged`), a person leader takes instead the candidate,
         or the two within ``group_radius``, whose centre its filter predicts best: the crosser's leg
         next to the leader's, or the leader's leg merged into one cluster with the crosser's, would
@@ -785,8 +788,8 @@ class LeaderTracker:
 
         def other(b):
             """Measurement ``b`` belongs to another established mover: one that moves with a velocity
-            more than ``velocity_gate`` from the leader filter's, or was ``distinct_distance`` from it
-            within ``acquire_window``, and explains it better than the leader's filter (the
+            more than ``velocity_gate`` from the leader filter's, or was seen as another body
+            (``apart``) within ``acquire_window``, and explains it better than the leader's filter (the
             nearest-neighbour association may hand a crosser's object the leader's own return)."""
             o = assigned.get(b)
             if parted or o is None or not (o.hits >= cfg.acquire_scans and stamp - o.leader_part > cfg.acquire_window
@@ -1055,9 +1058,13 @@ class LeaderTracker:
                 if b in assigned:
                     assigned[b].leader_part = stamp
             far2 = cfg.distinct_distance ** 2
+            # beside a person, a cluster wider than a leg and not its measurement is another body
+            # once it lies beyond group_radius (a Pioneer driving at 45 deg beside a walking person)
+            body2 = cfg.group_radius ** 2 if self._shape.is_person else math.inf
             for b, obj in assigned.items():
                 m = meas[b]
-                if (m[0] - leader_m[0]) ** 2 + (m[1] - leader_m[1]) ** 2 >= far2:
+                d2 = (m[0] - leader_m[0]) ** 2 + (m[1] - leader_m[1]) ** 2
+                if d2 >= far2 or (d2 > body2 and not m[8] and b not in group):
                     obj.apart = stamp
         leader_obj, timeout = self._leader_obj, cfg.object_timeout
         self._objects = [o for o in self._objects if o is leader_obj or stamp - o.stamp <= timeout]
