@@ -10,10 +10,11 @@ Prints one table per workflow:
 1. map frame: the abrupt path in a map frame offset by (1 m, 0, 0.3 rad) from odom, AMCL-like
    localisation noise (2 cm, 2 cm, 0.01 rad at 10 Hz), against the same path in the odom frame;
 2. relocalisation: a 0.2 m jump of the map->odom transform 12 s into a 0.2 m/s line (across,
-   along and diagonal to it): on a timed path the correction taken at once with the plan moved
-   (shipped) and at its bounded rate (ablation), on an untimed one (no plan) at the bounded rate;
-   how long until the true error stays under 2 cm, and the largest command change per sample
-   during it against the acceleration limits;
+   along and diagonal to it), timed and untimed (planned along a timing of its own from where
+   its virtual-time reference is): the correction taken at once with the plan moved (shipped)
+   and at its bounded rate (ablation); how long until the true error (untimed: the distance
+   from the line) stays under 2 cm, and the largest command change per sample during it
+   against the acceleration limits;
 3. parking (config/trajectories.yaml parking: two cusps, backwards round a quarter circle),
    timed and untimed, with goal_heading_tolerance 0.02 rad: the largest distance from the path,
    the RMS against the physical limit (timed; robust_tracker.evaluate.limit, the optimiser free
@@ -124,13 +125,14 @@ def relocalisation(limits, seeds):
     print('|---|---|---|---|---|---|---|')
     jumps = (('across', (0.0, JUMP)), ('along', (JUMP, 0.0)),
              ('diagonal', (JUMP / math.sqrt(2), JUMP / math.sqrt(2))))
-    # timed: the plan moved with the correction taken at once (shipped), against the
-    # correction's bounded rate (the ablation); untimed: no plan, the bounded rate and the law
-    cases = [('timed', label, shift, way, at_rate) for label, shift in jumps
-             for way, at_rate in (('at once, the plan moved', False),
-                                  ('at the bounded rate (ablation)', True))]
-    cases += [('untimed', label, shift, 'at the bounded rate (no plan)', True)
-              for label, shift in jumps if label != 'along']
+    # the plan moved with the correction taken at once (shipped), against the correction's
+    # bounded rate (the ablation); an untimed path is planned along a timing of its own from
+    # where its virtual-time reference is
+    ways = {'timed': (('at once, the plan moved', False), ('at the bounded rate (ablation)', True)),
+            'untimed': (('at once, timed from its reference', False),
+                        ('at the bounded rate (ablation)', True))}
+    cases = [(kind, label, shift, way, at_rate) for kind in ('timed', 'untimed')
+             for label, shift in jumps for way, at_rate in ways[kind]]
     for kind, label, (dx, dy), way, at_rate in cases:
         path = line(timed=kind == 'timed')
         start = compose(inverse(OFFSET), path.initial_pose())

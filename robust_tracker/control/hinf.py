@@ -46,7 +46,7 @@ from ..config import (ConfigError, config_path, load_yaml, require, require_list
                       require_section)
 from ..reference.angles import wrap_angle
 from ..reference.frames import compose
-from ..reference.trajectories import TrajectoryError
+from ..reference.trajectories import Trajectory, TrajectoryError
 from .controller_file import ControllerFileError, load_controller
 from .interface import TrackingController, TrackingInputError, check_pose, check_time, clamp
 from .preview import PreviewError, PreviewPlanner
@@ -272,6 +272,8 @@ class HinfTracker(TrackingController):
         self._speed_scale = 1.0
         self.mode = 'idle'
         self._approach = 0   # periods left of the approach after a relocalisation moved the plan
+        self._untimed = None     # the untimed path while its timing of its own is tracked
+        self._timing_pending = False   # a relocalisation asked for that timing at the next step
         self.last_command = (0.0, 0.0)
         self.last_error = None
         self.fault = None
@@ -282,7 +284,7 @@ class HinfTracker(TrackingController):
         """Arc length [m] of the virtual-time reference along an untimed path (its progress,
         §1), or None for a timed trajectory (and before :meth:`reset`)."""
         trajectory = getattr(self, 'trajectory', None)
-        if trajectory is None or trajectory.timed:
+        if trajectory is None or (trajectory.timed and self._untimed is None):
             return None
         return self._arc
 
@@ -300,6 +302,15 @@ class HinfTracker(TrackingController):
         approach keeps the command changes within the acceleration limits."""
         return self._planning and self.mode == 'tracking'
 
+    @property
+    def can_time(self):
+        """True while an untimed path is tracked by its virtual-time reference and the preview
+        could plan it (``feedforward: preview``, before the arrival at its end): then
+        :meth:`move_frame` gives it a timing of its own (:meth:`_give_timing`)."""
+        trajectory = getattr(self, 'trajectory', None)
+        return (self._planner is not None and trajectory is not None and not trajectory.timed
+                and self.mode == 'tracking')
+
     def move_frame(self, motion):
         """The poses handed to :meth:`step` moved by the rigid ``motion`` (x, y, theta) of their
         frame (a relocalisation: the map->odom correction changed, and with it the robot's map
@@ -307,19 +318,74 @@ class HinfTracker(TrackingController):
         robot and the next plan is the approach from there to the path, within what the base can
         do; the H-infinity loop is not handed the jump. Nothing while the preview does not plan
         (``feedforward: lag``/``none``, untimed paths, references replaced while tracking, the
-        arrival at a path's end: :attr:`plans`)."""
+        arrival at a path's end: :attr:`plans`). An untimed path the preview could plan
+        (:attr:`can_time`) gets a timing of its own at the next :meth:`step`, from the robot's
+        pose then (already the moved one), and the approach is planned along it."""
         if not self.plans:
+            if self.can_time:
+                self._timing_pending = True
             return
+        self._start_approach()
         planner = self._planner
-        self._approach = planner.steps
-        # the approach it plans next: command changes within the acceleration limits
-        planner.limit_changes((self.limits.max_linear_acceleration * self.sample_time,
-                               self.limits.max_angular_acceleration * self.sample_time))
         x, y, _ = compose(motion, planner.pose)
         planner.pose = (x, y, planner.pose[2] + motion[2])      # the plan's heading unwrapped
         if planner.poses is not None:
             planner.poses = np.array([compose(motion, pose)[:2] + (pose[2] + motion[2],)
                                       for pose in planner.poses])
+
+    def _start_approach(self):
+        """For one horizon the plan is an approach: its command changes within the acceleration
+        limits (and the commands too, :meth:`step`)."""
+        planner = self._planner
+        self._approach = planner.steps
+        planner.limit_changes((self.limits.max_linear_acceleration * self.sample_time,
+                               self.limits.max_angular_acceleration * self.sample_time))
+
+    def _give_timing(self, time, pose):
+        """Give the untimed path a timing of its own and plan along it (after a relocalisation,
+        :meth:`move_frame`): the rest of the path from where the virtual-time reference is at
+        ``time``, timed at the speed that reference runs at while the robot keeps up (path_speed,
+        slowed into turns as in :meth:`_reference`), up to where it would stop. The preview's
+        nominal base starts at the robot's ``pose`` with the motion in force, K_rd's state is
+        kept, and the plan is an approach (:meth:`_start_approach`). Back to the virtual-time
+        reference once the approach is over or the timing has run out (:meth:`_end_timing`).
+        Nothing when no path is left to time."""
+        path, settings = self.trajectory, self.settings
+        step = settings.path_speed * self.sample_time
+        start = min(path.length, self._arc + step * self._corner_factor(self._arc))
+        arcs = np.append(np.arange(start, path.length, step), path.length)
+        factors = np.array([self._corner_factor(arc) for arc in arcs])
+        stops = np.flatnonzero(factors <= 0.0)
+        if stops.size:
+            arcs, factors = arcs[:stops[0] + 1], factors[:stops[0] + 1]
+        keep = np.concatenate(([True], np.diff(arcs) > 1e-9))
+        arcs, factors = arcs[keep], factors[keep]
+        if arcs.size < 2:
+            return
+        # the time of each arc at the mean speed over each interval between them
+        speeds = settings.path_speed * factors
+        times = np.concatenate(([0.0], np.cumsum(2.0 * np.diff(arcs) /
+                                                  (speeds[:-1] + speeds[1:]))))
+        x, y, theta = path.sample_arc(arcs)
+        timed = Trajectory(path.name, times, x, y, theta)
+        self._untimed, self._timing_arc = path, float(arcs[0])
+        self.trajectory = timed
+        self._time_origin = float(time)
+        self._times, self._arcs = timed.t.tolist(), timed.arc_lengths.tolist()
+        self._corner_times = []
+        self._planning, self._preview_path = True, None
+        self._planner.allow_reverse(False)
+        self._start_plan(pose, True, self.last_command, self._base_velocity)
+        self._start_approach()
+
+    def _end_timing(self, pose):
+        """Back from the timing of :meth:`_give_timing` to the untimed path's virtual-time
+        reference (K_rd's state and the motion in force kept), the reference at the foot of the
+        plan's nominal pose, which K_rd held the robot to."""
+        path, nominal = self._untimed, self._planner.pose
+        self._approach = 0
+        self._planner.limit_changes(None)
+        self.reset(path, (nominal[0], nominal[1], pose[2]), keep_state=True)
 
     # -- reference ---------------------------------------------------------------------------
     def reset(self, trajectory, pose, time=0.0, keep_state=False, preview_path=None):
@@ -343,6 +409,8 @@ class HinfTracker(TrackingController):
             self._approach = 0
             if self._planner is not None:
                 self._planner.limit_changes(None)
+        self._untimed = None
+        self._timing_pending = False
         if trajectory.timed:
             # plain-Python copies for the per-step arc-length interpolation (cheaper than np.interp)
             self._times = trajectory.t.tolist()
@@ -499,14 +567,12 @@ class HinfTracker(TrackingController):
             # every vertex of a polyline turns faster than any base can: the path's turn over
             # the stretch the reference covers in turn_window at path_speed, centred one lag
             # ahead; the reference itself slows into a sharp turn (virtual time slows at corners)
-            half = 0.5 * settings.path_speed * settings.turn_window
-            centre = self._arc + settings.path_speed * self._preview
-            turn = self._path_heading(centre + half) - self._path_heading(centre - half)
+            turn = self._corner_turn(self._arc)
             speed *= max(0.0, math.cos(settings.corner_slowdown * turn))
             self._arc = min(trajectory.length, self._arc + speed * self.sample_time)
             xr, yr, _ = trajectory.sample_arc(self._arc)
             thr = wrap_angle(self._path_heading(self._arc))
-            wr = speed * turn / (2.0 * half)
+            wr = speed * turn / (settings.path_speed * settings.turn_window)
         else:
             self._arc = min(trajectory.length, self._arc + speed * self.sample_time)
             xr, yr, thr = trajectory.sample_arc(self._arc)
@@ -517,6 +583,22 @@ class HinfTracker(TrackingController):
                   else 0.0)
         ended = self._arc >= trajectory.length
         return xr, yr, thr, xa, ya, (0.0 if ended else speed), wr, ended
+
+    def _corner_turn(self, arc):
+        """The untimed path's turn [rad] over the stretch the virtual-time reference covers in
+        turn_window at path_speed, centred one lag ahead of ``arc`` (turn_window > 0)."""
+        settings = self.settings
+        half = 0.5 * settings.path_speed * settings.turn_window
+        centre = arc + settings.path_speed * self._preview
+        return self._path_heading(centre + half) - self._path_heading(centre - half)
+
+    def _corner_factor(self, arc):
+        """The virtual-time reference's speed at ``arc`` while the robot keeps up, as a fraction
+        of path_speed: slowed into a sharp turn (:meth:`_corner_turn`), 1 without turn_window."""
+        settings = self.settings
+        if settings.turn_window <= 0.0:
+            return 1.0
+        return max(0.0, math.cos(settings.corner_slowdown * self._corner_turn(arc)))
 
     def _path_heading(self, s):
         """Heading [rad, unwrapped] of an untimed path at arc length ``s`` (clamped to the path):
@@ -564,10 +646,20 @@ class HinfTracker(TrackingController):
             return self._stop()
         settings = self.settings
         try:
+            if self._timing_pending:
+                self._timing_pending = False
+                if self.can_time:
+                    self._give_timing(time, (x, y, theta))
+            elif self._untimed is not None and (
+                    self._approach == 0 or time - self._time_origin >= self._times[-1]):
+                self._end_timing((x, y, theta))
             xr, yr, thr, xa, ya, vr, wr, ended = self._reference(time, x, y)
         except (TrajectoryError, PreviewError, np.linalg.LinAlgError) as error:
             # e.g. a path whose projection overflowed, a plan on a non-finite reference
             return self._fail('the reference is unusable at t = %.3f s: %s' % (time, error))
+        if self._untimed is not None:
+            # the timing's reference along the untimed path (reference_arc)
+            self._arc = self._timing_arc + self._arc_at(time - self._time_origin)
         # one sum: NaN and inf propagate (a sum that overflows is refused too: no reference
         # near 1e308 m is usable)
         if not math.isfinite(xr + yr + thr + xa + ya + vr + wr):

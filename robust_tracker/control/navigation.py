@@ -108,14 +108,17 @@ class NavigationTracker(TrackingController):
 
     @property
     def plans(self):
-        """True while the law's preview plans the commands (:attr:`.hinf.HinfTracker.plans`; not
-        in the turn to the goal heading, which starts after the law's arrival)."""
-        return self.tracker.plans
+        """True while the law's preview plans the commands (:attr:`.hinf.HinfTracker.plans`), or
+        would plan them along an untimed stretch given a timing of its own
+        (:attr:`.hinf.HinfTracker.can_time`); not in the turn to the goal heading, which starts
+        after the law's arrival. A relocalisation is then taken whole (:class:`NavigationInputs`)."""
+        return self.tracker.plans or self.tracker.can_time
 
     def move_frame(self, motion):
         """The poses handed to :meth:`step` moved by the rigid ``motion`` of their frame: the law's
         plan moves alike (:meth:`.hinf.HinfTracker.move_frame`; a mirrored stretch's plan too: the
-        mirror turns headings only); nothing while it does not plan (:attr:`plans`)."""
+        mirror turns headings only), an untimed stretch gets a timing of its own to plan the
+        approach along; nothing while it does not plan (:attr:`plans`)."""
         self.tracker.move_frame(motion)
 
     def take_over(self, previous):
