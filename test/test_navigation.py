@@ -520,28 +520,40 @@ def test_a_relocalisation_moves_the_plan_and_the_localisation_noise_does_not():
     assert np.hypot(*total) == pytest.approx(0.2, abs=0.03)
 
 
-@pytest.mark.parametrize('label, jump, within, seeds', [
-    ('across', (0.0, 0.2), 3.0, (0, 1, 2)), ('along', (0.2, 0.0), 3.0, (0, 1, 2)),
-    ('diagonal', (0.2 / math.sqrt(2), 0.2 / math.sqrt(2)), 3.0, (0, 1, 2))])
-def test_a_relocalisation_is_recovered_within_the_acceleration_limits(label, jump, within, seeds):
+@pytest.mark.parametrize('timed, label, jump, within, seeds', [
+    (True, 'across', (0.0, 0.2), 3.0, (0, 1, 2)), (True, 'along', (0.2, 0.0), 3.0, (0, 1, 2)),
+    (True, 'diagonal', (0.2 / math.sqrt(2), 0.2 / math.sqrt(2)), 3.0, (0, 1, 2)),
+    (False, 'across', (0.0, 0.2), 3.0, (0, 1, 2)),
+    (False, 'diagonal', (0.2 / math.sqrt(2), 0.2 / math.sqrt(2)), 3.0, (0, 1, 2))])
+def test_a_relocalisation_is_recovered_within_the_acceleration_limits(timed, label, jump, within,
+                                                                      seeds):
     """A 0.2 m jump of map->odom 12 s into a 0.2 m/s line (bench_navigation.py, table 2):
-    the correction is taken at once, the plan is moved with the robot and replans the approach
-    with its command changes within the acceleration limits; back under 2 cm for good within
-    ``within`` s on every seed (measured 2.6-2.7 s across and diagonal, 2.1 s along; at the
-    correction's bounded rate 3.0-3.2 s across; the law alone took 9 s to more than 10 s)."""
+    the correction is taken at once, the plan is moved with the robot (an untimed path: planned
+    along a timing of its own from where its virtual-time reference is) and replans the
+    approach with its command changes within the acceleration limits; back under 2 cm for good
+    (untimed: from the line) within ``within`` s on every seed (measured 2.6-2.7 s timed across
+    and diagonal, 2.1 s along, 2.5-2.6 s untimed; the law alone took 9 s to more than 10 s),
+    also through the untimed path's return to its virtual-time reference a horizon later."""
     offset = (1.0, 0.0, 0.3)
     s = np.arange(0.0, 5.0 + 1e-9, 0.05)
     line = Trajectory('line', s / 0.2, s, np.zeros_like(s), np.zeros_like(s))
+    if not timed:
+        line = Trajectory.from_path('line', line.x, line.y, line.theta)
     start = compose(inverse(offset), line.initial_pose())
     jumped = (offset[0] + jump[0], offset[1] + jump[1], offset[2])
     for seed in seeds:
         run = run_navigation(line, LIMITS, start, offset=offset, noise=(0.02, 0.02, 0.01),
                              jumps=[(12.0, jumped)], seed=seed)
-        xr, yr, _, _, _ = line.sample(run.times)
-        error = np.hypot(run.map_poses[:, 0] - xr, run.map_poses[:, 1] - yr)
+        if timed:
+            xr, yr, _, _, _ = line.sample(run.times)
+            error = np.hypot(run.map_poses[:, 0] - xr, run.map_poses[:, 1] - yr)
+        else:
+            error = np.abs(run.map_poses[:, 1])
         after = run.times >= 12.0
-        assert error[after][:3].max() > 0.15                 # the jump did move the path
-        late = (run.times >= 12.0 + within) & (run.times <= line.duration - 2.0)
+        # the jump did move the path (untimed: by its component across the line)
+        assert error[after][:3].max() > 0.75 * (math.hypot(*jump) if timed else abs(jump[1]))
+        end = line.duration if timed else line.length / run.tracker.settings.path_speed
+        late = (run.times >= 12.0 + within) & (run.times <= end - 2.0)
         assert late.sum() > 20 and error[late].max() < 0.02, (label, seed)
         period = run.tracker.tracker.sample_time
         steps = np.abs(np.diff(run.commands, axis=0)) / period
@@ -612,8 +624,9 @@ def test_the_tracker_plans_only_while_it_follows_the_plan():
 
 
 def test_the_plan_moves_only_while_the_preview_plans_and_a_safety_stop_brakes_freely():
-    """HinfTracker.move_frame: an untimed path (feed-forward 'lag', no plan) is left alone and
-    its commands are not held back; on a timed path the nominal base moves with the frame, the
+    """HinfTracker.move_frame: an untimed path is left alone until the next step (which gives it
+    a timing of its own, test_an_untimed_path_plans_the_approach_along_a_timing_of_its_own); on
+    a timed path the nominal base moves with the frame, the
     commands then change by at most the acceleration limits per period, except that a safety
     stop (speed scale 0) brakes as promptly as without the move; a new path ends the approach."""
     timed = straight()
@@ -631,7 +644,7 @@ def test_the_plan_moves_only_while_the_preview_plans_and_a_safety_stop_brakes_fr
 
     tracker, pose, k = driven(untimed)
     tracker.move_frame((0.0, 0.2, 0.0))
-    assert tracker._approach == 0
+    assert tracker._approach == 0 and not tracker.trajectory.timed    # until the next step
 
     tracker, pose, k = driven(timed)
     nominal = tracker._planner.pose
@@ -652,3 +665,109 @@ def test_the_plan_moves_only_while_the_preview_plans_and_a_safety_stop_brakes_fr
     assert tracker._approach > 0
     tracker.reset(timed, moved, (k + 2) * period)
     assert tracker._approach == 0
+
+
+def _untimed_driven(path, seconds, tracker=None):
+    """A NavigationTracker driven along the untimed ``path`` on the kinematics for ``seconds``."""
+    navigation = tracker or navigation_tracker()
+    navigation.reset(path, (0.0, 0.0, 0.0), 0.0)
+    period = navigation.sample_time
+    pose = [0.0, 0.0, 0.0]
+    k = 0
+    for k in range(int(round(seconds / period))):
+        _drive(navigation, pose, k * period)
+    return navigation, pose, k + 1
+
+
+def _drive(navigation, pose, t):
+    """One step of ``navigation`` at ``t``, the pose (a list) moved by the command (eq. (1))."""
+    period = navigation.sample_time
+    v, w = navigation.step(t, tuple(pose))
+    pose[0] += v * period * math.cos(pose[2])
+    pose[1] += v * period * math.sin(pose[2])
+    pose[2] += w * period
+    return v, w
+
+
+def test_an_untimed_path_plans_the_approach_along_a_timing_of_its_own():
+    """A relocalisation on an untimed path: NavigationTracker.plans is True while its stretch is
+    tracked (the correction is taken whole); move_frame gives the rest of the path a timing
+    from where the virtual-time reference is, at path_speed on a straight line, which the
+    preview plans the approach along (command changes within a_max T0); a horizon later the
+    virtual-time reference takes over again, where the plan had the robot; no timing while
+    arriving."""
+    path = straight(length=4.0, timed=False)
+    navigation, pose, k = _untimed_driven(path, 5.0)
+    inner = navigation.tracker
+    period, speed = navigation.sample_time, inner.settings.path_speed
+    assert navigation.plans and not inner.plans and not inner.trajectory.timed
+    arc = navigation.reference_arc
+    navigation.move_frame((0.0, 0.2, 0.0))
+    pose[1] += 0.2
+    last = navigation.last_command
+    v, w = _drive(navigation, pose, k * period)
+    timing = inner.trajectory
+    assert timing.timed and inner.plans and navigation.plans
+    # from where the reference is (one sample on), at path_speed along the straight path
+    assert timing.x[0] == pytest.approx(arc + speed * period, abs=1e-9)
+    assert timing.final_pose()[:2] == pytest.approx(path.final_pose()[:2], abs=1e-9)
+    assert np.diff(timing.t) == pytest.approx(np.diff(timing.x) / speed, rel=1e-9)
+    assert navigation.reference_arc == pytest.approx(arc + speed * period, abs=1e-9)
+    steps = [(v - last[0], w - last[1])]
+    for j in range(1, inner._planner.steps + 2):
+        last = navigation.last_command
+        v, w = _drive(navigation, pose, (k + j) * period)
+        steps.append((v - last[0], w - last[1]))
+    steps = np.abs(np.array(steps))
+    assert steps[:, 0].max() <= LIMITS.max_linear_acceleration * period * (1 + 1e-9)
+    assert steps[:, 1].max() <= LIMITS.max_angular_acceleration * period * (1 + 1e-9)
+    assert steps[:, 1].max() > 0.5 * LIMITS.max_angular_acceleration * period   # it turned
+    # back on the virtual-time reference, which goes on from the robot's foot
+    assert inner.trajectory is navigation.piece.trajectory and not inner.plans
+    assert abs(pose[1]) < 0.05
+    assert abs(navigation.reference_arc - pose[0]) < 0.05
+    # arriving: no timing to give, the relocalisation is absorbed at the bounded rate
+    for j in range(400):
+        _drive(navigation, pose, (k + 100 + j) * period)
+        if inner.mode != 'tracking':
+            break
+    assert inner.mode != 'tracking' and not navigation.plans
+    navigation.move_frame((0.0, 0.2, 0.0))
+    _drive(navigation, pose, (k + 500) * period)
+    assert not inner.trajectory.timed
+
+
+def test_the_timing_of_an_untimed_path_slows_into_a_turn_as_its_reference_does():
+    """The timing given after a relocalisation runs at the virtual-time reference's speed while
+    the robot keeps up: path_speed on the straight, slowed by cos(corner_slowdown x turn) into
+    the vertex of an L-shaped polyline, and no faster anywhere."""
+    x = np.concatenate((np.arange(0.0, 2.0, 0.05), np.full(40, 2.0)))
+    y = np.concatenate((np.zeros(40), np.arange(0.0, 2.0, 0.05)))
+    path = Trajectory.from_path('corner', x, y)
+    navigation, pose, k = _untimed_driven(path, 3.0)
+    inner = navigation.tracker
+    navigation.move_frame((0.0, 0.05, 0.0))
+    pose[1] += 0.05
+    _drive(navigation, pose, k * inner.sample_time)
+    timing = inner.trajectory
+    assert timing.timed
+    speeds = np.diff(timing.arc_lengths) / np.diff(timing.t)
+    settings = inner.settings
+    assert speeds.max() <= settings.path_speed * (1 + 1e-9)
+    assert speeds[0] == pytest.approx(settings.path_speed, rel=1e-6)
+    slowest = speeds.min()
+    assert slowest < 0.5 * settings.path_speed
+    assert slowest == pytest.approx(settings.path_speed * math.cos(
+        settings.corner_slowdown * 0.5 * math.pi), rel=0.05)
+
+
+def test_an_untimed_path_without_the_preview_keeps_the_bounded_rate():
+    """With feedforward 'lag' there is no plan to time: NavigationTracker.plans stays False
+    on an untimed path and move_frame changes nothing."""
+    tracker = NavigationTracker(make_hinf_tracker(LIMITS, feedforward='lag'),
+                                load_navigation_settings())
+    navigation, pose, k = _untimed_driven(straight(timed=False), 3.0, tracker)
+    assert not navigation.plans
+    navigation.move_frame((0.0, 0.2, 0.0))
+    _drive(navigation, pose, k * navigation.sample_time)
+    assert not navigation.tracker.trajectory.timed and not navigation.plans
