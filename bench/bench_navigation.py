@@ -13,8 +13,10 @@ Prints one table per workflow:
    along and diagonal to it), timed and untimed (planned along a timing of its own from where
    its virtual-time reference is): the correction taken at once with the plan moved (shipped)
    and at its bounded rate (ablation); how long until the true error (untimed: the distance
-   from the line) stays under 2 cm, and the largest command change per sample during it
-   against the acceleration limits;
+   from the line) stays under 2 cm, the largest command change per sample during it
+   against the acceleration limits, and the CPU time of each control period over the run
+   (inputs and law: the 99th percentile, and the largest, on an untimed path the sample that
+   gives it its timing);
 3. parking (config/trajectories.yaml parking: two cusps, backwards round a quarter circle),
    timed and untimed, with goal_heading_tolerance 0.02 rad: the largest distance from the path,
    the RMS against the physical limit (timed; robust_tracker.evaluate.limit, the optimiser free
@@ -121,8 +123,8 @@ def relocalisation(limits, seeds):
               limits.max_angular_acceleration))
     print('| path | jump | relocalisation absorbed | under 2 cm for good after [s] (per seed, '
           'within 10 s) | largest abs(dV)/T0 [m/s^2] | largest abs(dW)/T0 [rad/s^2] | before the '
-          'jump: abs(dV)/T0, abs(dW)/T0 |')
-    print('|---|---|---|---|---|---|---|')
+          'jump: abs(dV)/T0, abs(dW)/T0 | CPU per period: p99, largest [ms] |')
+    print('|---|---|---|---|---|---|---|---|')
     jumps = (('across', (0.0, JUMP)), ('along', (JUMP, 0.0)),
              ('diagonal', (JUMP / math.sqrt(2), JUMP / math.sqrt(2))))
     # the plan moved with the correction taken at once (shipped), against the correction's
@@ -137,7 +139,7 @@ def relocalisation(limits, seeds):
         path = line(timed=kind == 'timed')
         start = compose(inverse(OFFSET), path.initial_pose())
         jumped = (OFFSET[0] + dx, OFFSET[1] + dy, OFFSET[2])
-        settles, dv, dw, dv0, dw0 = [], [], [], [], []
+        settles, dv, dw, dv0, dw0, cost = [], [], [], [], [], []
         for seed in range(seeds):
             run = run_navigation(path, limits, start, offset=OFFSET, noise=NOISE,
                                  jumps=[(JUMP_TIME, jumped)], seed=seed, absorb_at_rate=at_rate)
@@ -154,9 +156,11 @@ def relocalisation(limits, seeds):
             dw.append(rate[during, 1].max())
             dv0.append(rate[before, 0].max())
             dw0.append(rate[before, 1].max())
-        print('| %s | %s | %s | %s | %.2f | %.2f | %.2f, %.2f |' % (
+            cost.append(run.step_seconds)
+        cost = 1e3 * np.concatenate(cost)
+        print('| %s | %s | %s | %s | %.2f | %.2f | %.2f, %.2f | %.2f, %.2f |' % (
             kind, label, way, ', '.join('%.1f' % s for s in settles), max(dv), max(dw),
-            max(dv0), max(dw0)), flush=True)
+            max(dv0), max(dw0), np.percentile(cost, 99), cost.max()), flush=True)
 
 
 def parking(limits, with_limit):

@@ -693,9 +693,9 @@ def test_an_untimed_path_plans_the_approach_along_a_timing_of_its_own():
     """A relocalisation on an untimed path: NavigationTracker.plans is True while its stretch is
     tracked (the correction is taken whole); move_frame gives the rest of the path a timing
     from where the virtual-time reference is, at path_speed on a straight line, which the
-    preview plans the approach along (command changes within a_max T0); a horizon later the
-    virtual-time reference takes over again, where the plan had the robot; no timing while
-    arriving."""
+    preview plans the approach along (command changes within a_max T0); a second relocalisation
+    times it afresh; a horizon later the virtual-time reference takes over again, where the
+    plan had the robot; no timing while arriving."""
     path = straight(length=4.0, timed=False)
     navigation, pose, k = _untimed_driven(path, 5.0)
     inner = navigation.tracker
@@ -710,11 +710,24 @@ def test_an_untimed_path_plans_the_approach_along_a_timing_of_its_own():
     assert timing.timed and inner.plans and navigation.plans
     # from where the reference is (one sample on), at path_speed along the straight path
     assert timing.x[0] == pytest.approx(arc + speed * period, abs=1e-9)
-    assert timing.final_pose()[:2] == pytest.approx(path.final_pose()[:2], abs=1e-9)
+    # over what the approach's plans look at: two horizons at path_speed (a bounded cost)
+    steps = inner._planner.steps
+    assert timing.duration == pytest.approx((2 * steps + 1) * period, rel=1e-9)
+    assert timing.final_pose()[0] < path.final_pose()[0]
     assert np.diff(timing.t) == pytest.approx(np.diff(timing.x) / speed, rel=1e-9)
     assert navigation.reference_arc == pytest.approx(arc + speed * period, abs=1e-9)
     steps = [(v - last[0], w - last[1])]
-    for j in range(1, inner._planner.steps + 2):
+    for j in range(1, inner._planner.steps + 12):
+        if j == 10:
+            # a second relocalisation meanwhile: timed afresh from where the reference was
+            # at the last step, the plan moved with the robot
+            arc, nominal = navigation.reference_arc, inner._planner.pose
+            navigation.move_frame((0.0, -0.05, 0.0))
+            pose[1] -= 0.05
+            assert inner.trajectory is not timing and inner.trajectory.timed
+            assert inner.trajectory.x[0] == pytest.approx(arc, abs=1e-9)
+            assert inner._planner.pose[:2] == pytest.approx((nominal[0], nominal[1] - 0.05),
+                                                            abs=1e-12)
         last = navigation.last_command
         v, w = _drive(navigation, pose, (k + j) * period)
         steps.append((v - last[0], w - last[1]))

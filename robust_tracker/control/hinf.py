@@ -308,8 +308,8 @@ class HinfTracker(TrackingController):
         could plan it (``feedforward: preview``, before the arrival at its end): then
         :meth:`move_frame` gives it a timing of its own (:meth:`_give_timing`)."""
         trajectory = getattr(self, 'trajectory', None)
-        return (self._planner is not None and trajectory is not None and not trajectory.timed
-                and self.mode == 'tracking')
+        return (self._planner is not None and trajectory is not None and self.mode == 'tracking'
+                and (not trajectory.timed or self._untimed is not None))
 
     def move_frame(self, motion):
         """The poses handed to :meth:`step` moved by the rigid ``motion`` (x, y, theta) of their
@@ -320,10 +320,18 @@ class HinfTracker(TrackingController):
         (``feedforward: lag``/``none``, untimed paths, references replaced while tracking, the
         arrival at a path's end: :attr:`plans`). An untimed path the preview could plan
         (:attr:`can_time`) gets a timing of its own at the next :meth:`step`, from the robot's
-        pose then (already the moved one), and the approach is planned along it."""
+        pose then (already the moved one), and the approach is planned along it; one that has a
+        timing is timed afresh and its plan moved."""
+        if self._untimed is not None and self.plans and self._plan_time is not None:
+            # already timed: timed afresh from where its reference was at the last step (the
+            # plan's clock then), so the timing covers the approach that starts now
+            last = self._time_origin + self._plan_time
+            if self._time_path(self._arc):
+                self._time_origin, self._plan_time = last, 0.0
+        elif self.can_time:
+            self._timing_pending = True
+            return
         if not self.plans:
-            if self.can_time:
-                self._timing_pending = True
             return
         self._start_approach()
         planner = self._planner
@@ -348,12 +356,29 @@ class HinfTracker(TrackingController):
         slowed into turns as in :meth:`_reference`), up to where it would stop. The preview's
         nominal base starts at the robot's ``pose`` with the motion in force, K_rd's state is
         kept, and the plan is an approach (:meth:`_start_approach`). Back to the virtual-time
-        reference once the approach is over or the timing has run out (:meth:`_end_timing`).
-        Nothing when no path is left to time."""
-        path, settings = self.trajectory, self.settings
+        reference once the approach is over or the timing has run out (:meth:`_end_timing`):
+        it covers what the plans of the approach look at, two horizons at most at path_speed
+        (a bounded cost, however long the path). Nothing when no path is left to time."""
+        step = self.settings.path_speed * self.sample_time
+        if not self._time_path(self._arc + step * self._corner_factor(self._arc)):
+            return
+        self._time_origin = float(time)
+        self._corner_times = []
+        self._planning, self._preview_path = True, None
+        self._planner.allow_reverse(False)
+        self._start_plan(pose, True, self.last_command, self._base_velocity)
+        self._start_approach()
+
+    def _time_path(self, start):
+        """Track the timing of the untimed path from arc ``start`` on (time 0 there) instead of
+        the path, as :meth:`_give_timing` describes; False (nothing changed) when no path is left
+        to time."""
+        path = self.trajectory if self._untimed is None else self._untimed
+        settings = self.settings
         step = settings.path_speed * self.sample_time
-        start = min(path.length, self._arc + step * self._corner_factor(self._arc))
-        arcs = np.append(np.arange(start, path.length, step), path.length)
+        start = min(path.length, start)
+        end = min(path.length, start + step * (2 * self._planner.steps + 1))
+        arcs = np.append(np.arange(start, end, step), end)
         factors = np.array([self._corner_factor(arc) for arc in arcs])
         stops = np.flatnonzero(factors <= 0.0)
         if stops.size:
@@ -361,7 +386,7 @@ class HinfTracker(TrackingController):
         keep = np.concatenate(([True], np.diff(arcs) > 1e-9))
         arcs, factors = arcs[keep], factors[keep]
         if arcs.size < 2:
-            return
+            return False
         # the time of each arc at the mean speed over each interval between them
         speeds = settings.path_speed * factors
         times = np.concatenate(([0.0], np.cumsum(2.0 * np.diff(arcs) /
@@ -370,13 +395,8 @@ class HinfTracker(TrackingController):
         timed = Trajectory(path.name, times, x, y, theta)
         self._untimed, self._timing_arc = path, float(arcs[0])
         self.trajectory = timed
-        self._time_origin = float(time)
         self._times, self._arcs = timed.t.tolist(), timed.arc_lengths.tolist()
-        self._corner_times = []
-        self._planning, self._preview_path = True, None
-        self._planner.allow_reverse(False)
-        self._start_plan(pose, True, self.last_command, self._base_velocity)
-        self._start_approach()
+        return True
 
     def _end_timing(self, pose):
         """Back from the timing of :meth:`_give_timing` to the untimed path's virtual-time

@@ -10,6 +10,7 @@ composed with the true pose, plus noise). Everything on one simulated clock: the
 bench/bench_navigation.py, deterministic for a seed. No rclpy.
 """
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -40,6 +41,7 @@ class NavigationRun:
     collisions: int            # simulator steps the robot was blocked by an obstacle
     goal_time: float           # s (inf: not reached)
     tracker: NavigationTracker
+    step_seconds: np.ndarray   # (N,) CPU time of each sample's control work (inputs and law)
 
 
 def run_navigation(trajectory, limits, start_pose, offset=None, noise=(0.0, 0.0, 0.0),
@@ -76,7 +78,7 @@ def run_navigation(trajectory, limits, start_pose, offset=None, noise=(0.0, 0.0,
     t0 = float(trajectory.t[0]) - lead_time
     in_map = offset is not None
     samples = int(math.ceil((duration + lead_time) / period)) + 1
-    rows = {key: [] for key in ('t', 'pose', 'map', 'cmd', 'scale', 'gap')}
+    rows = {key: [] for key in ('t', 'pose', 'map', 'cmd', 'scale', 'gap', 'cost')}
     goal_time = math.inf
     started = False
     for k in range(samples):
@@ -86,15 +88,19 @@ def run_navigation(trajectory, limits, start_pose, offset=None, noise=(0.0, 0.0,
         world.set_obstacles(obstacle_rows(now))
         truth = world.state(0)[:3]
         odom = world.odom_pose(0)
-        inputs.add_odometry(now, odom)
-        if in_map:
-            inputs.correction.add_localization(now, localization_pose(truth, offset, noise, rng),
-                                               now)
-            inputs.advance(period, odom, None if absorb_at_rate else tracker)
+        localization = localization_pose(truth, offset, noise, rng) if in_map else None
+        points = None
         if safety:
             ranges = world.scan(rng)[0]
-            inputs.add_scan(now, scan_points(ranges, laser.angle_min, laser.angle_increment,
-                                             laser.range_min, laser.range_max))
+            points = scan_points(ranges, laser.angle_min, laser.angle_increment, laser.range_min,
+                                 laser.range_max)
+        began = time.thread_time()
+        inputs.add_odometry(now, odom)
+        if in_map:
+            inputs.correction.add_localization(now, localization, now)
+            inputs.advance(period, odom, None if absorb_at_rate else tracker)
+        if safety:
+            inputs.add_scan(now, points)
         pose = inputs.control_pose(odom, in_map, tracker)
         if not started:
             tracker.reset(trajectory, pose, float(trajectory.t[0]))
@@ -102,6 +108,7 @@ def run_navigation(trajectory, limits, start_pose, offset=None, noise=(0.0, 0.0,
         scale, _ = inputs.speed_scale(tracker, pose, now, in_map, slowdown_time, stop_distance,
                                       limits)
         v, w = tracker.step(now, pose, scale)
+        rows['cost'].append(time.thread_time() - began)
         body = np.concatenate((truth, FOOTPRINT))
         rows['t'].append(now)
         rows['pose'].append(truth)
@@ -118,4 +125,4 @@ def run_navigation(trajectory, limits, start_pose, offset=None, noise=(0.0, 0.0,
             world.step(period / substeps)
     return NavigationRun(np.array(rows['t']), np.array(rows['pose']), np.array(rows['map']),
                          np.array(rows['cmd']), np.array(rows['scale']), np.array(rows['gap']),
-                         int(world.collisions[0]), goal_time, tracker)
+                         int(world.collisions[0]), goal_time, tracker, np.array(rows['cost']))
