@@ -7,12 +7,14 @@ Every sample T0 the tracker
    receding horizon of the timed path, the commands the base can execute (the robot file's lag,
    delay, gains, speed and acceleration limits) from its own nominal state, started where the
    robot is; the reference handed to K_rd is the plan's nominal pose and the feed-forward its
-   first command, so K_rd only rejects what the plan did not foresee. ``lag`` (and every untimed
-   path): the reference at this sample (by time, or by "virtual time" progress along an untimed
-   path, §1) and its velocities one velocity-lag time constant (+ the command delay) ahead, so
-   that they act through the base's lag on time; only where the reference turns faster than
-   the base can (a corner of the abrupt path; every vertex of an untimed polyline) is the
-   feed-forward turn rate the mean over a window and the speed slowed into the turn.
+   first command, so K_rd only rejects what the plan did not foresee (an untimed path too, for
+   one horizon after a relocalisation, along a timing of its own: :meth:`HinfTracker.move_frame`).
+   ``lag`` (and untimed paths otherwise): the reference at this sample (by time, or by
+   "virtual time" progress along an untimed path, §1) and its velocities one velocity-lag time
+   constant (+ the command delay) ahead, so that they act through the base's lag on time; only
+   where the reference turns faster than the base can (a corner of the abrupt path; every vertex
+   of an untimed polyline) is the feed-forward turn rate the mean over a window and the speed
+   slowed into the turn.
    ``none``: no feed-forward;
 2. translates and rotates the error so that the controller sees the operating point theta0 it was
    designed for (eq. (7)). ``error_frame: robot`` (default) rotates the world so that the robot's
@@ -317,8 +319,8 @@ class HinfTracker(TrackingController):
         pose): the preview's nominal base moves alike, so it stays where it was relative to the
         robot and the next plan is the approach from there to the path, within what the base can
         do; the H-infinity loop is not handed the jump. Nothing while the preview does not plan
-        (``feedforward: lag``/``none``, untimed paths, references replaced while tracking, the
-        arrival at a path's end: :attr:`plans`). An untimed path the preview could plan
+        (``feedforward: lag``/``none``, references replaced while tracking, the arrival at a
+        path's end: :attr:`plans`, :attr:`can_time`). An untimed path the preview could plan
         (:attr:`can_time`) gets a timing of its own at the next :meth:`step`, from the robot's
         pose then (already the moved one), and the approach is planned along it; one that has a
         timing is timed afresh and its plan moved."""
@@ -851,7 +853,10 @@ class HinfTracker(TrackingController):
             remaining = to_goal
         else:
             trajectory = self.trajectory
-            if trajectory.timed:
+            if self._untimed is not None:
+                # a timing of an untimed path's next stretch (_give_timing): the path's end
+                trajectory, arc = self._untimed, self._arc
+            elif trajectory.timed:
                 arc = self._arc_at(time - self._time_origin)
             else:
                 arc = self._arc

@@ -111,7 +111,8 @@ class NavigationTracker(TrackingController):
         """True while the law's preview plans the commands (:attr:`.hinf.HinfTracker.plans`), or
         would plan them along an untimed stretch given a timing of its own
         (:attr:`.hinf.HinfTracker.can_time`); not in the turn to the goal heading, which starts
-        after the law's arrival. A relocalisation is then taken whole (:class:`NavigationInputs`)."""
+        after the law's arrival. A relocalisation is then taken whole
+        (:class:`NavigationInputs`)."""
         return self.tracker.plans or self.tracker.can_time
 
     def move_frame(self, motion):
