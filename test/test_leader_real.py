@@ -311,12 +311,8 @@ def test_people_demo_never_locks_static_structure(tmp_path_factory):
     assert score.locked_elsewhere > 1000 and score.static_locks == 0
 
 
-@pytest.mark.xfail(strict=True, reason='46 scans: played backwards, at 121.3 s the person track, unseen for 1.2 s, '
-                   'is re-found 2 m away on a piece of furniture whose object was once "seen moving", and sits there '
-                   'to the end; demoting an object moved onto once its measurement lies on static structure '
-                   'also dropped a stopped person (the Neato played backwards), so it is not shipped; '
-                   'docs/leader_following.md')
-def test_people_demo_played_backwards_never_locks_static_structure():
+def people_demo_backwards():
+    """The people demo played backwards through the defaults: (records, estimates, score)."""
     from robust_tracker.bags.leader_replay import reversed_records, score_records
     from robust_tracker.bags.scan_replay import read_scan_bag
     from robust_tracker.perception.config import load_leader_follower_config
@@ -328,8 +324,29 @@ def test_people_demo_played_backwards_never_locks_static_structure():
     config = load_leader_follower_config()
     tracker = LeaderTracker(config, laser_mount=(0.0, 0.0, 0.0))
     estimates = [tracker.update(*r.tracker_args()) for r in records]
-    score = score_records(records, estimates, (0.0, 0.0, 0.0), [], config)
+    return records, estimates, score_records(records, estimates, (0.0, 0.0, 0.0), [], config)
+
+
+@pytest.mark.xfail(strict=True, reason='1 scan: played backwards, at 22.73 s a person walking near the wall is '
+                   're-found for one scan between occlusions on a place the scorer counts as static; the 45 scans '
+                   'on furniture from 121.4 s on are gone (test_people_demo_played_backwards_is_never_re_found_'
+                   'on_furniture); docs/leader_following.md')
+def test_people_demo_played_backwards_never_locks_static_structure():
+    _, _, score = people_demo_backwards()
     assert score.locked_elsewhere > 900 and score.static_locks == 0, score.summary()
+
+
+def test_people_demo_played_backwards_is_never_re_found_on_furniture():
+    """Played backwards, at 121.3 s the person track, unseen for 2 s, was re-found 2 m away on a
+    piece of furniture (an object that had been a person walking behind it, so "seen moving") and
+    sat there for the 45 scans to the end. Its returns were static structure in four of the five
+    scans before, and it slipped through in the fifth; an object seen on static structure within
+    acquire_window is now not the leader's while it does not move."""
+    records, estimates, score = people_demo_backwards()
+    start = records[0].stamp
+    late = [r.stamp - start for r, row in zip(records, score.rows) if row[2] and r.stamp - start >= 100.0]
+    assert not late, late
+    assert score.locked_elsewhere > 900 and score.static_locks <= 1, score.summary()
 
 
 def drive_square_locks(path, scan_latency):

@@ -94,7 +94,7 @@ class _Object:
     edges (see :meth:`LeaderTracker._measurements`), the last ``acquire_window`` seconds."""
 
     __slots__ = ('x', 'y', 'vx', 'vy', 'stamp', 'first_seen', 'hits', 'history', 'moving', 'moved',
-                 'leader_part', 'apart', 'judged', 'x0', 'y0', 'span', 'views')
+                 'leader_part', 'apart', 'judged', 'x0', 'y0', 'span', 'views', 'on_static')
 
     def __init__(self, stamp, x, y):
         self.x, self.y, self.vx, self.vy = x, y, 0.0, 0.0
@@ -108,6 +108,7 @@ class _Object:
         self.judged = -math.inf  # stamp of the last judgement
         self.leader_part = -math.inf   # last time its measurement was (part of) the leader's
         self.apart = -math.inf         # last time it was seen as another body than the detected leader
+        self.on_static = -math.inf     # last time its measurement lay on static structure (_on_static)
 
 
 class LeaderTracker:
@@ -813,8 +814,21 @@ class LeaderTracker:
             o = assigned.get(b)
             return o is not None and o.leader_part >= previous
 
+        def static(b):
+            """Measurement ``b`` lies on static structure (:meth:`_on_static`), or its object did
+            within ``acquire_window`` and does not move now: the test looks at a few earlier scans,
+            and a cluster of a few returns on furniture slips through it in some scans (the people
+            demo played backwards, 121.3 s: the track re-found on furniture in the one scan of five
+            that said otherwise)."""
+            o = assigned.get(b)
+            if self._on_static(meas[b], stamp):
+                if o is not None:
+                    o.on_static = stamp
+                return True
+            return o is not None and stamp - o.on_static <= cfg.acquire_window and not self._judge(o, stamp)
+
         candidates = [(d2, b) for d2, b in gated if not other(b)
-                      and (known(b) or not self._on_static(meas[b], stamp))
+                      and (known(b) or not static(b))
                       and not self._out_of_reach_when_still(assigned.get(b), meas[b], stamp)]
         if not candidates:
             return [], None
