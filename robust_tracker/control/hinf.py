@@ -577,7 +577,7 @@ class HinfTracker(TrackingController):
                 after = trajectory.sample(ahead + half)[2]
                 turn = wrap_angle(after - before)
                 wr = turn / settings.turn_window
-                vr *= max(0.0, math.cos(settings.corner_slowdown * turn))
+                vr *= self._slowdown(turn)
             return xr, yr, thr, aim[0], aim[1], vr, wr, tau >= self._times[-1]
         # virtual time: advance along the path only as fast as the robot keeps up
         xr, yr, _ = trajectory.sample_arc(self._arc)
@@ -590,7 +590,7 @@ class HinfTracker(TrackingController):
             # the stretch the reference covers in turn_window at path_speed, centred one lag
             # ahead; the reference itself slows into a sharp turn (virtual time slows at corners)
             turn = self._corner_turn(self._arc)
-            speed *= max(0.0, math.cos(settings.corner_slowdown * turn))
+            speed *= self._slowdown(turn)
             self._arc = min(trajectory.length, self._arc + speed * self.sample_time)
             xr, yr, _ = trajectory.sample_arc(self._arc)
             thr = wrap_angle(self._path_heading(self._arc))
@@ -617,10 +617,14 @@ class HinfTracker(TrackingController):
     def _corner_factor(self, arc):
         """The virtual-time reference's speed at ``arc`` while the robot keeps up, as a fraction
         of path_speed: slowed into a sharp turn (:meth:`_corner_turn`), 1 without turn_window."""
-        settings = self.settings
-        if settings.turn_window <= 0.0:
+        if self.settings.turn_window <= 0.0:
             return 1.0
-        return max(0.0, math.cos(settings.corner_slowdown * self._corner_turn(arc)))
+        return self._slowdown(self._corner_turn(arc))
+
+    def _slowdown(self, turn):
+        """The share of its speed a reference keeps into a corner that turns by ``turn`` [rad]
+        (``corner_slowdown``), timed or untimed."""
+        return max(0.0, math.cos(self.settings.corner_slowdown * turn))
 
     def _path_heading(self, s):
         """Heading [rad, unwrapped] of an untimed path at arc length ``s`` (clamped to the path):

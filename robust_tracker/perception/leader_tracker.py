@@ -238,7 +238,7 @@ class LeaderTracker:
         self._memory = ScanMemory(self.config.tracker.acquire_window, self.config.free_space.hit_tolerance)
         self._scan_now = None     # this scan as ScanMemory remembers scans
         self._tf = None           # sensor -> odom of the last scan (cos, sin, tx, ty)
-        self._previous_sensor = (None, None)   # (stamp, odom position) of the previous scan's sensor
+        self._previous_sensor = None   # odom position of the previous scan's sensor (complex)
         self._prev_points, self._prev_stamp = None, -math.inf   # the last scan's learnt returns
         self._centred = False
         self._leader_obj = None   # the leader's _Object
@@ -708,7 +708,7 @@ class LeaderTracker:
         the box its object, seen moving, and the track would sit on the box as on a leader that
         stopped."""
         views = obj.views
-        previous, sensor = self._previous_sensor
+        previous, sensor = self._previous_stamp, self._previous_sensor
         if not views or views[-1][0] != previous:
             return False
         centre = complex(obj.x, obj.y) - sensor
@@ -724,8 +724,9 @@ class LeaderTracker:
         zo = view_points(*views[-1][1])[1] - sensor
         turn = centre.conjugate() / max(reach, 1e-9)     # obj's direction -> angle 0
         wo = zo * turn
-        order = np.argsort(np.angle(wo))
-        ao, ro = np.angle(wo)[order], np.abs(wo)[order]
+        ao = np.angle(wo)
+        order = np.argsort(ao)
+        ao, ro = ao[order], np.abs(wo)[order]
         wb = (zb - sensor) * turn
         ab = np.angle(wb)
         behind = (ab >= ao[0]) & (ab <= ao[-1])
@@ -1026,7 +1027,7 @@ class LeaderTracker:
 
     def _step(self, stamp, dt, ego, r, angle_min, angle_increment, range_min, range_max):
         cfg = self.config.tracker
-        self._previous_sensor = (self._previous_stamp, None if self._tf is None else complex(self._tf[2], self._tf[3]))
+        self._previous_sensor = None if self._tf is None else complex(self._tf[2], self._tf[3])
         meas, points, valid_idx = self._measurements(r, angle_min, angle_increment, range_min, range_max,
                                                      ego, stamp)
         tracking = self._state in (LeaderState.TRACKING, LeaderState.OCCLUDED)
