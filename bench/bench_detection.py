@@ -14,6 +14,9 @@ Prints
   2b. the crossing suite (issue 25): a person crossing in front of, through and behind a walking
      leader (leader 0.3, 0.5, 0.8 m/s; crosser 0.5, 0.8, 1.2 m/s; 4 noise seeds): runs and
      wrong-target scans per variant;
+  2c. the vehicle suite (scenarios.vehicle_suite: overtakes, a leader pulling away out of range, the
+     ego overtaking, a parallel drive; 6 seeds) seen by an RPLIDAR-like laser with 0-50 % of the
+     returns lost, per leader shape and dropout (also alone with --vehicles);
   3. microseconds per scan (wall: median over --repeat passes of each sequence; CPU of this process:
      the fastest pass) of segment_scan alone and of LeaderTracker.update (segmentation + background
      map + all-object tracking + leader outline model + leader filter):
@@ -36,7 +39,7 @@ Prints
      minus the same with --passes 0, divided by 2 x the scans, is the instructions per scan.
 
 Usage: .venv/bin/python bench/bench_detection.py [--repeat N] [--no-table] [--baseline DIR] [--profile]
-       [--crossing-angles] [--workload NAME --passes N]
+       [--crossing-angles] [--vehicles] [--workload NAME --passes N]
 """
 import argparse
 import cProfile
@@ -251,6 +254,46 @@ def crossing_angles_table(seeds=4, leader_speeds=(0.3, 0.6), crosser_speeds=(0.5
     print()
 
 
+# dropouts of the vehicle suite: a dark car body and grazing walls return little (the datmo recordings'
+# RPLIDAR loses 10-50 % of the returns on them)
+VEHICLE_DROPOUTS = (0.0, 0.2, 0.4, 0.5)
+
+
+def vehicle_table(seeds=6, shapes=('pioneer', 'small_robot'), dropouts=VEHICLE_DROPOUTS):
+    """The vehicle suite (overtakes, a leader pulling away, the ego overtaking, a parallel drive;
+    scenarios.vehicle_suite) seen by the RPLIDAR-like laser: per leader shape and dropout, the runs
+    with a static lock and their scans; apart from the parallel drive (where either vehicle is one
+    ahead) the runs with a lock off the leader, and those in which the moving leader was not
+    acquired within 1 s; the parallel drive's runs locked on its second vehicle; the mean lock rate
+    and the worst run's mean error where the leader was locked."""
+    config = load_leader_follower_config()
+    laser = laser_config_from(scenarios.RPLIDAR_LASER, 'RPLIDAR_LASER')
+    print('Vehicle suite (%d scenes, %d seeds; RPLIDAR-like laser, default config):'
+          % (len(scenarios.vehicle_suite()), seeds))
+    print('| leader | dropout | runs with a static lock | static-lock scans | other scenes: runs off the leader '
+          '| other scenes: not acquired within 1 s | parallel drive: runs on the second vehicle '
+          '| lock rate, mean | mean error mm, worst run |')
+    print('|---|---|---|---|---|---|---|---|---|')
+    for shape in shapes:
+        for dropout in dropouts:
+            runs = [(scenario.name.startswith('parallel'),
+                     scenarios.run_scenario(scenario, config, laser, simulate_scan, seed=seed)[0])
+                    for scenario in scenarios.vehicle_suite(shape, dropout) for seed in range(seeds)]
+            results = [r for _, r in runs]
+            others = [r for parallel, r in runs if not parallel]
+            rates = [r.lock_rate for r in results if math.isfinite(r.lock_rate)]
+            errors = [r.mean_error for r in results if math.isfinite(r.mean_error)]
+            print('| %s | %.1f | %d of %d | %d | %d of %d | %d of %d | %d of %d | %.3f | %.0f |'
+                  % (shape, dropout, sum(1 for r in results if r.static_locks), len(results),
+                     sum(r.static_locks for r in results), sum(1 for r in others if r.wrong_target), len(others),
+                     sum(1 for r in others if not (r.time_to_acquire is not None and r.time_to_acquire <= 1.0)),
+                     len(others), sum(1 for parallel, r in runs if parallel and r.wrong_target > r.static_locks),
+                     len(runs) - len(others), statistics.mean(rates) if rates else math.nan,
+                     1e3 * max(errors) if errors else math.nan))
+            sys.stdout.flush()
+    print()
+
+
 def neato_laser():
     return laser_config_from(scenarios.NEATO_LASER, 'NEATO_LASER')
 
@@ -379,6 +422,8 @@ def main():
     parser.add_argument('--no-table', action='store_true', help='only the timings')
     parser.add_argument('--crossing-angles', action='store_true',
                         help='only the crossings at an angle, with person and Pioneer leaders and crossers')
+    parser.add_argument('--vehicles', action='store_true',
+                        help='only the vehicle suite (RPLIDAR-like laser, dropouts 0-0.5)')
     parser.add_argument('--baseline', metavar='DIR',
                         help='a copy of an earlier robust_tracker/perception/ to time against this one')
     parser.add_argument('--profile', action='store_true', help='print where LeaderTracker.update spends its time')
@@ -394,6 +439,9 @@ def main():
         return
     if args.crossing_angles:
         crossing_angles_table()
+        return
+    if args.vehicles:
+        vehicle_table()
         return
     if args.baseline or args.profile:
         if args.baseline:
@@ -425,6 +473,7 @@ def main():
         perturbed_table()
         latency_table()
         crossing_table()
+        vehicle_table()
     time_workload('synthetic-181', *synthetic_scans(load_laser_config()), args.repeat)
     time_workload('synthetic-361', *synthetic_scans(neato_laser()), args.repeat)
     real = real_scans()

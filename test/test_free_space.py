@@ -55,6 +55,27 @@ def test_a_static_box_is_never_seen_through_from_a_moving_robot():
     assert observed.sum() > 0 and free.sum() == 0
 
 
+def test_a_box_driving_away_hid_its_own_places_and_they_say_nothing():
+    """A box receding along the line of sight from a standing robot at 1 m/s: every earlier beam
+    towards where it is now ended on its own back face of then, 0.1 m nearer per 0.1 s. Those beams
+    saw nothing of the places (not "observed"); counted as seen there, the places looked blocked
+    and never seen through, the verdict of a static face. A box standing behind another one
+    (farther than the mover can have travelled since) still counts as seen blocked."""
+    memory = ScanMemory(2.0, 0.10)
+    for k in range(10):
+        remember(memory, 0.1 * k, (0.0, 0.0, 0.0), [(2.0 + 0.1 * k, 0.0, 0.0, 0.4, 0.4)])
+    now = box_face(2.9, 0.0, 0.4)
+    free, observed = memory.entered(now, 0.9, 0.3, 4, speed=1.0)
+    assert observed.sum() == 0 and free.sum() == 0
+    _, observed_static = memory.entered(now, 0.9, 0.3, 4)
+    assert (observed_static > 0).all()                 # as a static object's places: hidden by what stood in front
+    memory = ScanMemory(2.0, 0.10)
+    for k in range(10):                                # a box standing 1.5 m in front of the face
+        remember(memory, 0.1 * k, (0.0, 0.0, 0.0), [(1.4, 0.0, 0.0, 0.4, 0.4)])
+    _, observed = memory.entered(now, 0.9, 0.3, 4, speed=1.0)
+    assert (observed > 0).all()
+
+
 def test_a_box_that_moved_left_free_space_that_later_beams_see_through():
     memory = ScanMemory(2.0, 0.10)
     for k in range(10):                      # a box moving across in front of a standing robot

@@ -358,3 +358,81 @@ def test_a_leader_that_stops_while_hidden_keeps_its_track(shape, stop_after):
     t, pose, estimate, _ = history[-1]
     assert estimate.state == LeaderState.TRACKING and estimate.detected
     assert math.hypot(estimate.position[0] - pose[0], estimate.position[1] - pose[1]) < 0.1
+
+
+def rplidar_laser():
+    return laser_config_from(S.RPLIDAR_LASER, 'RPLIDAR_LASER')
+
+
+def vehicle_run(scene, shape, dropout, seed):
+    scenario = next(s for s in S.vehicle_suite(shape, dropout) if s.name == scene)
+    return S.run_scenario(scenario, load_leader_follower_config(), rplidar_laser(), simulate_scan, seed=seed)
+
+
+def losses(history):
+    return [e.event.reason for _, _, e, _ in history if e.event is not None and e.event.current == LeaderState.LOST]
+
+
+# (scene, leader, dropout, seed, static-lock scans before): a leader changing lane and driving out of
+# the tracking range ahead of a slower ego. Before the range rule (LeaderTracker._gone_out_of_range)
+# the unseen track's gate, growing from where the filter stopped extrapolating, swept up the
+# furniture beside the lane and sat there; the first four also fail with the rule alone disabled
+PULLED_AWAY = [('pulls_away_0.5_1.0', 'pioneer', 0.5, 2, 35), ('pulls_away_0.5_1.0', 'pioneer', 0.4, 1, 8),
+               ('pulls_away_0.4_1.2', 'small_robot', 0.5, 3, 52), ('pulls_away_0.4_1.2', 'small_robot', 0.5, 4, 64),
+               ('pulls_away_0.4_1.2', 'small_robot', 0.5, 0, 11), ('pulls_away_0.4_1.2', 'pioneer', 0.5, 0, 6)]
+
+
+@pytest.mark.parametrize('scene, shape, dropout, seed, before', PULLED_AWAY)
+def test_a_leader_driving_out_of_range_is_lost_not_swapped_for_furniture(scene, shape, dropout, seed, before):
+    result, history = vehicle_run(scene, shape, dropout, seed)
+    assert result.static_locks == 0 and result.wrong_target == 0, (before, result.row())
+    assert any(reason.startswith('left the tracking range') for reason in losses(history)), losses(history)
+    assert result.time_to_acquire is not None and result.time_to_acquire <= 1.0, result.row()
+
+
+# (scene, leader, dropout, seed, static-lock scans with the acquisition's static test counting only
+# scans that had a leader): once the leader is gone there are none, and a piece of furniture whose
+# centroid drifted with the dropouts was acquired as the new leader. Every scan counts now
+# (ScanMemory.static without with_leader)
+REACQUIRED = [('pulls_away_0.4_1.2', 'pioneer', 0.5, 4, 4), ('pulls_away_0.4_1.2', 'pioneer', 0.5, 0, 2),
+              ('pulls_away_0.4_1.2', 'pioneer', 0.4, 2, 3), ('pulls_away_0.4_1.2', 'small_robot', 0.5, 1, 5),
+              # the wall beside the lane with furniture in front of it, acquired when the free-space
+              # test ignored every beam that ended short of a point (not only those the mover can
+              # have ended on: ScanMemory.entered)
+              ('pulls_away_0.4_1.2', 'pioneer', 0.4, 5, 6)]
+
+
+@pytest.mark.parametrize('scene, shape, dropout, seed, before', REACQUIRED)
+def test_furniture_is_not_acquired_after_the_leader_is_gone(scene, shape, dropout, seed, before):
+    result, history = vehicle_run(scene, shape, dropout, seed)
+    assert result.static_locks == 0 and result.wrong_target == 0, (before, result.row())
+    lost = [t for t, _, e, _ in history if e.event is not None and e.event.current == LeaderState.LOST]
+    assert lost, 'the leader never left the range'
+    assert not [t for t, _, e, _ in history if t > lost[-1] and e.state == LeaderState.TRACKING]
+
+
+@pytest.mark.parametrize('shape', ['pioneer', 'small_robot'])
+def test_the_vehicle_suite_never_locks_static_structure(shape):
+    """Every scene of the vehicle suite, half the returns lost: no scan on static structure, locks
+    off the leader only on the parallel drive's second vehicle (a vehicle ahead too), and the leader
+    acquired within 1 s wherever it is the only vehicle."""
+    for scenario in S.vehicle_suite(shape, 0.5):
+        result, _ = S.run_scenario(scenario, load_leader_follower_config(), rplidar_laser(), simulate_scan, seed=0)
+        assert result.static_locks == 0, result.row()
+        if not scenario.name.startswith('parallel'):
+            assert result.wrong_target == 0, result.row()
+            assert result.time_to_acquire is not None and result.time_to_acquire <= 1.0, result.row()
+
+
+# (scene, leader, dropout, seed, seconds to acquire before): a small robot driving away from the ego
+# at twice its speed, half its returns lost. Free space judged it static (ScanMemory.entered counted
+# the earlier beams that ended on its own body as having seen its places blocked), and after such a
+# verdict the object stays unaccepted for tracker.acquire_window
+RECEDING = [('pulls_away_0.5_1.0', 'small_robot', 0.5, 0, 1.83), ('pulls_away_0.3_0.6', 'small_robot', 0.5, 4, 4.17)]
+
+
+@pytest.mark.parametrize('scene, shape, dropout, seed, before', RECEDING)
+def test_a_leader_driving_away_is_judged_moving_through_dropouts(scene, shape, dropout, seed, before):
+    result, _ = vehicle_run(scene, shape, dropout, seed)
+    assert result.time_to_acquire is not None and result.time_to_acquire <= 0.5, (before, result.row())
+    assert result.wrong_target == 0, result.row()

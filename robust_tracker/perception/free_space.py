@@ -156,33 +156,42 @@ class ScanMemory:
             seen_free &= inside
         return seen_free, dist, scan[2][b], inside
 
-    def entered(self, z, stamp, min_age, count):
+    def entered(self, z, stamp, min_age, count, speed=0.0):
         """For the odom points ``z`` (complex), against up to ``count`` scans at least ``min_age``
         older (spread over the window): ``(free, observed)``, per point in how many of them it was
         seen through (something has moved there since), and in how many the beam towards it saw
-        it either way (seen through, or ended at it or before it)."""
+        it either way (seen through, or ended at it or before it). The points are an object's that
+        moves at ``speed`` [m/s]: a beam that ended before a point by more than ``hit_tolerance``
+        but by no more than the object has travelled since may have ended on the object itself
+        (driving away, it hid where it is now) and saw nothing of the point. Counting such beams
+        as "seen there" judged a receding leader static whenever dropouts left too few beams to see
+        the space it had left."""
         m = z.shape[0]
         rows = self._select(stamp, min_age, count)
         if not rows or not m:
             return np.zeros(m, np.intp), np.zeros(m, np.intp)
         dist, b, inside = self._where(z, rows)
         seen_free = np.concatenate([scan[4] for scan in rows])[b] > dist
-        blocked = np.concatenate([scan[3] for scan in rows])[b] <= dist + self.hit_tolerance   # inf, NaN: no
+        short = dist - np.concatenate([scan[3] for scan in rows])[b]                 # inf, NaN: no
+        travelled = speed * (stamp - np.array([scan[0] for scan in rows]))[:, None]
+        tol = self.hit_tolerance
+        blocked = (short >= -tol) & ((short <= tol) | (short > travelled + tol))
         if inside is not None:
             seen_free &= inside
             blocked &= inside
         blocked |= seen_free
         return seen_free.sum(axis=0), blocked.sum(axis=0)
 
-    def static(self, z, stamp, count, clearance, hit_age=0.0):
+    def static(self, z, stamp, count, clearance, hit_age=0.0, with_leader=True):
         """Per odom point of ``z`` (complex): was it there before, and has it stayed? Against up to
         ``count`` scans of the window that had a leader: hit by one at least ``hit_age`` old (the
         beam ended within ``hit_tolerance`` of it) with a return that was not the leader's (not of
         its measurement, and farther than ``clearance`` [m] from its estimate: something else was
         there then), and never seen through by any. Scans before the leader was acquired do not
-        count: their returns of it were not told apart."""
+        count: their returns of it were not told apart. Without ``with_leader`` every scan counts
+        (for a point no leader is tracked on: its hits are someone else's in any case)."""
         m = z.shape[0]
-        rows = self._select(stamp, 0.0, count, with_leader=True)
+        rows = self._select(stamp, 0.0, count, with_leader=with_leader)
         if not rows or not m:
             return np.zeros(m, bool)
         dist, b, inside = self._where(z, rows)
@@ -199,7 +208,8 @@ class ScanMemory:
                     mine[base + first:base + n] = True
                     mine[base:base + last + 1] = True
             hit &= ~mine[b]
-        hit &= np.abs(z - np.array([scan[5] for scan in rows])[:, None]) > clearance
+        hit &= np.abs(z - np.array([complex(math.inf, 0.0) if scan[5] is None else scan[5]
+                                    for scan in rows])[:, None]) > clearance
         if inside is not None:
             hit &= inside
         if hit_age > 0.0:

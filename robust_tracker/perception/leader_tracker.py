@@ -94,7 +94,7 @@ class _Object:
     edges (see :meth:`LeaderTracker._measurements`), the last ``acquire_window`` seconds."""
 
     __slots__ = ('x', 'y', 'vx', 'vy', 'stamp', 'first_seen', 'hits', 'history', 'moving', 'moved',
-                 'leader_part', 'apart', 'judged', 'x0', 'y0', 'span', 'views', 'on_static')
+                 'leader_part', 'apart', 'judged', 'x0', 'y0', 'span', 'views', 'on_static', 'stays')
 
     def __init__(self, stamp, x, y):
         self.x, self.y, self.vx, self.vy = x, y, 0.0, 0.0
@@ -109,6 +109,7 @@ class _Object:
         self.leader_part = -math.inf   # last time its measurement was (part of) the leader's
         self.apart = -math.inf         # last time it was seen as another body than the detected leader
         self.on_static = -math.inf     # last time its measurement lay on static structure (_on_static)
+        self.stays = -math.inf         # last time free space said it stays put (_free_space_motion)
 
 
 class LeaderTracker:
@@ -271,6 +272,8 @@ class LeaderTracker:
         coasted = max(0.0, stamp - dt - self._last_alive)         # already predicted before this scan
         move = min(dt, max(0.0, cfg.occlusion_timeout - coasted))
         x = self._x
+        if move > 0.0:
+            self._coast_velocity = (x[2], x[3])
         x[0] += move * x[2]
         x[1] += move * x[3]
         (p00, p01, p02, p03), (p10, p11, p12, p13), (p20, p21, p22, p23), (p30, p31, p32, p33) = self._P
@@ -325,6 +328,7 @@ class LeaderTracker:
         if speed > cfg.max_speed:
             vx, vy = vx * cfg.max_speed / speed, vy * cfg.max_speed / speed
         self._x = [obj.x, obj.y, vx, vy]
+        self._coast_velocity = (vx, vy)
         sv = cfg.initial_velocity_std ** 2
         sp = cfg.measurement_std ** 2
         self._P = [[sp, 0.0, 0.0, 0.0], [0.0, sp, 0.0, 0.0], [0.0, 0.0, sv, 0.0], [0.0, 0.0, 0.0, sv]]
@@ -1109,6 +1113,9 @@ class LeaderTracker:
                         event = self._lose(stamp, 'the track moved onto an object never seen moving %.1f s ago '
                                            '(static structure)' % (stamp - self._switched))
                         chosen = None
+            elif self._gone_out_of_range(stamp, ego) is not None:
+                event = self._lose(stamp, 'left the tracking range: %.2f m away if it drove on (track_max_range %g m)'
+                                   % (self._gone_out_of_range(stamp, ego), cfg.track_max_range))
             elif self._state == LeaderState.TRACKING:
                 event = self._event(stamp, LeaderState.OCCLUDED, 'no cluster within the association gate')
             elif unseen > cfg.lost_timeout:
@@ -1139,6 +1146,19 @@ class LeaderTracker:
                 event=event, identity=identity,
                 width=width, length=length)
         return LeaderEstimate(stamp=stamp, state=self._state, track_id=0, event=event)
+
+    def _gone_out_of_range(self, stamp, ego):
+        """The unseen leader's distance [m] from the robot had it driven on at the velocity it was
+        last extrapolated with (the filter holds its position after ``occlusion_timeout``), when that
+        is beyond ``track_max_range``; else None. Measurements are only taken within
+        ``track_max_range``: such a leader is gone from it, and the gate, growing with
+        the time unseen, would only sweep up what lies nearer (a wall coming into view beside its
+        path). A leader that stopped there instead is within the range and seen."""
+        cfg = self.config.tracker
+        x, (vx, vy) = self._x, self._coast_velocity
+        beyond = max(0.0, stamp - self._last_alive - cfg.occlusion_timeout)
+        distance = math.hypot(x[0] + vx * beyond - ego[0], x[1] + vy * beyond - ego[1])
+        return distance if distance > cfg.track_max_range else None
 
     def _follow_owner(self, owners, stamp):
         """Keep track of the object under the track: the one the leader's measurement belongs to
@@ -1216,7 +1236,7 @@ class LeaderTracker:
         z = view_points(*views[-1][1])[1]
         informed = False
         if z.shape[0] >= need:
-            free, observed = self._memory.entered(z, stamp, min_age, cfg.scans)
+            free, observed = self._memory.entered(z, stamp, min_age, cfg.scans, math.hypot(*velocity))
             seen = np.count_nonzero(observed)
             if seen >= need and np.count_nonzero(free) >= max(need, cfg.min_share * seen):
                 return True
@@ -1236,7 +1256,7 @@ class LeaderTracker:
             informed = informed or observed >= need
         return False if informed else None
 
-    def _on_static(self, m, stamp):
+    def _on_static(self, m, stamp, hit_age=None, with_leader=True):
         """Does measurement ``m`` lie on static structure by free space (:mod:`.free_space`)? At least
         ``free_space.min_share`` of its returns were hit by an earlier scan (at least
         ``free_space.static_time`` old unless the leader is a single body: a person's other leg
@@ -1250,12 +1270,16 @@ class LeaderTracker:
         z = view_points(*m[7])[1]
         if z.shape[0] < self.config.segmentation.min_points:
             return False
-        width, length = self._shape.size()
+        shape = self._shape
+        width, length = (None, None) if shape is None else shape.size()
         if width is None:
             width = length = self.config.gate.max_width
-        reach = self.config.tracker.group_radius if self._shape.is_person else 0.5 * math.hypot(width, length)
-        static = self._memory.static(z, stamp, cfg.scans, reach + cfg.hit_tolerance,
-                                     0.0 if self._shape.single_body else cfg.static_time)
+        person = shape is not None and shape.is_person
+        reach = self.config.tracker.group_radius if person else 0.5 * math.hypot(width, length)
+        single = shape is not None and shape.single_body
+        if hit_age is None:
+            hit_age = 0.0 if single else cfg.static_time
+        static = self._memory.static(z, stamp, cfg.scans, reach + cfg.hit_tolerance, hit_age, with_leader)
         return np.count_nonzero(static) >= cfg.min_share * z.shape[0]
 
     def _judge(self, obj, stamp):
@@ -1266,8 +1290,12 @@ class LeaderTracker:
             obj.judged = stamp
             hist = obj.history
             velocity = self._significant_motion(hist) if len(hist) >= 3 else None
-            if velocity is not None and self._free_space_motion(obj, stamp, velocity) is False:
-                velocity = None
+            if velocity is not None:
+                verdict = self._free_space_motion(obj, stamp, velocity)
+                if verdict is False:
+                    obj.stays = stamp
+                if verdict is False or (verdict is None and stamp - obj.stays <= self.config.tracker.acquire_window):
+                    velocity = None
             obj.moving = velocity is not None
             if velocity is not None:
                 obj.moved = True
@@ -1312,7 +1340,8 @@ class LeaderTracker:
         for b, obj in assigned.items():
             m = meas[b]
             if not (obj.hits >= cfg.acquire_scans and gate.min_range <= m[2] <= gate.max_range
-                    and abs(m[3]) <= gate.bearing_half_width and self._judge(obj, stamp)):
+                    and abs(m[3]) <= gate.bearing_half_width and self._judge(obj, stamp)
+                    and not self._on_static(m, stamp, self.config.free_space.static_time, with_leader=False)):
                 continue
             key = (1, m[2])
             if recent:

@@ -31,6 +31,11 @@ WRONG_TARGET = 0.30        # m, a lock farther than this from the leader's centr
 NEATO_LASER = dict(fov_deg=360.0, angular_resolution_deg=1.0, range_min=0.02, range_max=5.0,
                    range_noise_std=0.015, scan_rate=5.0, mount_x=-0.09, mount_y=0.0, mount_yaw_deg=180.0)
 
+# the datmo recordings' LaserScan layout (../shared/data/leader_real/SOURCE.md: an RPLIDAR, 360 beams,
+# 1 deg, 0.15-8 m, ~12 Hz; mounted 0.1 m behind the centre); its range noise is not known (assumed 1 cm)
+RPLIDAR_LASER = dict(fov_deg=360.0, angular_resolution_deg=1.0, range_min=0.15, range_max=8.0,
+                     range_noise_std=0.01, scan_rate=12.0, mount_x=-0.10, mount_y=0.0, mount_yaw_deg=0.0)
+
 
 def _no_movers(t):
     return (), ()
@@ -47,7 +52,7 @@ class Scenario:
     ``movers``: t -> (boxes, circles) of other moving objects; ``hidden``: t -> True while the leader
     is removed from the scene (an occlusion the tracker must bridge). ``dropout``: probability that a
     return is lost (reported +inf, as the Neato's dark-surface dropouts); ``laser``: 'sick' (the
-    packaged config/laser.yaml) or 'neato' (:data:`NEATO_LASER`)."""
+    packaged config/laser.yaml), 'neato' (:data:`NEATO_LASER`) or 'rplidar' (:data:`RPLIDAR_LASER`)."""
 
     name: str
     description: str
@@ -401,6 +406,54 @@ def crossing_suite(leader_speeds=(0.5,), crosser_speeds=(0.5, 0.8, 1.2)):
     leader, at several speeds (:func:`crossing_scenario`)."""
     return [crossing_scenario(place, v, leader_speed=u) for u in leader_speeds for place in CROSSING_PLACES
             for v in crosser_speeds]
+
+
+def _lane_change(y0, y1, x_change, speed, x0):
+    """t -> pose of a vehicle driving ``speed`` [m/s] along +x from ``x0`` in the lane ``y0``, moving
+    over to the lane ``y1`` on the 1.5 m centred at ``x_change`` (a half-cosine)."""
+    def pose(t):
+        x = x0 + speed * t
+        u = min(max((x - x_change + 0.75) / 1.5, 0.0), 1.0)
+        slope = (y1 - y0) * 0.5 * math.pi * math.sin(math.pi * u) / 1.5 if 0.0 < u < 1.0 else 0.0
+        return (x, y0 + (y1 - y0) * (0.5 - 0.5 * math.cos(math.pi * u)), math.atan(slope))
+    return pose
+
+
+#: (ego speed, other vehicle's speed) [m/s] of :func:`vehicle_suite`
+VEHICLE_SPEEDS = ((0.3, 0.6), (0.5, 1.0), (0.4, 1.2))
+
+
+def vehicle_suite(shape='pioneer', dropout=0.0, speeds=VEHICLE_SPEEDS):
+    """Vehicles driving with the ego robot down a 6 m wide hall with furniture beside the lanes, seen
+    by an RPLIDAR-like 360 deg laser (:data:`RPLIDAR_LASER`) with ``dropout`` (a dark body and
+    grazing walls return little): the overtakes, the parallel drive and the car pulling away of
+    recordings like datmo's. Per (ego speed, faster speed) of ``speeds``:
+
+    * ``overtaken``: the leader comes from 1.5 m behind in the lane 0.7 m left, passes the ego and
+      cuts in 1.5 m ahead of it, then drives on out of range;
+    * ``pulls_away``: the leader starts 2 m ahead, changes to the left lane and drives away, out of
+      the tracking range (``tracker.track_max_range``);
+    * ``ego_overtakes``: the ego, at the faster speed, passes the leader, which started 2 m ahead at
+      the slower one and moved to the left lane;
+    * ``parallel``: the leader 1.5 m ahead and a second vehicle of the same kind 0.6 m beside it,
+      0.3 m behind, at the ego's speed (either is a vehicle ahead)."""
+    hall = _room(-3.0, -3.0, 22.0, 3.0)
+    furniture = ((6.0, 2.2, 0.0, 0.6, 0.4), (11.0, -2.3, 0.3, 0.5, 0.5), (15.0, 2.0, 0.0, 0.45, 0.3))
+    size = {'pioneer': PIONEER, 'small_robot': SMALL_ROBOT}[shape]
+    suite = []
+    for slow, fast in speeds:
+        def scene(name, duration, ego_speed, leader, movers=_no_movers):
+            return Scenario('%s_%.1f_%.1f' % (name, slow, fast), '', duration,
+                            ego=lambda t, v=ego_speed: (v * t, 0.0, 0.0), leader=leader, shape=shape,
+                            walls=hall, boxes=furniture, movers=movers, dropout=dropout, laser='rplidar')
+        cut_in = -1.5 + fast * 3.0 / (fast - slow)          # where the leader is 1.5 m ahead of the ego
+        suite.append(scene('overtaken', min(18.0, 18.0 / fast), slow, _lane_change(0.7, 0.0, cut_in, fast, -1.5)))
+        suite.append(scene('pulls_away', min(18.0, 18.0 / fast), slow,
+                           _lane_change(0.0, 0.7, 2.5 + 2.0 * fast, fast, 2.0)))
+        suite.append(scene('ego_overtakes', min(18.0, 18.0 / fast), fast, _lane_change(0.0, 0.8, 3.0, slow, 2.0)))
+        suite.append(scene('parallel', min(18.0, 18.0 / slow), slow, lambda t, v=slow: (1.5 + v * t, 0.0, 0.0),
+                           movers=lambda t, v=slow: ([(1.2 + v * t, 0.6, 0.0) + size], [])))
+    return suite
 
 
 def format_table(results):
