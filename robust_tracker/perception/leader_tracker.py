@@ -1246,12 +1246,15 @@ class LeaderTracker:
         if len(old) > cfg.scans:
             step = (len(old) - 1) / (cfg.scans - 1) if cfg.scans > 1 else 0.0
             old = [old[int(round(k * step))] for k in range(cfg.scans)]
-        tol = cfg.hit_tolerance
-        for _, view in old:
-            zv = view_points(*view)[1]
-            seen_free, dist, rb, seen = ScanMemory.look(self._scan_now, zv)
-            observed = np.count_nonzero(seen_free | (seen & (rb <= dist + tol)))
-            if observed >= need and np.count_nonzero(seen_free) >= max(need, cfg.min_share * observed):
+        if not old:
+            return False if informed else None
+        zs = [view_points(*view)[1] for _, view in old]
+        seen_free, dist, rb, seen = ScanMemory.look(self._scan_now, np.concatenate(zs))   # all views at once
+        blocked = seen_free | (seen & (rb <= dist + cfg.hit_tolerance))
+        starts = np.cumsum([0] + [zv.shape[0] for zv in zs])
+        for a, b in zip(starts[:-1], starts[1:]):
+            observed = np.count_nonzero(blocked[a:b])
+            if observed >= need and np.count_nonzero(seen_free[a:b]) >= max(need, cfg.min_share * observed):
                 return True
             informed = informed or observed >= need
         return False if informed else None
