@@ -68,7 +68,8 @@ tracker:
 shape:
   history: 50               # detections remembered for the kind of leader, its leg sizes and visible extents
   size_history: 100         # uncut views remembered for the rectangle's width and length (medians)
-  min_samples: 3            # views before a learnt size replaces its prior (the length: a square)
+  min_samples: 3            # views before a learnt size replaces its prior (the length: that of section
+                            #    leader: for a leader of its width within rigid_spread, else a square)
   person_share: 0.3         # -, share of detections that are groups of leg-sized clusters: a person
   merged_legs: 1.6          # leg diameters, a person's single cluster this wide holds both legs
   min_speed: 0.15           # m/s, a slower leader keeps its last heading
@@ -179,7 +180,8 @@ reference:
   predecessor_window: 5.0   # s, the predecessor's odometry is checked against the laser's view of it over
                             #    the scans of this window (PredecessorLink)
 
-# The leader robot of the paper's experiment: a Pioneer 2DX.
+# The leader robot of the paper's experiment: a Pioneer 2DX (the simulators' leader and convoy robots).
+# The leader tracker takes its length for a rigid leader of this width whose side it has not seen.
 leader:
   footprint_length: 0.44    # m, along its heading
   footprint_width: 0.38     # m, across

@@ -215,9 +215,9 @@ def test_fallback_time_headway_is_string_stable_for_this_base():
 def test_three_robot_figure_eight_is_string_stable_offline():
     """The cooperative 3-robot convoy on the figure-eight step, offline (bench_convoy's run_convoy,
     seeds 0, 4, 17, 18): every follower in the band once caught up, never on another robot, and
-    robot_2's string-stability ratio at most 1. bench_convoy.py --seeds 24 gives ratio <= 1 in 24
-    of 24 (max 0.95). Seeds 4, 17 and 18 were 1.01, 1.03 and 1.18 while the leader tracker's
-    rectangle kept a stale heading on the lobes (issue 20; now 0.61, 0.87, 0.71)."""
+    robot_2's string-stability ratio at most 1. Seeds 4, 17 and 18 were 1.01, 1.03 and 1.18 while
+    the leader tracker's rectangle kept a stale heading on the lobes (issue 20; now 0.80, 0.71,
+    0.68). bench_convoy.py --seeds 24 gives ratio <= 1 in 23 of 24 (seed 3: 1.12, docs/convoy.md)."""
     bench_convoy = _bench_convoy()
     params = bench_convoy.node_parameters(cooperative=True)
     for seed in (0, 4, 17, 18):
@@ -371,12 +371,12 @@ def test_each_follower_keeps_the_spacing_band_once_caught_up(convoy_run, index):
 
 
 STRING_STABILITY_XFAIL = pytest.mark.xfail(
-    reason='cooperative, the speed step no longer propagates (the transient above each '
-           "follower's pre-step spacing is 5-11 mm offline, against 40-60 mm laser-only), so the "
-           "ratio of peak errors compares the laser's static centre bias (about 3 cm, from behind) "
-           'and noise: bench_convoy.py --seeds 24 gives ratio <= 1 in 24 of 24 runs on the '
-           'figure-eight with 3 robots (max 0.95), 22 of 24 on the line (max 1.03) and 14-20 of 24 '
-           'per follower with 5 robots on the line (max 1.06); docs/convoy.md',
+    reason='cooperative, every follower has the same transient of about 1 cm after the speed '
+           'step (the feed-forward is 0.13-0.17 s late, and constant spacing needs it on time), '
+           'so the ratio of peak errors is 1 +- 0.2: bench_convoy.py --seeds 24 gives ratio <= 1 '
+           'in 23 of 24 runs on the figure-eight with 3 robots (max 1.12), 21 of 24 on the line '
+           '(max 1.09) and 19, 18 and 1 of 24 per follower with 5 robots on the line (max 1.53); '
+           'docs/convoy.md',
     strict=False)
 
 
@@ -402,10 +402,10 @@ def test_link_loss_falls_back_safely_and_recovers(link_loss_run):
         assert 'convoy mode cooperative' in log[fallback:], name          # and back
 
 
-@pytest.mark.xfail(reason='laser-only with the time headway, the errors against each '
-                          "follower's gap are the laser's static bias plus a transient of the "
-                          'same size: offline (bench_convoy.py --link-loss) the ratio while the '
-                          'link is down is <= 1 in most runs, not all; docs/convoy.md',
+@pytest.mark.xfail(reason='laser-only with the time headway, each follower has a transient '
+                          "of the same size as its predecessor's: offline (bench_convoy.py "
+                          '--link-loss) the ratio while the link is down is <= 1 in 2-9 of 24 '
+                          'runs per follower; docs/convoy.md',
                    strict=False)
 def test_link_loss_fallback_is_string_stable(link_loss_run):
     result = link_loss_run['result']

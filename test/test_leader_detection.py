@@ -148,8 +148,8 @@ def test_tracks_a_leader_on_a_circle_within_a_few_centimetres(config, laser):
     assert {e.track_id for t, _, e in history if t > acquired[0]} == {1}
     err = errors(history)
     assert err.size >= 0.9 * len(history)
-    # Bounds: the centre is placed from the outline as that of a square of the visible extent, and
-    # the visible face of the 0.44 x 0.38 m box lies 0.19-0.22 m from its centre (+-3 cm); the 1 cm
+    # Bounds: the centre is placed from the outline (a side seen on the circle gives the length;
+    # before that the configured leader's length stands in for the 0.44 x 0.38 m box); the 1 cm
     # range noise averages over ~20 returns, and the constant-velocity filter lags the 0.16 m/s^2
     # centripetal acceleration by a few cm. So an RMS error of 6 cm and a worst case of 12 cm (the
     # paper's worst tracking error is ~10 cm, section 6) leave margin for noise while a wrong
@@ -725,6 +725,36 @@ def test_a_rigid_leaders_centre_comes_from_its_learnt_rectangle(config):
     assert math.hypot(x - centre[0], y - centre[1]) < 0.015
     assert abs(view.x - centre[0]) > 0.15                  # the returns' centroid: the back face
     assert noise[0] > 0 and noise[2] > 0 and noise[0] * noise[2] > noise[1] ** 2
+
+
+def test_a_leader_seen_only_from_behind_takes_the_configured_leaders_length(config):
+    """Seen only from behind, a rigid leader's length is never measured. A Pioneer (the configured
+    leader, 0.44 x 0.38 m) is then placed from its back face + half the configured length, not
+    +half its width (3 cm short, every convoy follower's spacing bias); a small robot whose width
+    is not the configured leader's stays a square."""
+    from robust_tracker.perception.leader_shape import LeaderShape
+    expected = (config.leader_width, config.leader_length)
+    rng = np.random.default_rng(3)
+    for length, width, wanted in ((0.44, 0.38, 0.44), (0.22, 0.20, 0.20)):
+        centre = (2.0, 0.0)
+        with_prior = LeaderShape(config.tracker, config.shape, config.gate.max_width, heading=0.0,
+                                 expected=expected)
+        square = LeaderShape(config.tracker, config.shape, config.gate.max_width, heading=0.0)
+        for _ in range(10):
+            for shape in (with_prior, square):
+                view = _rectangle_view(centre, 0.0, length, width, (0.0, 0.0), noise=0.005, rng=rng)
+                shape.measure(view, (0.0, 0.0), centre, (0.4, 0.0))
+        assert with_prior.rigid and square.rigid
+        assert with_prior.size() == pytest.approx((width, wanted), abs=0.015)
+        assert square.size()[1] == pytest.approx(width, abs=0.015)
+        view = _rectangle_view(centre, 0.0, length, width, (0.0, 0.0), noise=0.005, rng=rng)
+        x, _, _ = with_prior.measure(view, (0.0, 0.0), centre, (0.4, 0.0))
+        x_square, _, _ = square.measure(view, (0.0, 0.0), centre, (0.4, 0.0))
+        if wanted == length:
+            assert abs(x - centre[0]) < 0.012
+            assert centre[0] - x_square > 0.02           # the square: half the difference short
+        else:
+            assert x == pytest.approx(x_square, abs=0.003)
 
 
 def test_a_rigid_leader_is_not_a_leg_in_front_of_it(config):

@@ -84,6 +84,16 @@ def test_accuracy_and_lock_with_the_defaults(results):
         assert result.time_to_acquire is not None and result.time_to_acquire <= 1.0, (name, result)
 
 
+def test_the_configured_pioneer_seen_from_behind_is_placed_on_its_centre(results):
+    """A Pioneer followed from behind never shows a side: its centre is placed from its back face
+    and the configured leader's length (section ``leader:``), within a centimetre or so. As a
+    square of its width it was 32-39 mm short in each of these scenarios."""
+    out, _ = results
+    for name in ('box_and_pillar', 'stop_and_go', 'crossing_person', 'short_occlusions'):
+        result, _ = out[name]
+        assert result.mean_error <= 0.015, (name, result)
+
+
 def test_a_stopped_leader_keeps_its_track(results):
     out, config = results
     result, history = out['stop_and_go']

@@ -24,7 +24,10 @@ Two kinds of leader, told apart by how they look (numbers: section ``shape:`` of
   axis along which only a side is seen takes the middle of its visible span, or, when one end of the
   outline is cut by an occluder or the field of view, its own edge plus half the extent. The
   rectangle's width is the median extent across of the uncut views of its back or front, its
-  length the median extent along of the uncut views of a side (a square until one has been seen).
+  length the median extent along of the uncut views of a side. Until a side has been seen, the
+  length is the configured leader's (section ``leader:``) when the width is that leader's within
+  ``rigid_spread``, and the width otherwise (a square): from behind, a convoy's Pioneer is otherwise
+  placed half its length minus half its width (3 cm) short.
 
 A leader that is neither (yet) is measured at the tracker's outline centre of its cluster(s).
 Only a rigid leader's measurements are checked against its outline (:meth:`LeaderShape.compatible`).
@@ -71,12 +74,15 @@ class LeaderShape:
     ``cut_std_factor``); ``shape``: the :class:`.config.ShapeConfig` (section ``shape:`` of
     ``config/leader_follower.yaml``, whose names the docstrings here use); ``max_extent``: the
     largest plausible leader extent [m] (``gate.max_width``); ``heading`` [rad]: the direction of
-    motion at acquisition, if known."""
+    motion at acquisition, if known; ``expected``: (width, length) [m] of the leader the package is
+    configured for (section ``leader:``), whose length stands in for a side not yet seen when the
+    learnt width is that leader's."""
 
-    def __init__(self, tracker, shape, max_extent, heading=None):
+    def __init__(self, tracker, shape, max_extent, heading=None, expected=None):
         self.cfg = tracker
         self.shape = shape
         self.max_extent = max_extent
+        self.expected = expected
         self.face_band = shape.face_band
         self.heading = heading
         self._multi = deque(maxlen=shape.history)   # detections were groups of clusters
@@ -190,7 +196,12 @@ class LeaderShape:
             width = self._extents.median()
         else:
             return None, None
-        length = self._lengths.median() if len(self._lengths) >= self.shape.min_samples else width
+        if len(self._lengths) >= self.shape.min_samples:
+            length = self._lengths.median()
+        elif self.expected is not None and abs(width - self.expected[0]) <= self.shape.rigid_spread:
+            length = self.expected[1]
+        else:
+            length = width
         return min(width, self.max_extent), min(length, self.max_extent)
 
     def _steer(self, view, velocity):

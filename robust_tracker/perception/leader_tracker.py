@@ -338,7 +338,8 @@ class LeaderTracker:
         self._owner = None
         self._partners = {}
         self._shape = LeaderShape(cfg, self.config.shape, self.config.gate.max_width,
-                                  heading=math.atan2(vy, vx) if math.hypot(vx, vy) > 0.0 else None)
+                                  heading=math.atan2(vy, vx) if math.hypot(vx, vy) > 0.0 else None,
+                                  expected=(self.config.leader_width, self.config.leader_length))
 
     # -- main entry ---------------------------------------------------------------------------
     def update(self, stamp, ego_pose, ranges, angle_min, angle_increment, range_min, range_max,
