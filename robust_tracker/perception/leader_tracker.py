@@ -1114,9 +1114,9 @@ class LeaderTracker:
                         event = self._lose(stamp, 'the track moved onto an object never seen moving %.1f s ago '
                                            '(static structure)' % (stamp - self._switched))
                         chosen = None
-            elif self._gone_out_of_range(stamp, ego) is not None:
+            elif (gone := self._gone_out_of_range(stamp, ego)) is not None:
                 event = self._lose(stamp, 'left the tracking range: %.2f m away if it drove on (track_max_range %g m)'
-                                   % (self._gone_out_of_range(stamp, ego), cfg.track_max_range))
+                                   % (gone, cfg.track_max_range))
             elif self._state == LeaderState.TRACKING:
                 event = self._event(stamp, LeaderState.OCCLUDED, 'no cluster within the association gate')
             elif unseen > cfg.lost_timeout:
