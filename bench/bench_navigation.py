@@ -19,8 +19,9 @@ Prints one table per workflow:
    gives it its timing);
 3. parking (config/trajectories.yaml parking: two cusps, backwards round a quarter circle),
    timed and untimed, with goal_heading_tolerance 0.02 rad: the largest distance from the path,
-   the RMS against the physical limit (timed; robust_tracker.evaluate.limit, the optimiser free
-   to command V < 0), final heading error, the largest heading deviation from the path (a spin
+   the RMS against the physical limit (robust_tracker.evaluate.limit, the optimiser free to
+   command V < 0; untimed: both against the timing its virtual-time reference drew,
+   evaluate.navigation.retimed_reference), final heading error, the largest heading deviation from the path (a spin
    at a cusp would show here);
 4. safety stop: a 0.3 m box on a line path (timed and untimed), removed at 30 s, and a 0.4 m
    person crossing the path at 0.2 m/s: the smallest gap between the footprint and the obstacle,
@@ -39,10 +40,11 @@ import numpy as np  # noqa: E402
 
 from robust_tracker.control.hinf import make_hinf_tracker  # noqa: E402
 from robust_tracker.control.navigation import NavigationTracker, load_navigation_settings  # noqa: E402
-from robust_tracker.evaluate.closed_loop import evaluate, run_closed_loop, run_metrics  # noqa: E402
+from robust_tracker.evaluate.closed_loop import (ClosedLoopRun, evaluate, run_closed_loop,  # noqa: E402
+                                                 run_metrics)
 from robust_tracker.evaluate.limit import physical_limit, window_rms  # noqa: E402
 from robust_tracker.evaluate.metrics import tracking_metrics  # noqa: E402
-from robust_tracker.evaluate.navigation import run_navigation  # noqa: E402
+from robust_tracker.evaluate.navigation import retimed_reference, run_navigation  # noqa: E402
 from robust_tracker.reference.cusps import split_at_cusps  # noqa: E402
 from robust_tracker.reference.frames import compose, inverse  # noqa: E402
 from robust_tracker.reference.trajectories import (BUILTIN_TRAJECTORIES, Trajectory,  # noqa: E402
@@ -184,17 +186,18 @@ def parking(limits, with_limit):
             near |= np.hypot(run.poses[:, 0] - x, run.poses[:, 1] - y) < 0.3
         heading = abs(math.remainder(run.poses[-1, 2] - final[2], 2.0 * math.pi))
         position = math.hypot(run.poses[-1, 0] - final[0], run.poses[-1, 1] - final[1])
-        rms = limit = ratio = math.nan
-        if path.timed:
-            from robust_tracker.evaluate.closed_loop import ClosedLoopRun
-            record = ClosedLoopRun(run.times, run.poses, run.poses, run.commands,
-                                   np.zeros(len(run.times)), run.goal_time)
-            rms = window_rms(record, path)
-            if with_limit:
-                limit = physical_limit(path, limits, [run.commands]).rms_position_error_m
-                ratio = rms / limit
+        # an untimed path: against the timing its virtual-time reference drew, and that
+        # timing's limit
+        reference = path if path.timed else retimed_reference(run, 'parking_untimed')
+        record = ClosedLoopRun(run.times, run.poses, run.poses, run.commands,
+                               np.zeros(len(run.times)), run.goal_time)
+        rms = window_rms(record, reference)
+        limit = ratio = math.nan
+        if with_limit:
+            limit = physical_limit(reference, limits, [run.commands]).rms_position_error_m
+            ratio = rms / limit
         print('| %s | %.1f | %s | %s | %s | %.1f | %.4f | %.3f | %.1f |' % (
-            label, 1e3 * distance.max(), '%.1f' % (1e3 * rms) if path.timed else '-',
+            label, 1e3 * distance.max(), '%.1f' % (1e3 * rms),
             '%.1f' % (1e3 * limit) if math.isfinite(limit) else '-',
             '%.2f' % ratio if math.isfinite(ratio) else '-', 1e3 * position, heading,
             deviation[near].max(), run.goal_time))
@@ -252,7 +255,7 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--seeds', type=int, default=5, help='noise seeds per figure (default 5)')
     parser.add_argument('--no-limit', action='store_true',
-                        help='skip the physical limit of the timed parking path (~20 s)')
+                        help='skip the physical limit of the parking paths (~30 s)')
     options = parser.parse_args(argv)
     limits = load_robot_limits()
     map_frame(limits, options.seeds)

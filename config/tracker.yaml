@@ -90,7 +90,9 @@ tracker:
   goal_speed: 0.01                  # [m/s] ... when the robot and its command are also slower than this (W likewise, rad/s)
   goal_timeout: 10.0                # [s] give up regulating and stop this long after the reference ends
   # Untimed geometric paths ("virtual time"): the reference advances along the path at
-  # path_speed while the robot keeps up, and waits for the robot when it falls behind.
+  # path_speed while the robot keeps up, and waits for the robot when it falls behind. It speeds
+  # up and brakes into the path's (or a stretch's) end at what the base can do (the robot file's
+  # max_linear_acceleration through its lag), so the robot keeps up from rest and at cusps.
   path_speed: 0.2                   # [m/s]
   wait_start: 0.15                  # [m] error at which the reference starts to slow down
   wait_stop: 0.4                    # [m] error at which it stops and waits

@@ -393,14 +393,53 @@ def test_reference_arc_is_the_untimed_progress_and_none_when_timed():
 
 
 def _untimed_reference_rates(tracker, path, arcs):
-    """(progress speed, feed-forward w_r) of the virtual-time reference at each arc, robot on it."""
+    """(progress speed, feed-forward w_r) of the virtual-time reference at each arc, robot on it,
+    the reference already at its speed (its ramp from rest is test_virtual_time_reference_ramps_...)."""
     out = []
     for arc in arcs:
         tracker._arc = arc
+        tracker._virtual_speed = tracker.settings.path_speed
         x, y, _ = path.sample_arc(arc)
         reference = tracker._reference(0.0, x, y)
         out.append((reference[5], reference[6]))
     return np.array(out)
+
+
+def test_virtual_time_reference_ramps_from_rest_and_brakes_into_the_end():
+    """An untimed straight path, the robot on its reference every sample: the reference speeds up
+    from rest by at most what the base gains in a sample at its acceleration limit, and slows to
+    0 at the end within what the base can brake; while it speeds up, the feed-forward leads it
+    by its rise over the base's lag (u = v + tau dv/dt), and equals it at constant speed.
+    Before, it ran at path_speed from the first sample to the last."""
+    settings = load_tracker_settings()
+    tau = LIMITS.velocity_time_constant
+    period = 0.1
+    gain = LIMITS.max_linear_acceleration * tau * (1.0 - math.exp(-period / tau))
+    path = Trajectory.from_path('line', [0.0, 1.0], [0.0, 0.0])
+    tracker = _tracker()
+    tracker.reset(path, (0.0, 0.0, 0.0), 0.0)
+    speeds, leads, remaining = [], [], []
+    for k in range(200):
+        x, y, _ = path.sample_arc(tracker._arc)
+        remaining.append(path.length - tracker._arc)
+        reference = tracker._reference(period * k, x, y)
+        speeds.append(tracker._virtual_speed)
+        leads.append(reference[5])
+        if reference[7]:
+            break
+    speeds, leads, remaining = np.array(speeds), np.array(leads), np.array(remaining)
+    assert reference[7], 'the reference never reached the end'
+    assert speeds[0] == pytest.approx(gain)
+    assert np.diff(speeds).max() <= gain + 1e-12
+    assert speeds.max() == pytest.approx(settings.path_speed)
+    cruising = np.flatnonzero(speeds == settings.path_speed)
+    assert cruising.size > 20
+    rising = slice(0, cruising[0])
+    assert np.all(leads[rising] > speeds[rising] + 0.5 * gain * tau / period)
+    assert np.allclose(leads[cruising[1:]], speeds[cruising[1:]])   # the first: its last rise
+    # braking: within the speed the base stops from in the distance left
+    assert np.all(speeds <= np.sqrt(2.0 * gain / period * remaining) + 1e-12)
+    assert speeds[-2] < 0.5 * settings.path_speed
 
 
 def test_untimed_corner_is_spread_by_arc_and_the_reference_slows_into_it():

@@ -169,6 +169,28 @@ def test_the_timed_parking_is_planned_through_its_cusps_within_1_3x_the_physical
     assert window_rms(record, parking) <= 1.3 * limit
 
 
+def test_the_untimed_parking_reference_ramps_at_the_cusps_and_is_scored_on_its_timing():
+    """An untimed parking path: its virtual-time reference brakes into each cusp and speeds up
+    from the base's velocity after it at what the base can do, so the robot keeps up: within
+    15 mm of the path (22.7 mm when the reference ran at path_speed from the cusp) and, against
+    the timing that reference drew (retimed_reference, the physical limit's reference for an
+    untimed path), an RMS of 20 mm or less (47 mm before)."""
+    from robust_tracker.evaluate.closed_loop import ClosedLoopRun
+    from robust_tracker.evaluate.limit import window_rms
+    from robust_tracker.evaluate.navigation import retimed_reference
+    parking = builtin_trajectory('parking')
+    path = Trajectory.from_path('p', parking.x, parking.y, parking.theta)
+    run = run_navigation(path, LIMITS, path.initial_pose(), goal_heading_tolerance=0.02)
+    assert path.project(run.poses[:, 0], run.poses[:, 1])[1].max() < 0.015
+    retimed = retimed_reference(run)
+    assert retimed.timed and retimed.t[-1] == pytest.approx(run.goal_time)
+    assert path.project(retimed.x, retimed.y)[1].max() < 1e-6          # on the path
+    assert retimed.x[-1] == pytest.approx(path.x[-1]) and retimed.y[-1] == pytest.approx(path.y[-1])
+    record = ClosedLoopRun(run.times, run.poses, run.poses, run.commands, np.zeros(len(run.times)),
+                           run.goal_time)
+    assert window_rms(record, retimed) <= 0.020
+
+
 def test_a_path_taken_over_in_the_other_direction_plans_on_its_own_clock():
     """A path that replaces the one in force (keep_state) and starts in the other direction is
     not a cusp: the plan of the old path, 10 s into its clock, is not handed over mirrored; the
@@ -210,16 +232,17 @@ def test_an_approach_after_a_relocalisation_goes_on_through_a_cusp():
 
 
 def test_goal_heading_turn_on_the_spot_within_the_limits():
-    # a line whose last pose turns the heading by 1 rad: without a goal heading the robot ends
-    # well off it; with one it turns on the spot to it, then declares the goal
+    # a line whose last pose turns the heading by 1.5 rad: without a goal heading the robot ends
+    # well off it (the reference, braking into the end, turns it by part of it); with one it
+    # turns on the spot to it, then declares the goal
     s = np.arange(0.0, 1.0 + 1e-9, 0.05)
     theta = np.zeros(s.size)
-    theta[-1] = 1.0
+    theta[-1] = 1.5
     path = Trajectory.from_path('line', s, np.zeros(s.size), theta)
     plain = run_navigation(path, LIMITS, (0.0, 0.0, 0.0))
-    assert abs(plain.poses[-1, 2] - 1.0) > 0.1
+    assert abs(plain.poses[-1, 2] - 1.5) > 0.1
     run = run_navigation(path, LIMITS, (0.0, 0.0, 0.0), goal_heading_tolerance=0.02)
-    assert abs(run.poses[-1, 2] - 1.0) <= 0.021
+    assert abs(run.poses[-1, 2] - 1.5) <= 0.021
     assert run.goal_time > plain.goal_time + 1.0    # declared only once turned
     # the same run until the position goal, then a turn on the spot (V = 0)
     turning = (run.times > plain.goal_time + 0.05) & (run.times <= run.goal_time)

@@ -257,6 +257,12 @@ class HinfTracker(TrackingController):
         # velocity [s] (both from the robot file; bench/bench_ablation.py varies them)
         self._preview = self._lag + float(limits.command_delay)
         self._command_horizon = max(self._lag, self.sample_time)
+        # the virtual-time reference's speed-up per sample: what the base gains in a sample on
+        # a command held a_max tau above its velocity (the band of step 3), a_max T0 tau/T0
+        # (1 - exp(-T0/tau)), so that the base, ramping at its limit, keeps up
+        rise = float(limits.max_linear_acceleration)
+        self._ramp_step = rise * (self._lag * (1.0 - self._lag_decay) if self._lag > 0.0
+                                  else self.sample_time)
         # feedforward 'preview': the commands the base can follow, planned over a receding
         # horizon of a timed reference (control/preview.py); 'lag' samples the reference's own
         # velocities self._preview ahead (also the warm start of the plan, and untimed paths)
@@ -408,6 +414,9 @@ class HinfTracker(TrackingController):
         self._approach = 0
         self._planner.limit_changes(None)
         self.reset(path, (nominal[0], nominal[1], pose[2]), keep_state=True)
+        # on at the speed the timing ran at (no ramp: the plan's approach brought the base to it)
+        self._virtual_speed = self._advance = self.settings.path_speed * \
+            self._corner_factor(self._arc)
 
     # -- reference ---------------------------------------------------------------------------
     def reset(self, trajectory, pose, time=0.0, keep_state=False, preview_path=None):
@@ -460,6 +469,9 @@ class HinfTracker(TrackingController):
                              last_command, base_velocity)
         self._final = trajectory.final_pose()
         self._arc = trajectory.project(x, y)[0] if not trajectory.timed else 0.0
+        # the virtual-time reference's speed starts from the base's (at rest: 0; after a cusp
+        # the base may still move the other way: below 0)
+        self._virtual_speed = self._advance = float(base_velocity[0])
         self._end_time = None
         self._frozen_heading = None
         self._previous_pose = None
@@ -591,20 +603,40 @@ class HinfTracker(TrackingController):
             # ahead; the reference itself slows into a sharp turn (virtual time slows at corners)
             turn = self._corner_turn(self._arc)
             speed *= self._slowdown(turn)
-            self._arc = min(trajectory.length, self._arc + speed * self.sample_time)
+            speed, lead = self._ramped(speed, trajectory.length - self._arc)
+            self._arc = min(trajectory.length, self._arc + self._advance * self.sample_time)
             xr, yr, _ = trajectory.sample_arc(self._arc)
             thr = wrap_angle(self._path_heading(self._arc))
-            wr = speed * turn / (settings.path_speed * settings.turn_window)
+            wr = lead * turn / (settings.path_speed * settings.turn_window)
         else:
-            self._arc = min(trajectory.length, self._arc + speed * self.sample_time)
+            speed, lead = self._ramped(speed, trajectory.length - self._arc)
+            self._arc = min(trajectory.length, self._arc + self._advance * self.sample_time)
             xr, yr, thr = trajectory.sample_arc(self._arc)
         step = settings.path_speed * self.sample_time * settings.aim_samples
         xa, ya, tha = trajectory.sample_arc(self._arc + step)
         if settings.turn_window <= 0.0:
-            wr = (speed * wrap_angle(tha - thr) / step if self._arc + step <= trajectory.length
+            wr = (lead * wrap_angle(tha - thr) / step if self._arc + step <= trajectory.length
                   else 0.0)
         ended = self._arc >= trajectory.length
-        return xr, yr, thr, xa, ya, (0.0 if ended else speed), wr, ended
+        return xr, yr, thr, xa, ya, (0.0 if ended else lead), wr, ended
+
+    def _ramped(self, speed, remaining):
+        """(speed, feed-forward) [m/s] of the virtual-time reference ``remaining`` [m] before the
+        end of its path (a stretch's cusp, or the goal), its ``speed`` bounded so that the base,
+        at its acceleration limit, keeps up: it grows by at most what the base gains in a sample
+        (from the base's velocity at a path's start and after a cusp, where the base may still
+        move the other way) and falls to 0 at the end; slowing otherwise is not limited. The
+        feed-forward is that speed plus its rise over one velocity lag (+ the command delay),
+        the command that makes the lagging base ramp with it (u = v + tau dv/dt). The reference
+        advances at the last sample's speed (:attr:`_advance`): the base moves on a command one
+        sample after it is issued."""
+        previous = self._virtual_speed
+        braking = math.sqrt(2.0 * self._ramp_step / self.sample_time * max(0.0, remaining))
+        ramped = min(speed, braking, previous + self._ramp_step)
+        self._virtual_speed = ramped
+        self._advance = max(0.0, min(previous, ramped))
+        rise = max(0.0, ramped - max(0.0, previous)) / self.sample_time
+        return max(0.0, ramped), max(0.0, ramped) + rise * self._preview
 
     def _corner_turn(self, arc):
         """The untimed path's turn [rad] over the stretch the virtual-time reference covers in

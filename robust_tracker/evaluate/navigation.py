@@ -20,6 +20,7 @@ from ..control.localization import load_localization_settings
 from ..control.navigation import NavigationInputs, NavigationTracker, load_navigation_settings
 from ..control.safety import load_safety_settings, scan_points
 from ..reference.frames import compose
+from ..reference.trajectories import Trajectory
 from ..sim.laser import load_laser_config
 from ..sim.localizer import localization_pose
 from ..sim.multi_robot import MultiRobotWorld, RobotSpec
@@ -34,6 +35,7 @@ class NavigationRun:
 
     times: np.ndarray          # s
     poses: np.ndarray          # (N, 3) true poses, world (odom) frame
+    references: np.ndarray     # (N, 3) the reference on the path (as given) the law tracked
     map_poses: np.ndarray      # (N, 3) true poses in the map frame of that sample
     commands: np.ndarray       # (N, 2) V, W
     scales: np.ndarray         # (N,) safety speed scale
@@ -78,7 +80,7 @@ def run_navigation(trajectory, limits, start_pose, offset=None, noise=(0.0, 0.0,
     t0 = float(trajectory.t[0]) - lead_time
     in_map = offset is not None
     samples = int(math.ceil((duration + lead_time) / period)) + 1
-    rows = {key: [] for key in ('t', 'pose', 'map', 'cmd', 'scale', 'gap', 'cost')}
+    rows = {key: [] for key in ('t', 'pose', 'ref', 'map', 'cmd', 'scale', 'gap', 'cost')}
     goal_time = math.inf
     started = False
     for k in range(samples):
@@ -112,6 +114,7 @@ def run_navigation(trajectory, limits, start_pose, offset=None, noise=(0.0, 0.0,
         body = np.concatenate((truth, FOOTPRINT))
         rows['t'].append(now)
         rows['pose'].append(truth)
+        rows['ref'].append(tracker.reference_pose(now))
         rows['map'].append(compose(offset, truth) if in_map else truth)
         rows['cmd'].append((v, w))
         rows['scale'].append(scale)
@@ -123,6 +126,20 @@ def run_navigation(trajectory, limits, start_pose, offset=None, noise=(0.0, 0.0,
         world.command(0, v, w)
         for _ in range(substeps):
             world.step(period / substeps)
-    return NavigationRun(np.array(rows['t']), np.array(rows['pose']), np.array(rows['map']),
+    return NavigationRun(np.array(rows['t']), np.array(rows['pose']), np.array(rows['ref']),
+                         np.array(rows['map']),
                          np.array(rows['cmd']), np.array(rows['scale']), np.array(rows['gap']),
                          int(world.collisions[0]), goal_time, tracker, np.array(rows['cost']))
+
+
+def retimed_reference(run, name='retimed'):
+    """The timed path an untimed run's virtual-time reference (§1) drew: the reference pose the
+    law tracked at every sample (:attr:`NavigationRun.references`, cusp stretches and the turn to
+    the goal heading included) at the sample's time, up to the goal (or the run's end). The
+    physical limit of an untimed path is the limit of this timing (:mod:`.limit`), and the run's
+    RMS is taken against it: what any controller could do given the progress the tracker chose."""
+    end = len(run.times) if not math.isfinite(run.goal_time) else \
+        int(np.searchsorted(run.times, run.goal_time)) + 1
+    references = run.references[:end]
+    return Trajectory(name, run.times[:end], references[:, 0], references[:, 1],
+                      references[:, 2])
