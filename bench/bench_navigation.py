@@ -20,8 +20,9 @@ Prints one table per workflow:
 3. parking (config/trajectories.yaml parking: two cusps, backwards round a quarter circle),
    timed and untimed, with goal_heading_tolerance 0.02 rad: the largest distance from the path,
    the RMS against the physical limit (robust_tracker.evaluate.limit, the optimiser free to
-   command V < 0; untimed: both against the timing its virtual-time reference drew,
-   evaluate.navigation.retimed_reference), final heading error, the largest heading deviation from the path (a spin
+   command V < 0; untimed: both against the timing its reference drew,
+   evaluate.navigation.retimed_reference; the ablation: the virtual-time reference with the
+   'lag' feed-forward instead of the preview along the path's own timing), final heading error, the largest heading deviation from the path (a spin
    at a cusp would show here);
 4. safety stop: a 0.3 m box on a line path (timed and untimed), removed at 30 s, and a 0.4 m
    person crossing the path at 0.2 m/s: the smallest gap between the footprint and the obstacle,
@@ -176,9 +177,10 @@ def parking(limits, with_limit):
           'ratio | final position error [mm] | final heading error [rad] | largest heading '
           'deviation within 0.3 m of a cusp [rad] | goal [s] |')
     print('|---|---|---|---|---|---|---|---|---|')
-    for label, path in (('timed', timed), ('untimed', untimed)):
+    for label, path, feedforward in (('timed', timed, None), ('untimed', untimed, None),
+                                     ('untimed, feedforward lag (ablation)', untimed, 'lag')):
         run = run_navigation(path, limits, path.initial_pose(),
-                             goal_heading_tolerance=TURN_TOLERANCE)
+                             goal_heading_tolerance=TURN_TOLERANCE, feedforward=feedforward)
         _, distance, segment, _, _ = path.project(run.poses[:, 0], run.poses[:, 1])
         deviation = np.abs(np.angle(np.exp(1j * (run.poses[:, 2] - path.headings[segment]))))
         near = np.zeros(len(run.times), dtype=bool)

@@ -12,7 +12,9 @@ tracker:
   #   preview  (timed references) the commands the base can follow, planned every period over a
   #            receding horizon from the robot file's lag, delay, gains and limits
   #            (control/preview.py); the H-infinity loop holds the robot to the plan's nominal
-  #            pose. Untimed paths use 'lag'.
+  #            pose. An untimed path is planned along a timing of its own (path_speed below,
+  #            slowed into corners, at what the base can accelerate and brake), re-timed every
+  #            horizon; its clock waits for the robot as the virtual-time reference does.
   #   lag      the reference's own velocities (v_r cos(e_theta), w_r) one velocity lag (+ the
   #            command delay) ahead, with the corner windows below.
   #   none     pure feedback (lags a 0.2 m/s reference by about 0.2 m, test_control_law).
@@ -90,8 +92,9 @@ tracker:
   goal_speed: 0.01                  # [m/s] ... when the robot and its command are also slower than this (W likewise, rad/s)
   goal_timeout: 10.0                # [s] give up regulating and stop this long after the reference ends
   # Untimed geometric paths ("virtual time"): the reference advances along the path at
-  # path_speed while the robot keeps up, and waits for the robot when it falls behind. It speeds
-  # up and brakes into the path's (or a stretch's) end at what the base can do (the robot file's
+  # path_speed while the robot keeps up, and waits for the robot when it falls behind (with the
+  # preview: the clock of the path's timing, against the plan's nominal pose). It speeds up and
+  # brakes into the path's (or a stretch's) end at what the base can do (the robot file's
   # max_linear_acceleration through its lag), so the robot keeps up from rest and at cusps.
   path_speed: 0.2                   # [m/s]
   wait_start: 0.15                  # [m] error at which the reference starts to slow down

@@ -132,8 +132,18 @@ def test_untimed_path_reference_waits_for_a_stuck_robot():
     tracker.reset(path, (0.0, 0.0, 0.0), 0.0)
     for k in range(200):
         tracker.step(k * 0.1, (0.0, 0.0, 0.0))
-    assert tracker._arc <= settings.wait_stop + 1e-9
+    # the reference the robot is held to (with the preview: the plan's nominal pose along the
+    # path's timing, whose clock stops once the nominal is wait_stop ahead; it has braked
+    # within a sample's travel at path_speed of that, the timing's reference another ahead)
+    step = settings.path_speed * 0.1
+    assert tracker._planner.pose[0] <= settings.wait_stop + step
+    assert tracker._arc <= settings.wait_stop + 2.0 * step
     assert not tracker.goal_reached
+    lag = _tracker(feedforward='lag')
+    lag.reset(path, (0.0, 0.0, 0.0), 0.0)
+    for k in range(200):
+        lag.step(k * 0.1, (0.0, 0.0, 0.0))
+    assert lag._arc <= settings.wait_stop + 1e-9
 
 
 def test_untimed_path_is_followed_to_the_end():
@@ -467,17 +477,34 @@ def test_untimed_corner_is_spread_by_arc_and_the_reference_slows_into_it():
 
 
 def test_untimed_corner_handling_keeps_the_robot_near_a_90_degree_corner():
+    # the corner window of the virtual-time reference's 'lag' feed-forward (feedforward: lag;
+    # with the preview an untimed path is planned along a timing of its own, below)
     path = Trajectory.from_path('l', [0.0, 1.0, 1.0, 2.0], [0.0, 0.0, 1.0, 1.0])
     crosses = {}
     window = load_tracker_settings().turn_window
     for turn_window in (0.0, window):
-        run = run_closed_loop(_tracker(turn_window=turn_window), path, LIMITS)
+        run = run_closed_loop(_tracker(turn_window=turn_window, feedforward='lag'), path, LIMITS)
         metrics = run_metrics(run, path)
         crosses[turn_window] = metrics['max_cross_track_error_m']
     # with the window the robot also finishes at the goal; without it, it does not (every vertex
     # of a polyline turns faster than the base can: the ablation in docs/hinf_tuning.md)
     assert metrics['final_position_error_m'] <= 0.010
     assert crosses[max(crosses)] < 0.5 * crosses[0.0], crosses
+
+
+def test_an_untimed_polyline_is_planned_along_a_timing_of_its_own():
+    """With the preview (the default) an untimed path is tracked along a timing of its own (the
+    speed the base can drive it at, slowed into the corner by the corner window, re-timed every
+    horizon) and planned like a timed one: round a 90 deg vertex within 3 cm of the path and at
+    the goal sooner than the virtual-time reference with the 'lag' feed-forward (129 mm,
+    28.0 s; with the preview 14.5 mm, 20.9 s)."""
+    path = Trajectory.from_path('l', [0.0, 1.0, 1.0, 2.0], [0.0, 0.0, 1.0, 1.0])
+    runs = {ff: run_closed_loop(_tracker(feedforward=ff), path, LIMITS) for ff in ('preview', 'lag')}
+    metrics = {ff: run_metrics(run, path) for ff, run in runs.items()}
+    assert metrics['preview']['max_cross_track_error_m'] < 0.03
+    assert metrics['preview']['max_cross_track_error_m'] < 0.5 * metrics['lag']['max_cross_track_error_m']
+    assert metrics['preview']['final_position_error_m'] <= 0.010
+    assert runs['preview'].goal_time < runs['lag'].goal_time - 2.0
 
 
 def test_unknown_or_retired_setting_is_refused():

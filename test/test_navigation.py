@@ -170,25 +170,26 @@ def test_the_timed_parking_is_planned_through_its_cusps_within_1_3x_the_physical
 
 
 def test_the_untimed_parking_reference_ramps_at_the_cusps_and_is_scored_on_its_timing():
-    """An untimed parking path: its virtual-time reference brakes into each cusp and speeds up
-    from the base's velocity after it at what the base can do, so the robot keeps up: within
-    15 mm of the path (22.7 mm when the reference ran at path_speed from the cusp) and, against
-    the timing that reference drew (retimed_reference, the physical limit's reference for an
-    untimed path), an RMS of 20 mm or less (47 mm before)."""
+    """An untimed parking path: its reference (with the preview: the path's own timing) brakes
+    into each cusp and speeds up from the base's velocity after it at what the base can do, so
+    the robot keeps up: within 5 mm of the path (22.7 mm when the virtual-time reference ran at
+    path_speed from the cusp with the 'lag' feed-forward; 11.8 mm with that reference ramped)
+    and, against the timing its reference drew (retimed_reference, the physical limit's
+    reference for an untimed path), an RMS of 10 mm or less (47.0 and 15.0 mm)."""
     from robust_tracker.evaluate.closed_loop import ClosedLoopRun
     from robust_tracker.evaluate.limit import window_rms
     from robust_tracker.evaluate.navigation import retimed_reference
     parking = builtin_trajectory('parking')
     path = Trajectory.from_path('p', parking.x, parking.y, parking.theta)
     run = run_navigation(path, LIMITS, path.initial_pose(), goal_heading_tolerance=0.02)
-    assert path.project(run.poses[:, 0], run.poses[:, 1])[1].max() < 0.015
+    assert path.project(run.poses[:, 0], run.poses[:, 1])[1].max() < 0.005
     retimed = retimed_reference(run)
     assert retimed.timed and retimed.t[-1] == pytest.approx(run.goal_time)
     assert path.project(retimed.x, retimed.y)[1].max() < 1e-6          # on the path
     assert retimed.x[-1] == pytest.approx(path.x[-1]) and retimed.y[-1] == pytest.approx(path.y[-1])
     record = ClosedLoopRun(run.times, run.poses, run.poses, run.commands, np.zeros(len(run.times)),
                            run.goal_time)
-    assert window_rms(record, retimed) <= 0.020
+    assert window_rms(record, retimed) <= 0.010
 
 
 def test_a_path_taken_over_in_the_other_direction_plans_on_its_own_clock():
@@ -617,16 +618,22 @@ def test_a_whole_relocalisation_moves_the_plan_by_the_correction_s_change():
 
 def test_the_tracker_plans_only_while_it_follows_the_plan():
     """HinfTracker.plans (what NavigationInputs.advance takes a relocalisation at once for):
-    True while a timed path is tracked along its plan, False on an untimed path, and False from
-    the arrival at a timed path's end, where the law steers to the final pose and no plan would
-    take the jump; move_frame then leaves the plan alone. NavigationTracker.plans follows it."""
+    True while a path is tracked along its plan (a timed path, an untimed one along its timing
+    from the first step; not with feedforward: lag), and False from the arrival at the path's
+    end, where the law steers to the final pose and no plan would take the jump; move_frame
+    then leaves the plan alone. NavigationTracker.plans follows it."""
     timed = straight()
     untimed = Trajectory.from_path('line', timed.x, timed.y, timed.theta)
     tracker = make_hinf_tracker(LIMITS)
     period = tracker.sample_time
     tracker.reset(untimed, (0.0, 0.0, 0.0), 0.0)
+    assert not tracker.plans                        # its timing is given at the first step
     tracker.step(0.0, (0.0, 0.0, 0.0))
-    assert not tracker.plans
+    assert tracker.plans and tracker.trajectory.timed
+    lag = make_hinf_tracker(LIMITS, feedforward='lag')
+    lag.reset(untimed, (0.0, 0.0, 0.0), 0.0)
+    lag.step(0.0, (0.0, 0.0, 0.0))
+    assert not lag.plans and not lag.trajectory.timed
     navigation = NavigationTracker(make_hinf_tracker(LIMITS), load_navigation_settings())
     navigation.reset(timed, (0.0, 0.0, 0.0), 0.0)
     pose = [0.0, 0.0, 0.0]
@@ -647,11 +654,10 @@ def test_the_tracker_plans_only_while_it_follows_the_plan():
 
 
 def test_the_plan_moves_only_while_the_preview_plans_and_a_safety_stop_brakes_freely():
-    """HinfTracker.move_frame: an untimed path is left alone until the next step (which gives it
-    a timing of its own, test_an_untimed_path_plans_the_approach_along_a_timing_of_its_own); on
-    a timed path the nominal base moves with the frame, the
-    commands then change by at most the acceleration limits per period, except that a safety
-    stop (speed scale 0) brakes as promptly as without the move; a new path ends the approach."""
+    """HinfTracker.move_frame: on a timed path, and on an untimed one along its timing, the
+    nominal base moves with the frame, the commands then change by at most the acceleration
+    limits per period, except that a safety stop (speed scale 0) brakes as promptly as without
+    the move; a new path ends the approach."""
     timed = straight()
     untimed = Trajectory.from_path('line', timed.x, timed.y, timed.theta)
     period = make_hinf_tracker(LIMITS).sample_time
@@ -666,8 +672,10 @@ def test_the_plan_moves_only_while_the_preview_plans_and_a_safety_stop_brakes_fr
         return tracker, tuple(pose), int(seconds / period)
 
     tracker, pose, k = driven(untimed)
+    nominal = tracker._planner.pose
     tracker.move_frame((0.0, 0.2, 0.0))
-    assert tracker._approach == 0 and not tracker.trajectory.timed    # until the next step
+    assert tracker.trajectory.timed and tracker._approach > 0
+    assert tracker._planner.pose[:2] == pytest.approx((nominal[0], nominal[1] + 0.2), abs=1e-12)
 
     tracker, pose, k = driven(timed)
     nominal = tracker._planner.pose
@@ -713,64 +721,67 @@ def _drive(navigation, pose, t):
 
 
 def test_an_untimed_path_plans_the_approach_along_a_timing_of_its_own():
-    """A relocalisation on an untimed path: NavigationTracker.plans is True while its stretch is
-    tracked (the correction is taken whole); move_frame gives the rest of the path a timing
-    from where the virtual-time reference is, at path_speed on a straight line, which the
-    preview plans the approach along (command changes within a_max T0); a second relocalisation
-    times it afresh; a horizon later the virtual-time reference takes over again, where the
-    plan had the robot; no timing while arriving."""
+    """An untimed path under the preview is tracked along a timing of its own from the first
+    step: from the robot's foot and the base's speed (at rest: 0), growing by at most what the
+    base gains in a sample at its acceleration limit up to path_speed, over two horizons at
+    most (a bounded cost), timed afresh, continuously, once one is left. A relocalisation
+    times it afresh from where its reference was and moves the plan (the approach: command
+    changes within a_max T0); arriving, there is no timing to give and the relocalisation is
+    absorbed at the bounded rate."""
     path = straight(length=4.0, timed=False)
-    navigation, pose, k = _untimed_driven(path, 5.0)
+    navigation = navigation_tracker()
+    navigation.reset(path, (0.0, 0.0, 0.0), 0.0)
     inner = navigation.tracker
     period, speed = navigation.sample_time, inner.settings.path_speed
-    assert navigation.plans and not inner.plans and not inner.trajectory.timed
-    arc = navigation.reference_arc
-    navigation.move_frame((0.0, 0.2, 0.0))
-    pose[1] += 0.2
-    last = navigation.last_command
-    v, w = _drive(navigation, pose, k * period)
+    steps = inner._planner.steps
+    pose = [0.0, 0.0, 0.0]
+    _drive(navigation, pose, 0.0)
     timing = inner.trajectory
     assert timing.timed and inner.plans and navigation.plans
-    # from where the reference is (one sample on), at path_speed along the straight path
-    assert timing.x[0] == pytest.approx(arc + speed * period, abs=1e-9)
-    # over what the approach's plans look at: two horizons at path_speed (a bounded cost)
-    steps = inner._planner.steps
+    assert timing.x[0] == pytest.approx(0.0, abs=1e-9)
+    speeds = np.diff(timing.x) / np.diff(timing.t)
+    rise = LIMITS.max_linear_acceleration * LIMITS.velocity_time_constant * (
+        1.0 - math.exp(-period / LIMITS.velocity_time_constant))
+    assert speeds[0] == pytest.approx(rise, rel=1e-6)
+    assert np.diff(speeds).max() <= rise * (1 + 1e-9) and speeds.max() == pytest.approx(speed)
     assert timing.duration == pytest.approx((2 * steps + 1) * period, rel=1e-9)
-    assert timing.final_pose()[0] < path.final_pose()[0]
-    assert np.diff(timing.t) == pytest.approx(np.diff(timing.x) / speed, rel=1e-9)
-    assert navigation.reference_arc == pytest.approx(arc + speed * period, abs=1e-9)
-    steps = [(v - last[0], w - last[1])]
-    for j in range(1, inner._planner.steps + 12):
-        if j == 10:
-            # a second relocalisation meanwhile: timed afresh from where the reference was
-            # at the last step, the plan moved with the robot
-            arc, nominal = navigation.reference_arc, inner._planner.pose
-            navigation.move_frame((0.0, -0.05, 0.0))
-            pose[1] -= 0.05
-            assert inner.trajectory is not timing and inner.trajectory.timed
+    k, retimed = 1, []
+    while len(retimed) < 2:
+        before = inner.trajectory
+        arc = navigation.reference_arc
+        _drive(navigation, pose, k * period)
+        k += 1
+        if inner.trajectory is not before:
+            retimed.append(k)
+            # afresh from where the reference was, at its speed there
             assert inner.trajectory.x[0] == pytest.approx(arc, abs=1e-9)
-            assert inner._planner.pose[:2] == pytest.approx((nominal[0], nominal[1] - 0.05),
-                                                            abs=1e-12)
+            assert np.diff(inner.trajectory.x[:2])[0] / period == pytest.approx(speed, rel=1e-6)
+    assert retimed[1] - retimed[0] == pytest.approx(steps + 1, abs=1)
+    # a relocalisation: timed afresh, the plan moved with the robot, the approach
+    arc, nominal = navigation.reference_arc, inner._planner.pose
+    navigation.move_frame((0.0, 0.2, 0.0))
+    pose[1] += 0.2
+    assert inner.trajectory.x[0] == pytest.approx(arc, abs=1e-9)
+    assert inner._planner.pose[:2] == pytest.approx((nominal[0], nominal[1] + 0.2), abs=1e-12)
+    changes = []
+    for j in range(steps + 12):
         last = navigation.last_command
         v, w = _drive(navigation, pose, (k + j) * period)
-        steps.append((v - last[0], w - last[1]))
-    steps = np.abs(np.array(steps))
-    assert steps[:, 0].max() <= LIMITS.max_linear_acceleration * period * (1 + 1e-9)
-    assert steps[:, 1].max() <= LIMITS.max_angular_acceleration * period * (1 + 1e-9)
-    assert steps[:, 1].max() > 0.5 * LIMITS.max_angular_acceleration * period   # it turned
-    # back on the virtual-time reference, which goes on from the robot's foot
-    assert inner.trajectory is navigation.piece.trajectory and not inner.plans
-    assert abs(pose[1]) < 0.05
-    assert abs(navigation.reference_arc - pose[0]) < 0.05
+        changes.append((v - last[0], w - last[1]))
+    changes = np.abs(np.array(changes))
+    assert changes[:, 0].max() <= LIMITS.max_linear_acceleration * period * (1 + 1e-9)
+    assert changes[:, 1].max() <= LIMITS.max_angular_acceleration * period * (1 + 1e-9)
+    assert changes[:, 1].max() > 0.5 * LIMITS.max_angular_acceleration * period   # it turned
+    assert inner.plans and abs(pose[1]) < 0.05
     # arriving: no timing to give, the relocalisation is absorbed at the bounded rate
     for j in range(400):
         _drive(navigation, pose, (k + 100 + j) * period)
         if inner.mode != 'tracking':
             break
     assert inner.mode != 'tracking' and not navigation.plans
+    nominal = inner._planner.pose
     navigation.move_frame((0.0, 0.2, 0.0))
-    _drive(navigation, pose, (k + 500) * period)
-    assert not inner.trajectory.timed
+    assert inner._planner.pose == nominal
 
 
 def test_the_timing_of_an_untimed_path_slows_into_a_turn_as_its_reference_does():

@@ -7,9 +7,9 @@ Every sample T0 the tracker
    receding horizon of the timed path, the commands the base can execute (the robot file's lag,
    delay, gains, speed and acceleration limits) from its own nominal state, started where the
    robot is; the reference handed to K_rd is the plan's nominal pose and the feed-forward its
-   first command, so K_rd only rejects what the plan did not foresee (an untimed path too, for
-   one horizon after a relocalisation, along a timing of its own: :meth:`HinfTracker.move_frame`).
-   ``lag`` (and untimed paths otherwise): the reference at this sample (by time, or by
+   first command, so K_rd only rejects what the plan did not foresee (an untimed path too, along
+   a timing of its own: :meth:`HinfTracker._time_path`, its clock waiting for the robot).
+   ``lag``: the reference at this sample (by time, or by
    "virtual time" progress along an untimed path, §1) and its velocities one velocity-lag time
    constant (+ the command delay) ahead, so that they act through the base's lag on time; only
    where the reference turns faster than the base can (a corner of the abrupt path; every vertex
@@ -281,7 +281,8 @@ class HinfTracker(TrackingController):
         self.mode = 'idle'
         self._approach = 0   # periods left of the approach after a relocalisation moved the plan
         self._untimed = None     # the untimed path while its timing of its own is tracked
-        self._timing_pending = False   # a relocalisation asked for that timing at the next step
+        self._timing_pending = False   # that timing is due at the next step
+        self._relocalised = False      # ... after a relocalisation: its plan is an approach
         self.last_command = (0.0, 0.0)
         self.last_error = None
         self.fault = None
@@ -313,8 +314,8 @@ class HinfTracker(TrackingController):
     @property
     def can_time(self):
         """True while an untimed path is tracked by its virtual-time reference and the preview
-        could plan it (``feedforward: preview``, before the arrival at its end): then
-        :meth:`move_frame` gives it a timing of its own (:meth:`_give_timing`)."""
+        could plan it (``feedforward: preview``, before the arrival at its end): it gets a timing
+        of its own (:meth:`_give_timing`) at the next :meth:`step`."""
         trajectory = getattr(self, 'trajectory', None)
         return (self._planner is not None and trajectory is not None and self.mode == 'tracking'
                 and (not trajectory.timed or self._untimed is not None))
@@ -333,11 +334,9 @@ class HinfTracker(TrackingController):
         if self._untimed is not None and self.plans and self._plan_time is not None:
             # already timed: timed afresh from where its reference was at the last step (the
             # plan's clock then), so the timing covers the approach that starts now
-            last = self._time_origin + self._plan_time
-            if self._time_path(self._arc):
-                self._time_origin, self._plan_time = last, 0.0
+            self._time_afresh()
         elif self.can_time:
-            self._timing_pending = True
+            self._timing_pending = self._relocalised = True
             return
         if not self.plans:
             return
@@ -357,54 +356,77 @@ class HinfTracker(TrackingController):
         planner.limit_changes((self.limits.max_linear_acceleration * self.sample_time,
                                self.limits.max_angular_acceleration * self.sample_time))
 
-    def _give_timing(self, time, pose):
-        """Give the untimed path a timing of its own and plan along it (after a relocalisation,
-        :meth:`move_frame`): the rest of the path from where the virtual-time reference is at
-        ``time``, timed at the speed that reference runs at while the robot keeps up (path_speed,
-        slowed into turns as in :meth:`_reference`), up to where it would stop. The preview's
-        nominal base starts at the robot's ``pose`` with the motion in force, K_rd's state is
-        kept, and the plan is an approach (:meth:`_start_approach`). Back to the virtual-time
-        reference once the approach is over or the timing has run out (:meth:`_end_timing`):
-        it covers what the plans of the approach look at, two horizons at most at path_speed
-        (a bounded cost, however long the path). Nothing when no path is left to time."""
-        step = self.settings.path_speed * self.sample_time
-        if not self._time_path(self._arc + step * self._corner_factor(self._arc)):
+    def _give_timing(self, time, pose, approach=False):
+        """Give the untimed path a timing of its own and plan along it, as a timed path is: from
+        where the virtual-time reference is at ``time`` (:meth:`_time_path`). The preview's
+        nominal base starts at the robot's ``pose`` with the motion in force and K_rd's state is
+        kept; after a relocalisation (``approach``, :meth:`move_frame`) the plan is an approach
+        (:meth:`_start_approach`). The timing covers two horizons at most (a bounded cost,
+        however long the path) and is timed afresh from where its reference is once one is left
+        (:meth:`step`). Nothing when no path is left to time."""
+        if not self._time_path(self._arc, self._base_velocity[0]):
             return
         self._time_origin = float(time)
         self._corner_times = []
         self._planning, self._preview_path = True, None
         self._planner.allow_reverse(False)
         self._start_plan(pose, True, self.last_command, self._base_velocity)
-        self._start_approach()
+        if approach:
+            self._start_approach()
 
-    def _time_path(self, start):
-        """Track the timing of the untimed path from arc ``start`` on (time 0 there) instead of
-        the path, as :meth:`_give_timing` describes; False (nothing changed) when no path is left
-        to time."""
+    def _time_path(self, start, speed):
+        """Track a timing of the untimed path from arc ``start`` on (time 0 there) instead of the
+        path: the speed a base can drive it at, sample by sample from ``speed`` [m/s] (the base's,
+        below 0 while it still moves the other way after a cusp: the timing waits until it
+        would have stopped), growing by at most what the base gains in a sample at its
+        acceleration limit (:meth:`_ramped`), at most path_speed slowed into turns
+        (:meth:`_corner_factor`), and braking into the end of the path (a stretch's cusp, or
+        the goal) within what the base can; two horizons of it at most, up to the end. False
+        (nothing changed) when no path is left to time."""
         path = self.trajectory if self._untimed is None else self._untimed
-        settings = self.settings
-        step = settings.path_speed * self.sample_time
-        start = min(path.length, start)
-        end = min(path.length, start + step * (2 * self._planner.steps + 1))
-        arcs = np.append(np.arange(start, end, step), end)
-        factors = np.array([self._corner_factor(arc) for arc in arcs])
-        stops = np.flatnonzero(factors <= 0.0)
-        if stops.size:
-            arcs, factors = arcs[:stops[0] + 1], factors[:stops[0] + 1]
-        keep = np.concatenate(([True], np.diff(arcs) > 1e-9))
-        arcs, factors = arcs[keep], factors[keep]
-        if arcs.size < 2:
+        period, length = self.sample_time, path.length
+        rate = self._ramp_step / period
+        arc, speed = min(length, start), float(speed)
+        arcs, speeds = [arc], [speed]
+        for _ in range(2 * self._planner.steps + 1):
+            speed = min(self.settings.path_speed * self._corner_factor(arc),
+                        speed + self._ramp_step, math.sqrt(2.0 * rate * max(0.0, length - arc)))
+            arc = min(length, arc + max(0.0, speed) * period)
+            arcs.append(arc)
+            speeds.append(speed)
+            if arc >= length:
+                break
+        arcs = np.array(arcs)
+        if not arcs[-1] > arcs[0] + 1e-9:
             return False
-        # the time of each arc at the mean speed over each interval between them
-        speeds = settings.path_speed * factors
-        times = np.concatenate(([0.0], np.cumsum(2.0 * np.diff(arcs) /
-                                                  (speeds[:-1] + speeds[1:]))))
+        times = period * np.arange(arcs.size)
         x, y, theta = path.sample_arc(arcs)
         timed = Trajectory(path.name, times, x, y, theta)
         self._untimed, self._timing_arc = path, float(arcs[0])
+        self._timing_speeds = (times.tolist(), speeds)
+        self._timing_to_end = bool(arcs[-1] >= length - 1e-9)
         self.trajectory = timed
         self._times, self._arcs = timed.t.tolist(), timed.arc_lengths.tolist()
         return True
+
+    def _time_afresh(self):
+        """Time the untimed path afresh from where its timing's reference was at the last step
+        (the plan's clock then), at the timing's speed there; the plan goes on."""
+        last = self._time_origin + self._plan_time
+        speed = float(np.interp(self._plan_time, *self._timing_speeds))
+        if self._time_path(self._arc, speed):
+            self._time_origin, self._plan_time = last, 0.0
+
+    def _run_timing_clock(self, x, y):
+        """The clock of an untimed path's timing slows and stops, as the virtual-time reference
+        does, while the robot at (x, y) falls behind the plan's nominal pose (what K_rd holds it
+        to) by wait_start .. wait_stop: the reference waits for the robot. (A safety stop's
+        speed scale slows it in the caller, as a timed path's clock: control.navigation.)"""
+        settings = self.settings
+        nominal = self._planner.pose
+        keep_up = clamp((settings.wait_stop - math.hypot(nominal[0] - x, nominal[1] - y)) /
+                        (settings.wait_stop - settings.wait_start), 1.0)
+        self._time_origin += (1.0 - max(0.0, keep_up)) * self.sample_time
 
     def _end_timing(self, pose):
         """Back from the timing of :meth:`_give_timing` to the untimed path's virtual-time
@@ -441,7 +463,10 @@ class HinfTracker(TrackingController):
             if self._planner is not None:
                 self._planner.limit_changes(None)
         self._untimed = None
-        self._timing_pending = False
+        # an untimed path the preview can plan is tracked along a timing of its own from the
+        # first step (:meth:`_give_timing`)
+        self._timing_pending = not trajectory.timed and self._planner is not None
+        self._relocalised = False
         if trajectory.timed:
             # plain-Python copies for the per-step arc-length interpolation (cheaper than np.interp)
             self._times = trajectory.t.tolist()
@@ -707,10 +732,15 @@ class HinfTracker(TrackingController):
             if self._timing_pending:
                 self._timing_pending = False
                 if self.can_time:
-                    self._give_timing(time, (x, y, theta))
-            elif self._untimed is not None and (
-                    self._approach == 0 or time - self._time_origin >= self._times[-1]):
-                self._end_timing((x, y, theta))
+                    self._give_timing(time, (x, y, theta), approach=self._relocalised)
+                self._relocalised = False
+            elif self._untimed is not None and self._plan_time is not None:
+                self._run_timing_clock(x, y)
+                if time - self._time_origin >= self._times[-1] and not self._timing_to_end:
+                    self._end_timing((x, y, theta))
+                elif (not self._timing_to_end and time - self._time_origin >=
+                      self._times[-1] - self._planner.steps * self.sample_time):
+                    self._time_afresh()
             xr, yr, thr, xa, ya, vr, wr, ended = self._reference(time, x, y)
         except (TrajectoryError, PreviewError, np.linalg.LinAlgError) as error:
             # e.g. a path whose projection overflowed, a plan on a non-finite reference
@@ -798,7 +828,9 @@ class HinfTracker(TrackingController):
             feedforward = (feedforward[0] * speed_scale, feedforward[1] * speed_scale)
             v *= speed_scale
             w *= speed_scale
-        if v > 0.0:
+        if v > 0.0 and not (self._untimed is not None and self.plans):
+            # (an untimed path's timing brakes into its end within what the base can, and the
+            # plan of it knows the base's lag: clamped here as well, the base would stop short)
             v = min(v, self._stopping_speed(time, x, y, xr, yr, to_goal))
         if not (math.isfinite(v) and math.isfinite(w)):
             return self._fail('the controller output is not finite (state %s)' % (
@@ -890,13 +922,12 @@ class HinfTracker(TrackingController):
         else:
             trajectory = self.trajectory
             if self._untimed is not None:
-                # a timing of an untimed path's next stretch (_give_timing): the path's end
-                trajectory, arc = self._untimed, self._arc
-            elif trajectory.timed:
-                arc = self._arc_at(time - self._time_origin)
+                # a timing of an untimed path while arriving (_give_timing): to the path's end
+                remaining = self._untimed.length - self._arc + math.hypot(xr - x, yr - y)
             else:
-                arc = self._arc
-            remaining = trajectory.length - arc + math.hypot(xr - x, yr - y)
+                arc = (self._arc_at(time - self._time_origin) if trajectory.timed
+                       else self._arc)
+                remaining = trajectory.length - arc + math.hypot(xr - x, yr - y)
         margin = max(0.0, remaining - abs(self._base_velocity[0]) * self._lag)
         return math.sqrt(2.0 * self.limits.max_linear_acceleration * margin)
 
