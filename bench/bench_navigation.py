@@ -22,8 +22,8 @@ Prints one table per workflow:
    the RMS against the physical limit (robust_tracker.evaluate.limit, the optimiser free to
    command V < 0; untimed: both against the timing its reference drew,
    evaluate.navigation.retimed_reference; the ablation: the virtual-time reference with the
-   'lag' feed-forward instead of the preview along the path's own timing), final heading error, the largest heading deviation from the path (a spin
-   at a cusp would show here);
+   'lag' feed-forward instead of the preview along the path's own timing), final heading error,
+   the largest heading deviation from the path (a spin at a cusp would show here);
 4. safety stop: a 0.3 m box on a line path (timed and untimed), removed at 30 s, and a 0.4 m
    person crossing the path at 0.2 m/s: the smallest gap between the footprint and the obstacle,
    collisions, and how soon the robot moves again once the way is clear;
@@ -41,8 +41,7 @@ import numpy as np  # noqa: E402
 
 from robust_tracker.control.hinf import make_hinf_tracker  # noqa: E402
 from robust_tracker.control.navigation import NavigationTracker, load_navigation_settings  # noqa: E402
-from robust_tracker.evaluate.closed_loop import (ClosedLoopRun, evaluate, run_closed_loop,  # noqa: E402
-                                                 run_metrics)
+from robust_tracker.evaluate.closed_loop import evaluate, run_closed_loop, run_metrics  # noqa: E402
 from robust_tracker.evaluate.limit import physical_limit, window_rms  # noqa: E402
 from robust_tracker.evaluate.metrics import tracking_metrics  # noqa: E402
 from robust_tracker.evaluate.navigation import retimed_reference, run_navigation  # noqa: E402
@@ -191,9 +190,7 @@ def parking(limits, with_limit):
         # an untimed path: against the timing its virtual-time reference drew, and that
         # timing's limit
         reference = path if path.timed else retimed_reference(run, 'parking_untimed')
-        record = ClosedLoopRun(run.times, run.poses, run.poses, run.commands,
-                               np.zeros(len(run.times)), run.goal_time)
-        rms = window_rms(record, reference)
+        rms = window_rms(run.as_closed_loop(), reference)
         limit = ratio = math.nan
         if with_limit:
             limit = physical_limit(reference, limits, [run.commands]).rms_position_error_m

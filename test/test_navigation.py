@@ -153,7 +153,6 @@ def test_the_timed_parking_is_planned_through_its_cusps_within_1_3x_the_physical
     V < 0 in this one's frame), as the physical limit does: the robot starts reversing before the
     timed reference does, instead of stopping at the cusp and starting from rest behind it.
     Before: RMS 42.7 mm, 2.16x the limit; measured 20.7 mm, 1.11x (bench/bench_navigation.py)."""
-    from robust_tracker.evaluate.closed_loop import ClosedLoopRun
     from robust_tracker.evaluate.limit import physical_limit, window_rms
     parking = builtin_trajectory('parking')
     run = run_navigation(parking, LIMITS, parking.initial_pose(), goal_heading_tolerance=0.02)
@@ -163,8 +162,7 @@ def test_the_timed_parking_is_planned_through_its_cusps_within_1_3x_the_physical
         before = (run.times > cusp - 1.0) & (run.times <= cusp)
         after = -1.0 if not piece.reverse else 1.0       # the sign of the next stretch's travel
         assert (np.sign(speed[before]) == after).any(), (cusp, speed[before])
-    record = ClosedLoopRun(run.times, run.poses, run.poses, run.commands, np.zeros(len(run.times)),
-                           run.goal_time)
+    record = run.as_closed_loop()
     limit = physical_limit(parking, LIMITS, [run.commands]).rms_position_error_m
     assert window_rms(record, parking) <= 1.3 * limit
 
@@ -176,7 +174,6 @@ def test_the_untimed_parking_reference_ramps_at_the_cusps_and_is_scored_on_its_t
     path_speed from the cusp with the 'lag' feed-forward; 11.8 mm with that reference ramped)
     and, against the timing its reference drew (retimed_reference, the physical limit's
     reference for an untimed path), an RMS of 10 mm or less (47.0 and 15.0 mm)."""
-    from robust_tracker.evaluate.closed_loop import ClosedLoopRun
     from robust_tracker.evaluate.limit import window_rms
     from robust_tracker.evaluate.navigation import retimed_reference
     parking = builtin_trajectory('parking')
@@ -187,8 +184,7 @@ def test_the_untimed_parking_reference_ramps_at_the_cusps_and_is_scored_on_its_t
     assert retimed.timed and retimed.t[-1] == pytest.approx(run.goal_time)
     assert path.project(retimed.x, retimed.y)[1].max() < 1e-6          # on the path
     assert retimed.x[-1] == pytest.approx(path.x[-1]) and retimed.y[-1] == pytest.approx(path.y[-1])
-    record = ClosedLoopRun(run.times, run.poses, run.poses, run.commands, np.zeros(len(run.times)),
-                           run.goal_time)
+    record = run.as_closed_loop()
     assert window_rms(record, retimed) <= 0.010
 
 

@@ -258,8 +258,8 @@ class HinfTracker(TrackingController):
         self._preview = self._lag + float(limits.command_delay)
         self._command_horizon = max(self._lag, self.sample_time)
         # the virtual-time reference's speed-up per sample: what the base gains in a sample on
-        # a command held a_max tau above its velocity (the band of step 3), a_max T0 tau/T0
-        # (1 - exp(-T0/tau)), so that the base, ramping at its limit, keeps up
+        # a command held a_max tau above its velocity (the band of step 3),
+        # a_max tau (1 - exp(-T0/tau)), so that the base, ramping at its limit, keeps up
         rise = float(limits.max_linear_acceleration)
         self._ramp_step = rise * (self._lag * (1.0 - self._lag_decay) if self._lag > 0.0
                                   else self.sample_time)
@@ -385,12 +385,11 @@ class HinfTracker(TrackingController):
         (nothing changed) when no path is left to time."""
         path = self.trajectory if self._untimed is None else self._untimed
         period, length = self.sample_time, path.length
-        rate = self._ramp_step / period
         arc, speed = min(length, start), float(speed)
         arcs, speeds = [arc], [speed]
         for _ in range(2 * self._planner.steps + 1):
             speed = min(self.settings.path_speed * self._corner_factor(arc),
-                        speed + self._ramp_step, math.sqrt(2.0 * rate * max(0.0, length - arc)))
+                        self._reachable_speed(speed, length - arc))
             arc = min(length, arc + max(0.0, speed) * period)
             arcs.append(arc)
             speeds.append(speed)
@@ -656,12 +655,18 @@ class HinfTracker(TrackingController):
         advances at the last sample's speed (:attr:`_advance`): the base moves on a command one
         sample after it is issued."""
         previous = self._virtual_speed
-        braking = math.sqrt(2.0 * self._ramp_step / self.sample_time * max(0.0, remaining))
-        ramped = min(speed, braking, previous + self._ramp_step)
+        ramped = min(speed, self._reachable_speed(previous, remaining))
         self._virtual_speed = ramped
         self._advance = max(0.0, min(previous, ramped))
         rise = max(0.0, ramped - max(0.0, previous)) / self.sample_time
         return max(0.0, ramped), max(0.0, ramped) + rise * self._preview
+
+    def _reachable_speed(self, previous, remaining):
+        """The fastest an untimed path's reference may go a sample after ``previous`` [m/s],
+        ``remaining`` [m] before the end of its path: what the base gains in a sample at its
+        acceleration limit, and no more than it can brake from within that distance."""
+        rate = self._ramp_step / self.sample_time
+        return min(previous + self._ramp_step, math.sqrt(2.0 * rate * max(0.0, remaining)))
 
     def _corner_turn(self, arc):
         """The untimed path's turn [rad] over the stretch the virtual-time reference covers in
@@ -736,11 +741,12 @@ class HinfTracker(TrackingController):
                 self._relocalised = False
             elif self._untimed is not None and self._plan_time is not None:
                 self._run_timing_clock(x, y)
-                if time - self._time_origin >= self._times[-1] and not self._timing_to_end:
-                    self._end_timing((x, y, theta))
-                elif (not self._timing_to_end and time - self._time_origin >=
-                      self._times[-1] - self._planner.steps * self.sample_time):
-                    self._time_afresh()
+                if not self._timing_to_end:
+                    left = self._times[-1] - (time - self._time_origin)
+                    if left <= 0.0:
+                        self._end_timing((x, y, theta))      # a jump in time past its end
+                    elif left <= self._planner.steps * self.sample_time:
+                        self._time_afresh()
             xr, yr, thr, xa, ya, vr, wr, ended = self._reference(time, x, y)
         except (TrajectoryError, PreviewError, np.linalg.LinAlgError) as error:
             # e.g. a path whose projection overflowed, a plan on a non-finite reference
@@ -922,12 +928,13 @@ class HinfTracker(TrackingController):
         else:
             trajectory = self.trajectory
             if self._untimed is not None:
-                # a timing of an untimed path while arriving (_give_timing): to the path's end
-                remaining = self._untimed.length - self._arc + math.hypot(xr - x, yr - y)
+                # a timing of an untimed path (_give_timing) while arriving: the path's end
+                trajectory, arc = self._untimed, self._arc
+            elif trajectory.timed:
+                arc = self._arc_at(time - self._time_origin)
             else:
-                arc = (self._arc_at(time - self._time_origin) if trajectory.timed
-                       else self._arc)
-                remaining = trajectory.length - arc + math.hypot(xr - x, yr - y)
+                arc = self._arc
+            remaining = trajectory.length - arc + math.hypot(xr - x, yr - y)
         margin = max(0.0, remaining - abs(self._base_velocity[0]) * self._lag)
         return math.sqrt(2.0 * self.limits.max_linear_acceleration * margin)
 

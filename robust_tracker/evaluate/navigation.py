@@ -19,6 +19,7 @@ from ..control.hinf import make_hinf_tracker
 from ..control.localization import load_localization_settings
 from ..control.navigation import NavigationInputs, NavigationTracker, load_navigation_settings
 from ..control.safety import load_safety_settings, scan_points
+from .closed_loop import ClosedLoopRun
 from ..reference.frames import compose
 from ..reference.trajectories import Trajectory
 from ..sim.laser import load_laser_config
@@ -44,6 +45,12 @@ class NavigationRun:
     goal_time: float           # s (inf: not reached)
     tracker: NavigationTracker
     step_seconds: np.ndarray   # (N,) CPU time of each sample's control work (inputs and law)
+
+    def as_closed_loop(self):
+        """The run as a :class:`.closed_loop.ClosedLoopRun` (the true poses as its odometry),
+        e.g. for :func:`.limit.window_rms`."""
+        return ClosedLoopRun(self.times, self.poses, self.poses, self.commands,
+                             np.zeros(len(self.times)), self.goal_time)
 
 
 def run_navigation(trajectory, limits, start_pose, offset=None, noise=(0.0, 0.0, 0.0),
