@@ -10,6 +10,7 @@ from robust_tracker.control.hinf import HinfTracker, load_tracker_settings, make
 from robust_tracker.config import config_path
 from robust_tracker.evaluate.closed_loop import run_closed_loop, run_metrics
 from robust_tracker.sim.robot import load_odometry_noise, load_robot_limits
+from robust_tracker.sim.simulator import PioneerSimulator
 from robust_tracker.control.interface import TrackingInputError
 from robust_tracker.reference.trajectories import BUILTIN_TRAJECTORIES, Trajectory, builtin_trajectory
 
@@ -301,19 +302,22 @@ def test_bearing_frame_limits_the_distance_as_eq_54():
 
 
 def test_commands_stay_within_what_the_base_can_follow():
-    """From rest, the first command is at most a_max * tau above the base's velocity, and each
-    later one at most that above the predicted base velocity (the base's own acceleration limit
-    takes over there); the predicted velocity follows the lag model."""
+    """From rest, the first command is at most a_max T0 / (1 - e^(-T0/tau)) above the base's
+    velocity (where the lag model promises a_max T0 in the sample, the most the base gains), and
+    each later one at most that above the predicted base velocity; the predicted velocity is the
+    simulator's rate-limited lag, and the band is reached (the start from rest binds it)."""
     trajectory = builtin_trajectory('line_offset')
     tracker = _tracker()
     run = run_closed_loop(tracker, trajectory, LIMITS)
     tau, a = LIMITS.velocity_time_constant, LIMITS.max_linear_acceleration
-    assert run.commands[0, 0] <= a * tau + 1e-9
-    base = 0.0
-    for v in run.commands[:40, 0]:
-        assert abs(v - base) <= a * tau + 1e-9
-        target = v + (base - v) * math.exp(-0.1 / tau)
-        base += max(-a * 0.1, min(a * 0.1, target - base))
+    band = a * 0.1 / (1.0 - math.exp(-0.1 / tau))
+    assert a * tau < run.commands[0, 0] <= band + 1e-9
+    simulator = PioneerSimulator(LIMITS)
+    for v, w in run.commands[:40]:
+        base = simulator.velocity[0]
+        assert abs(v - base) <= band + 1e-9
+        simulator.command(v, w, simulator.time)
+        simulator.step(0.1)
     assert np.all(np.abs(run.commands[:, 0]) <= LIMITS.max_linear_velocity + 1e-12)
     assert np.all(np.abs(run.commands[:, 1]) <= LIMITS.max_angular_velocity + 1e-12)
 
@@ -424,7 +428,12 @@ def test_virtual_time_reference_ramps_from_rest_and_brakes_into_the_end():
     settings = load_tracker_settings()
     tau = LIMITS.velocity_time_constant
     period = 0.1
-    gain = LIMITS.max_linear_acceleration * tau * (1.0 - math.exp(-period / tau))
+    # what the base gains in a sample on a command at the band's edge, a_max T0 / (1 - e^(-T0/tau))
+    simulator = PioneerSimulator(LIMITS)
+    simulator.command(LIMITS.max_linear_acceleration * period / (1.0 - math.exp(-period / tau)),
+                      0.0, simulator.time)
+    simulator.step(period)
+    gain = simulator.velocity[0]
     path = Trajectory.from_path('line', [0.0, 1.0], [0.0, 0.0])
     tracker = _tracker()
     tracker.reset(path, (0.0, 0.0, 0.0), 0.0)

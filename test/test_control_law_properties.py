@@ -600,8 +600,9 @@ def test_known_failure_hinf_untimed_path_with_1e200_coordinates(name):
 @pytest.mark.parametrize('name', HINF)
 def test_known_failure_hinf_inf_output_masked_by_the_stopping_speed(name):
     """Today: D[0][0] = inf with the robot 0.5 m behind the reference gives (0.138, 0.0) and no
-    fault (the +inf forward output went through min(v, stopping speed) and then the rate limit
-    a_max * tau = 0.138 m/s); the state is already inf and only the next sample faults."""
+    fault (the +inf forward output went through min(v, stopping speed) and then the band
+    a_max T0 / (1 - e^(-T0/tau)) = 0.154 m/s); the state is already inf and only the next sample
+    faults."""
     base = FACTORIES[name]()
     d = np.array(base.controller.d)
     d[0, 0] = math.inf

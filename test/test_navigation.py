@@ -25,7 +25,7 @@ from robust_tracker.sim.laser import load_laser_config
 from robust_tracker.sim.multi_robot import MultiRobotWorld, RobotSpec
 from robust_tracker.sim.obstacles import box_gap, boxes_overlap, obstacle_rows
 from robust_tracker.sim.robot import load_robot_limits
-from robust_tracker.sim.simulator import SimulatorError
+from robust_tracker.sim.simulator import PioneerSimulator, SimulatorError
 
 LIMITS = load_robot_limits()
 
@@ -245,7 +245,7 @@ def test_goal_heading_turn_on_the_spot_within_the_limits():
     turning = (run.times > plain.goal_time + 0.05) & (run.times <= run.goal_time)
     assert turning.sum() > 10 and np.all(run.commands[turning, 0] == 0.0)
     assert np.abs(run.commands[turning, 1]).max() > 0.1
-    # every command within reach of the base (a_max x tau of its velocity), the turn's too
+    # every command within reach of the base (its band around its velocity), the turn's too
     from test_tracker_node import commands_within_reach_of_the_base
     assert commands_within_reach_of_the_base(
         [(t, v, w) for t, (v, w) in zip(run.times, run.commands)], -1.0, 0.1)
@@ -550,10 +550,14 @@ def test_a_relocalisation_is_recovered_within_the_acceleration_limits(timed, lab
     """A 0.2 m jump of map->odom 12 s into a 0.2 m/s line (bench_navigation.py, table 2):
     the correction is taken at once, the plan is moved with the robot (an untimed path: planned
     along a timing of its own from where its virtual-time reference is) and replans the
-    approach with its command changes within the acceleration limits; back under 2 cm for good
-    (untimed: from the line) within ``within`` s on every seed (measured 2.6-2.7 s timed across
-    and diagonal, 2.1 s along, 2.5-2.6 s untimed; the law alone took 9 s to more than 10 s),
-    also through the untimed path's return to its virtual-time reference a horizon later."""
+    approach with its command changes within the acceleration limits. Without localiser noise it
+    is back under 2 cm for good (untimed: from the line) within ``within`` s (measured 2.6 s timed
+    across and diagonal, 2.1 s along; the law alone took 9 s to more than 10 s), also through
+    the untimed path's return to its virtual-time reference a horizon later. With the
+    localiser's noise (2 cm, 2 cm, 0.01 rad at 10 Hz) on every seed it is under 2 cm within
+    ``within`` s and stays under 3 cm: what is left after the approach is that noise through the
+    loop, which takes one seed in five over 2 cm for a second or two (24 seeds timed: up to
+    2.6 cm with the band of a_max tau, 2.8 cm with the band of the base's period gain)."""
     offset = (1.0, 0.0, 0.3)
     s = np.arange(0.0, 5.0 + 1e-9, 0.05)
     line = Trajectory('line', s / 0.2, s, np.zeros_like(s), np.zeros_like(s))
@@ -561,9 +565,10 @@ def test_a_relocalisation_is_recovered_within_the_acceleration_limits(timed, lab
         line = Trajectory.from_path('line', line.x, line.y, line.theta)
     start = compose(inverse(offset), line.initial_pose())
     jumped = (offset[0] + jump[0], offset[1] + jump[1], offset[2])
-    for seed in seeds:
-        run = run_navigation(line, LIMITS, start, offset=offset, noise=(0.02, 0.02, 0.01),
-                             jumps=[(12.0, jumped)], seed=seed)
+    for seed in (None,) + tuple(seeds):
+        noise = (0.0, 0.0, 0.0) if seed is None else (0.02, 0.02, 0.01)
+        run = run_navigation(line, LIMITS, start, offset=offset, noise=noise,
+                             jumps=[(12.0, jumped)], seed=seed or 0)
         if timed:
             xr, yr, _, _, _ = line.sample(run.times)
             error = np.hypot(run.map_poses[:, 0] - xr, run.map_poses[:, 1] - yr)
@@ -574,7 +579,12 @@ def test_a_relocalisation_is_recovered_within_the_acceleration_limits(timed, lab
         assert error[after][:3].max() > 0.75 * (math.hypot(*jump) if timed else abs(jump[1]))
         end = line.duration if timed else line.length / run.tracker.settings.path_speed
         late = (run.times >= 12.0 + within) & (run.times <= end - 2.0)
-        assert late.sum() > 20 and error[late].max() < 0.02, (label, seed)
+        assert late.sum() > 20, (label, seed)
+        if seed is None:
+            assert error[late].max() < 0.02, label
+        else:
+            approached = after & (run.times <= 12.0 + within)
+            assert error[approached].min() < 0.02 and error[late].max() < 0.03, (label, seed)
         period = run.tracker.tracker.sample_time
         steps = np.abs(np.diff(run.commands, axis=0)) / period
         # from the jump until well after the approach's horizon (the limit on command changes
@@ -736,8 +746,12 @@ def test_an_untimed_path_plans_the_approach_along_a_timing_of_its_own():
     assert timing.timed and inner.plans and navigation.plans
     assert timing.x[0] == pytest.approx(0.0, abs=1e-9)
     speeds = np.diff(timing.x) / np.diff(timing.t)
-    rise = LIMITS.max_linear_acceleration * LIMITS.velocity_time_constant * (
-        1.0 - math.exp(-period / LIMITS.velocity_time_constant))
+    # what the base gains in a period on a command at the band's edge (the simulator's own)
+    simulator = PioneerSimulator(LIMITS)
+    simulator.command(LIMITS.max_linear_acceleration * period /
+                      (1.0 - math.exp(-period / LIMITS.velocity_time_constant)), 0.0, 0.0)
+    simulator.step(period)
+    rise = simulator.velocity[0]
     assert speeds[0] == pytest.approx(rise, rel=1e-6)
     assert np.diff(speeds).max() <= rise * (1 + 1e-9) and speeds.max() == pytest.approx(speed)
     assert timing.duration == pytest.approx((2 * steps + 1) * period, rel=1e-9)

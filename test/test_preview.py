@@ -9,7 +9,7 @@ from robust_tracker.config import config_path
 from robust_tracker.control.preview import PreviewError, PreviewPlanner
 from robust_tracker.reference.trajectories import Trajectory, builtin_trajectory
 from robust_tracker.sim.robot import load_robot_limits
-from robust_tracker.sim.simulator import PioneerSimulator
+from robust_tracker.sim.simulator import PioneerSimulator, band_time
 
 PIONEER = load_robot_limits()
 P2OS = load_robot_limits(config_path('pioneer3dx_p2os.yaml'))
@@ -83,15 +83,42 @@ def test_a_line_at_constant_speed_is_followed_exactly_once_settled():
 
 
 def test_the_first_command_stays_in_the_band_the_base_follows():
-    """From rest, a reference far ahead: the first command is at most a_max x tau (the robot
-    file's gain times it, applied) above the base's velocity, so the base lags instead of
-    ramping, and the planner's nominal base stays the linear model's."""
+    """From rest, a reference far ahead: the first command is at most a_max T0 / (1 - e^(-T0/tau))
+    (the robot file's gain times it, applied) above the base's velocity, where the lag model
+    promises the most the base can gain in a period, a_max T0; the base then ramps for part of
+    the period, and the nominal base with it (the simulator's own velocity loop)."""
     planner = PreviewPlanner(P2OS, 0.1, 2.0)
     planner.reset((0.0, 0.0, 0.0))
     far = 2.0 + 0.0 * np.arange(planner.steps)
     v, _ = planner.plan(far, 0.0 * far)
-    band = P2OS.max_linear_acceleration * P2OS.velocity_time_constant
-    assert 0.5 * band < v <= band + 1e-12
+    band = P2OS.max_linear_acceleration * band_time(P2OS.velocity_time_constant, 0.1)
+    assert P2OS.max_linear_acceleration * P2OS.velocity_time_constant < v <= band + 1e-12
+
+
+@pytest.mark.parametrize('limits', [PIONEER, P2OS], ids=['pioneer2dx', 'pioneer3dx_p2os'])
+def test_a_plan_at_the_band_s_edge_keeps_the_nominal_base_the_simulated_base(limits):
+    """A reference far ahead and to the side: the plan commands at the band's edge for seconds,
+    where the base ramps for part of every period (no lag model says so); its commands replayed
+    in PioneerSimulator put the robot where the nominal base is, within 10 micrometres (the
+    midpoint heading of eq. (1) per substep against the exact arc)."""
+    planner = PreviewPlanner(limits, 0.1, 2.0)
+    planner.reset((0.0, 0.0, 0.0))
+    simulator = PioneerSimulator(limits)
+    ramping = 0
+    for _ in range(30):
+        x, y, _ = planner.pose
+        far = np.full(planner.steps, 3.0)
+        v, w = planner.plan(x + far, y + 0.5 * far)
+        ramping += abs(limits.linear_gain * v - planner.velocity[0]) > \
+            limits.linear_gain * limits.max_linear_acceleration * limits.velocity_time_constant
+        simulator.command(v, w, simulator.time)
+        for _ in range(5):
+            simulator.step(0.02)
+        planner.advance()
+        gap = math.hypot(simulator.pose[0] - planner.pose[0], simulator.pose[1] - planner.pose[1])
+        assert gap < 1e-5, gap
+        np.testing.assert_allclose(simulator.velocity, planner.velocity, atol=1e-9)
+    assert ramping >= 3
 
 
 @pytest.mark.parametrize('blocking', [{}, dict(fine=0.4, block=0.3)], ids=['free', 'blocked'])
@@ -284,3 +311,4 @@ def test_bounded_command_changes_plan_a_gentler_approach_and_lift_without_a_trac
     bounded.plan(x, side, np.zeros(n))
     again.plan(x, side, np.zeros(n))
     np.testing.assert_array_equal(bounded.commands, again.commands)
+

@@ -364,14 +364,14 @@ def why(h, proc, what):
 
 def commands_within_reach_of_the_base(commands, start, period):
     """True when every (receipt time, v, w) command received after ``start`` lies within
-    a_max * max(tau, T0) of the velocity the base has when it arrives: the base of
+    a_max T0 / (1 - exp(-T0/tau)) of the velocity the base has when it arrives: the base of
     config/pioneer2dx.yaml (sim.simulator: first-order velocity lag tau, acceleration limits)
     driven by all of ``commands``, one ``period`` apart. This is how far the control law itself
     moves a command from the base's velocity ("rate-limited like every other command change");
     a tracker restarted from rest while the base moves breaks it."""
     from robust_tracker.sim.simulator import PioneerSimulator
     limits = load_robot_limits()
-    reach = max(limits.velocity_time_constant, period)
+    reach = period / (1.0 - math.exp(-period / limits.velocity_time_constant))
     sim = PioneerSimulator(limits)
     for t, v, w in commands:
         base_v, base_w = sim.velocity

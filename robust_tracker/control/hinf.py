@@ -49,6 +49,7 @@ from ..config import (ConfigError, config_path, load_yaml, require, require_list
 from ..reference.angles import wrap_angle
 from ..reference.frames import compose
 from ..reference.trajectories import Trajectory, TrajectoryError
+from ..sim.simulator import band_time, lag_step
 from .controller_file import ControllerFileError, load_controller
 from .interface import TrackingController, TrackingInputError, check_pose, check_time, clamp
 from .preview import PreviewError, PreviewPlanner
@@ -248,21 +249,19 @@ class HinfTracker(TrackingController):
         self._cos0 = math.cos(controller.operating_heading)
         self._sin0 = math.sin(controller.operating_heading)
         self._lag = float(limits.velocity_time_constant)
-        # exp(-T0 / tau): the base's first-order velocity lag over one sample
-        self._lag_decay = math.exp(-self.sample_time / self._lag) if self._lag > 0.0 else 0.0
         # the feed-forward is sampled this far ahead [s]: a command acts after the base's
         # command_delay and is followed after its lag (a Neato-like base with its free fit, 0.071 s
         # lag + 0.368 s delay: 104 mm RMS on the abrupt path instead of 125 with the lag alone);
-        # a command may be lag times the acceleration limit away from the base's predicted
-        # velocity [s] (both from the robot file; bench/bench_ablation.py varies them)
+        # a command may be band_time times the acceleration limit away from the base's
+        # predicted velocity [s] (both from the robot file; bench/bench_ablation.py varies them)
         self._preview = self._lag + float(limits.command_delay)
-        self._command_horizon = max(self._lag, self.sample_time)
+        self._command_horizon = band_time(self._lag, self.sample_time)
         # the virtual-time reference's speed-up per sample: what the base gains in a sample on
-        # a command held a_max tau above its velocity (the band of step 3),
-        # a_max tau (1 - exp(-T0/tau)), so that the base, ramping at its limit, keeps up
+        # a command at the edge of its band (the band of step 3), so that the base, ramping at
+        # its limit, keeps up
         rise = float(limits.max_linear_acceleration)
-        self._ramp_step = rise * (self._lag * (1.0 - self._lag_decay) if self._lag > 0.0
-                                  else self.sample_time)
+        self._ramp_step = lag_step(0.0, rise * self._command_horizon, self.sample_time,
+                                   self._lag, rise)[0]
         # feedforward 'preview': the commands the base can follow, planned over a receding
         # horizon of a timed reference (control/preview.py); 'lag' samples the reference's own
         # velocities self._preview ahead (also the warm start of the plan, and untimed paths)
@@ -960,10 +959,11 @@ class HinfTracker(TrackingController):
         """The command the base can follow, and the base's predicted velocity after this sample.
 
         Speed limits first. Then the base's velocity loop: a first-order lag of time constant tau
-        whose acceleration the base itself limits to a_max. A command further than a_max tau from
-        the base's current velocity changes nothing in how the base moves (its acceleration is
-        already at the limit), so the command is held there; with tau = 0 this is the plain
-        per-sample rate limit a_max T0. The predicted base velocity advances by the same model.
+        whose acceleration the base itself limits to a_max. A command is held within
+        a_max T0 / (1 - exp(-T0/tau)) of the base's current velocity
+        (:func:`robust_tracker.sim.simulator.band_time`: beyond it the lag model would promise more
+        than a_max T0 over the sample); with tau = 0 this is the plain per-sample rate limit
+        a_max T0. The predicted base velocity advances by the rate-limited lag, exactly.
         """
         limits, dt = self.limits, self.sample_time
         v = clamp(v, limits.max_linear_velocity)
@@ -973,11 +973,9 @@ class HinfTracker(TrackingController):
         if rate_limited:
             v = base_v + clamp(v - base_v, limits.max_linear_acceleration * horizon)
             w = base_w + clamp(w - base_w, limits.max_angular_acceleration * horizon)
-        decay = self._lag_decay
-        next_v = v + (base_v - v) * decay
-        next_w = w + (base_w - w) * decay
-        self._base_velocity = (base_v + clamp(next_v - base_v, limits.max_linear_acceleration * dt),
-                               base_w + clamp(next_w - base_w, limits.max_angular_acceleration * dt))
+        lag = self._lag
+        self._base_velocity = (lag_step(base_v, v, dt, lag, limits.max_linear_acceleration)[0],
+                               lag_step(base_w, w, dt, lag, limits.max_angular_acceleration)[0])
         return v, w
 
 

@@ -17,9 +17,11 @@ The nominal base is the simulator's plant with the robot file's figures:
   still in flight (issued less than the delay ago) and the planned commands, computed once in
   closed form (:func:`robust_tracker.sim.simulator.velocity_lag_response`);
 * the pose follows eq. (1) with those mean velocities (midpoint heading per substep);
-* the speed limits bound the commands (box), the base's acceleration limit (a command further than
-  gain x a_max x tau from the base's velocity when it takes effect makes the base ramp instead of
-  lag) is a penalty, and a small penalty on the command change keeps the plan smooth. While
+* the speed limits bound the commands (box), the base's acceleration limit is a penalty on a
+  command further than gain x a_max x T0 / (1 - exp(-T0/tau)) from the base's velocity when it
+  takes effect (:func:`robust_tracker.sim.simulator.band_time`: the most the base can gain in a
+  period; inside the band it may ramp for part of the period, which the nominal base's own step
+  (:meth:`PreviewPlanner.advance`) integrates exactly, the plan's linear model not), and a small penalty on the command change keeps the plan smooth. While
   :meth:`PreviewPlanner.limit_changes` bounds them (the approach after a relocalisation), the
   command changes are band rows of their own, as the acceleration band.
 
@@ -40,7 +42,7 @@ import math
 import numpy as np
 from scipy.linalg.lapack import dposv
 
-from ..sim.simulator import velocity_lag_response
+from ..sim.simulator import band_time, lag_substeps, velocity_lag_response
 
 
 def _solve_positive(matrix, vector):
@@ -88,11 +90,12 @@ class PreviewPlanner:
         self._min_speed = float(min_speed)
         self.low = np.array([self._min_speed, -limits.max_angular_velocity])
         self.high = np.array([limits.max_linear_velocity, limits.max_angular_velocity])
-        # the base ramps instead of lagging beyond gain x a_max x max(tau, T0) (as HinfTracker
-        # limits its commands)
-        band = np.array([limits.max_linear_acceleration, limits.max_angular_acceleration]) * \
-            max(lag, self.period)
-        self.band = band * self.gains
+        # beyond gain x a_max x band_time a command asks for more than the base can gain in a
+        # period (as HinfTracker limits its commands)
+        self.acceleration = self.gains * np.array([limits.max_linear_acceleration,
+                                                   limits.max_angular_acceleration])
+        self.band = self.acceleration * band_time(lag, self.period)
+        self._lag, self._delay = lag, delay
         self.smooth = np.sqrt(np.asarray(smoothness, dtype=float))
         self.acceleration_weight = float(acceleration_weight)
         # the position error across the reference's heading counts 1 + cross_weight times the
@@ -102,17 +105,15 @@ class PreviewPlanner:
         self._reference = None      # the reference positions of the plan (x + i y, (N,))
         self._free_now = None
         # columns: [v now, c_-past .. c_-1, u_0 .. u_{N-1}]; rows: the mean velocity of each
-        # substep, the velocity when each u_k takes effect, the velocity after one period
+        # substep, the velocity when each u_k takes effect
         ends = h * np.arange(1, n * s + 1)
         activations = self.period * np.arange(n) + delay
         columns = 1 + past + n
         mean = np.empty((n * s, columns))
         active = np.empty((n, columns))
-        after = np.empty(columns)
         mean[:, 0] = lag * (np.exp(-(ends - h) / lag) - np.exp(-ends / lag)) / h if lag > 0 \
             else 0.0
         active[:, 0] = np.exp(-activations / lag) if lag > 0 else 0.0
-        after[0] = math.exp(-self.period / lag) if lag > 0 else 0.0
         # the substep grid from 0 (velocity_lag_response averages since the previous sample)
         grid = np.concatenate(([0.0], ends))
         for j in range(columns - 1):
@@ -122,15 +123,13 @@ class PreviewPlanner:
             times = np.array([start]) if j == columns - 2 else np.array([start, stop])
             values = np.array([1.0]) if j == columns - 2 else np.array([1.0, 0.0])
             if stop <= 0.0:
-                mean[:, j + 1] = active[:, j + 1] = after[j + 1] = 0.0
+                mean[:, j + 1] = active[:, j + 1] = 0.0
                 continue
             mean[:, j + 1] = velocity_lag_response(times, values, grid, lag)[1:]
             # just before u_k takes effect (its own step not yet)
             active[:, j + 1] = velocity_lag_response(times, values, activations - 1e-12, lag,
                                                      average=False)
-            after[j + 1] = velocity_lag_response(times, values, np.array([self.period]), lag,
-                                                 average=False)[0]
-        self._mean, self._active, self._after = mean, active, after
+        self._mean, self._active = mean, active
         self._mean_u = mean[:, 1 + past:]
         self._active_u = active[:, 1 + past:]
         # both maps of the planned commands, stacked: [mean; active] = free + map @ (gain u)
@@ -481,8 +480,7 @@ class PreviewPlanner:
             commands = commands.copy()
             commands[:, 1] = 0.0
         # the first command within the band around the base's velocity when it takes effect
-        # (exact: the commands in flight were held to it too), so the nominal base never ramps
-        # and stays the linear model's
+        # (as the linear model predicts it), so the nominal base asks for no more than it can
         active = self._free_now[self.steps * self.substeps]
         commands[0] = np.minimum(np.maximum(commands[0] * self.gains, active - self.band),
                                  active + self.band) / self.gains
@@ -498,20 +496,25 @@ class PreviewPlanner:
         return float(commands[0, 0]), float(commands[0, 1])
 
     def advance(self):
-        """Move the nominal base one period on with the plan's first command, and shift the plan
-        (its last command held) as the next period's warm start."""
+        """Move the nominal base one period on with the plan's first command, exactly as the
+        simulator's rate-limited lag (:func:`robust_tracker.sim.simulator.lag_substeps`: inside
+        the band the base may ramp for part of the period, which the plan's linear model does
+        not foresee), and shift the plan (its last command held) as the next period's warm
+        start."""
         first = self.commands[0].copy()
-        if self.poses is not None:
-            pose = self.poses[0]
-        else:
-            mean, _ = self._velocities(self.commands)
-            position, theta, _, _ = self._poses(mean[:self.substeps])
-            pose = (position[-1].real, position[-1].imag, theta[-1])
-        applied = self.commands * self.gains
-        self.velocity = (self._after[0] * self.velocity +
-                         self._after[1:1 + self.past] @ (self.in_flight * self.gains) +
-                         self._after[1 + self.past:] @ applied)
-        self.pose = (float(pose[0]), float(pose[1]), float(pose[2]))
+        issued = np.vstack([self.in_flight, first]) if self.past else first[None, :]
+        # the j-th of them (oldest first) acts from delay - (past - j) T0 on
+        starts = self._delay - self.period * np.arange(self.past, -1, -1)
+        mean = np.empty((self.substeps, 2))
+        velocity = np.empty(2)
+        for channel in range(2):
+            changes = list(zip(starts, issued[:, channel] * self.gains[channel]))
+            velocity[channel], mean[:, channel] = lag_substeps(
+                self.velocity[channel], changes, self.period, self.substeps, self._lag,
+                self.acceleration[channel])
+        position, theta, _, _ = self._poses(mean)
+        self.pose = (float(position[-1].real), float(position[-1].imag), float(theta[-1]))
+        self.velocity = velocity
         if self.past:
             self.in_flight = np.vstack([self.in_flight[1:], first])
         else:

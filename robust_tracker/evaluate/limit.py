@@ -12,9 +12,10 @@ varied plant (lag, delay, V and W gain errors).
 The method is single shooting with exact forward sensitivities, solved by
 ``scipy.optimize.least_squares`` (trust region with bounds).
 - **Speed limits** are bounds on the commands.
-- **The acceleration limit** |k u - v| <= k a tau (below it the base's rate limit never acts;
-  v the base's velocity when the command takes effect, the delay rounded to samples; k the gain)
-  is a penalty residual.
+- **The acceleration limit** |k u - v| <= k a T0 / (1 - exp(-T0/tau)) (where the lag model
+  promises a T0 over the sample, the most the base can gain, as the tracker limits its commands:
+  :func:`robust_tracker.sim.simulator.band_time`; v the base's velocity when the command takes
+  effect, the delay rounded to samples; k the gain) is a penalty residual.
 - **Warm start:** the commands of a controller's run (the H-infinity tracker's by default).
 - **The figure reported** is the RMS of those commands replayed in the real
   :class:`PioneerSimulator`: an achievable run of the true plant, so an upper bound on the true
@@ -32,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..sim.simulator import PioneerSimulator
+from ..sim.simulator import PioneerSimulator, band_time
 
 
 @dataclass
@@ -200,8 +201,8 @@ def physical_limit(trajectory, limits, warm_starts, variation=None, start_pose=N
     best_start_rms, best_start = min(starts, key=lambda item: item[0])
     initial = best_start.ravel()
     scale = 1.0 / math.sqrt(n)
-    a_tau = np.array([limits.max_linear_acceleration, limits.max_angular_acceleration]) * \
-        max(lag, period)
+    band = np.array([limits.max_linear_acceleration, limits.max_angular_acceleration]) * \
+        band_time(lag, period)
     # the band binds when a command takes effect: delay (rounded to samples) after it is issued
     act_shift = int(round(delay / period))
 
@@ -216,7 +217,7 @@ def physical_limit(trajectory, limits, warm_starts, variation=None, start_pose=N
         jac_position = np.concatenate([jac_pose[:, 0, :], jac_pose[:, 1, :]]) * scale
         # the applied command (gain x command) within gain x a tau of the base's velocity
         applied = commands * model.scale
-        excess = np.abs(applied - velocities) - a_tau * model.scale     # (n, 2)
+        excess = np.abs(applied - velocities) - band * model.scale     # (n, 2)
         active = excess > 0.0
         penalty = np.where(active, excess, 0.0).ravel() * acceleration_weight * scale
         sign = np.sign(applied - velocities)

@@ -72,7 +72,7 @@ def arc_step(x, y, theta, distance, rotation):
     return x + chord * math.cos(heading), y + chord * math.sin(heading), theta + rotation
 
 
-def _lag_step(value, target, h, tau, accel):
+def lag_step(value, target, h, tau, accel):
     """Exact solution of ``v' = clip((u - v) / tau, -a, a)`` over ``h`` seconds for constant u.
 
     Returns (v(h), mean of v over the step). ``tau = 0`` is a pure rate limit, ``accel = inf``
@@ -103,6 +103,47 @@ def _lag_step(value, target, h, tau, accel):
         end = target
         integral += target * rest
     return end, integral / h
+
+
+def band_time(tau, period):
+    """The command band per unit of acceleration limit [s]: T0 / (1 - exp(-T0 / tau)), T0 for
+    tau = 0. A command a_max times this above the base's velocity makes the unsaturated lag gain
+    a_max T0 over the period, the most a base limited to a_max can gain, so a plan on the lag
+    model inside the band asks for nothing the base cannot do. Up to a_max tau the base lags
+    without ramping; beyond, it ramps for part of the period (:func:`lag_step`) and gains a
+    little less than the lag model says (at the band's edge 0.976 a_max T0 for tau = 0.46 s and
+    T0 = 0.1 s)."""
+    if tau <= 0.0:
+        return float(period)
+    return float(period) / -math.expm1(-float(period) / tau)
+
+
+def lag_substeps(value, changes, period, substeps, tau, accel):
+    """The rate-limited lag of :func:`lag_step` over one period from ``value`` under a target
+    that changes at ``changes`` ((time [s] from the period's start, target), sorted, the first at
+    or before 0): the velocity at the period's end and the mean velocity over each of
+    ``substeps`` equal parts (a list)."""
+    h = period / substeps
+    index = 0
+    while index + 1 < len(changes) and changes[index + 1][0] <= _TIME_EPS:
+        index += 1
+    velocity, start, means = value, 0.0, []
+    for part in range(1, substeps + 1):
+        end = part * h
+        area = 0.0
+        while True:
+            switch = changes[index + 1][0] if index + 1 < len(changes) else math.inf
+            stop = end if switch > end - _TIME_EPS else switch
+            if stop > start:
+                velocity, mean = lag_step(velocity, changes[index][1], stop - start, tau, accel)
+                area += mean * (stop - start)
+                start = stop
+            if switch <= end + _TIME_EPS:
+                index += 1
+            if stop == end:
+                break
+        means.append(area / h)
+    return velocity, means
 
 
 class PioneerSimulator:
@@ -370,7 +411,7 @@ class PioneerSimulator:
             vm = uv - ev * self._bv
             v = uv - ev * self._dv
         else:
-            v, vm = _lag_step(v, uv, h, self._tau, self._amax)
+            v, vm = lag_step(v, uv, h, self._tau, self._amax)
         w = self._w
         ew = uw - w
         if ew == 0.0:
@@ -379,7 +420,7 @@ class PioneerSimulator:
             wm = uw - ew * self._bv
             w = uw - ew * self._dv
         else:
-            w, wm = _lag_step(w, uw, h, self._tau, self._alpha_max)
+            w, wm = lag_step(w, uw, h, self._tau, self._alpha_max)
         self._v = v
         self._w = w
         # pose: exact arc of eq. (1) for the step-mean (V, W)
