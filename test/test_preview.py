@@ -312,3 +312,19 @@ def test_bounded_command_changes_plan_a_gentler_approach_and_lift_without_a_trac
     again.plan(x, side, np.zeros(n))
     np.testing.assert_array_equal(bounded.commands, again.commands)
 
+
+@pytest.mark.parametrize('name', ['circle', 'abrupt', 'stops'])
+def test_the_goal_is_declared_where_the_lagging_base_comes_to_rest(name):
+    """The identified Pioneer 3-DX (0.654 s lag + 0.189 s delay) coasts on by its velocity times
+    (lag + delay) once the commands go to zero: the goal is declared only when both the robot
+    and the point where it comes to rest are within goal_tolerance, so it rests within it (it
+    rested 10.9 mm from the circle's end, 10.0 mm from the abrupt path's, 9.4 mm from the stops'
+    while the goal was judged at the robot alone)."""
+    from robust_tracker.control.hinf import make_hinf_tracker
+    from robust_tracker.evaluate.closed_loop import run_closed_loop, run_metrics
+    trajectory = builtin_trajectory(name)
+    tracker = make_hinf_tracker(P2OS)
+    run = run_closed_loop(tracker, trajectory, P2OS)
+    metrics = run_metrics(run, trajectory)
+    assert math.isfinite(run.goal_time)
+    assert metrics['final_position_error_m'] < tracker.settings.goal_tolerance

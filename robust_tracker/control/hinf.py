@@ -866,9 +866,15 @@ class HinfTracker(TrackingController):
         # inside freeze_radius only the error along the frozen line is regulated (a sideways
         # residual would need a manoeuvre): arrived when the robot rests with that error and
         # the distance within goal_tolerance, or, on the frozen line, with the error along it
-        # within goal_tolerance (the distance is then below freeze_radius)
-        arrived = to_goal < settings.goal_tolerance or (
-            self._frozen_heading is not None and abs(self._along_goal) < settings.goal_tolerance)
+        # within goal_tolerance (the distance is then below freeze_radius), both where the robot
+        # is and where it comes to rest: still slower than goal_speed, a lagging, delayed base
+        # coasts on by its predicted velocity times (lag + delay), up to 8 mm on the Pioneer 3-DX
+        coast = self._base_velocity[0] * self._preview
+        coast_x, coast_y = x + coast * math.cos(theta), y + coast * math.sin(theta)
+        arrived = (to_goal < settings.goal_tolerance and
+                   math.hypot(xf - coast_x, yf - coast_y) < settings.goal_tolerance) or (
+            self._frozen_heading is not None and abs(self._along_goal) < settings.goal_tolerance
+            and abs(self._along_goal - coast) < settings.goal_tolerance)
         if self.mode == 'arriving' and arrived and self._at_rest:
             self.goal_reached = True
             v = w = 0.0
