@@ -863,19 +863,7 @@ class HinfTracker(TrackingController):
         # at rest: the pose, the command and the base's predicted velocity all still
         self._at_rest = (not moving and max(abs(v), abs(w), abs(self._base_velocity[0]),
                                             abs(self._base_velocity[1])) < settings.goal_speed)
-        # inside freeze_radius only the error along the frozen line is regulated (a sideways
-        # residual would need a manoeuvre): arrived when the robot rests with that error and
-        # the distance within goal_tolerance, or, on the frozen line, with the error along it
-        # within goal_tolerance (the distance is then below freeze_radius), both where the robot
-        # is and where it comes to rest: still slower than goal_speed, a lagging, delayed base
-        # coasts on by its predicted velocity times (lag + delay), up to 8 mm on the Pioneer 3-DX
-        coast = self._base_velocity[0] * self._preview
-        coast_x, coast_y = x + coast * math.cos(theta), y + coast * math.sin(theta)
-        arrived = (to_goal < settings.goal_tolerance and
-                   math.hypot(xf - coast_x, yf - coast_y) < settings.goal_tolerance) or (
-            self._frozen_heading is not None and abs(self._along_goal) < settings.goal_tolerance
-            and abs(self._along_goal - coast) < settings.goal_tolerance)
-        if self.mode == 'arriving' and arrived and self._at_rest:
+        if self.mode == 'arriving' and self._at_rest and self._arrived(x, y, theta, to_goal):
             self.goal_reached = True
             v = w = 0.0
         elif self._end_time is not None and time - self._end_time > settings.goal_timeout:
@@ -884,6 +872,23 @@ class HinfTracker(TrackingController):
         self.last_command = (v, w)
         self.last_error = error
         return v, w
+
+    def _arrived(self, x, y, theta, to_goal):
+        """Is the robot at rest at (x, y, theta) ``to_goal`` [m] from the final point arrived?
+        Inside freeze_radius only the error along the frozen line is regulated (a sideways
+        residual would need a manoeuvre): arrived with the distance within goal_tolerance, or, on
+        the frozen line, with the error along it within goal_tolerance (the distance is then
+        below freeze_radius), both where the robot is and where it comes to rest: still slower
+        than goal_speed, a lagging, delayed base coasts on by its predicted velocity times
+        (lag + delay), up to 8 mm on the Pioneer 3-DX."""
+        tolerance = self.settings.goal_tolerance
+        xf, yf, _ = self._final
+        coast = self._base_velocity[0] * self._preview
+        coast_x, coast_y = x + coast * math.cos(theta), y + coast * math.sin(theta)
+        if to_goal < tolerance and math.hypot(xf - coast_x, yf - coast_y) < tolerance:
+            return True
+        return (self._frozen_heading is not None and abs(self._along_goal) < tolerance
+                and abs(self._along_goal - coast) < tolerance)
 
     def _reset_controllers(self):
         for runner in self._runners:

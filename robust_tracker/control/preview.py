@@ -21,7 +21,8 @@ The nominal base is the simulator's plant with the robot file's figures:
   command further than gain x a_max x T0 / (1 - exp(-T0/tau)) from the base's velocity when it
   takes effect (:func:`robust_tracker.sim.simulator.band_time`: the most the base can gain in a
   period; inside the band it may ramp for part of the period, which the nominal base's own step
-  (:meth:`PreviewPlanner.advance`) integrates exactly, the plan's linear model not), and a small penalty on the command change keeps the plan smooth. While
+  (:meth:`PreviewPlanner.advance`) integrates exactly, the plan's linear model not), and a small
+  penalty on the command change keeps the plan smooth. While
   :meth:`PreviewPlanner.limit_changes` bounds them (the approach after a relocalisation), the
   command changes are band rows of their own, as the acceleration band.
 

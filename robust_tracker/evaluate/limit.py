@@ -215,7 +215,7 @@ def physical_limit(trajectory, limits, warm_starts, variation=None, start_pose=N
             velocities, jac_vel = velocities[index], jac_vel[index]
         position = np.concatenate([(poses[:, 0] - ref_x), (poses[:, 1] - ref_y)]) * scale
         jac_position = np.concatenate([jac_pose[:, 0, :], jac_pose[:, 1, :]]) * scale
-        # the applied command (gain x command) within gain x a tau of the base's velocity
+        # the applied command (gain x command) within gain x the band of the base's velocity
         applied = commands * model.scale
         excess = np.abs(applied - velocities) - band * model.scale     # (n, 2)
         active = excess > 0.0
