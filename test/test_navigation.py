@@ -294,10 +294,24 @@ def test_correction_refuses_bad_localisations_with_the_reason():
     assert 'not finite' in correction.add_localization(2.1, (math.nan, 1.0, 0.0), 2.1)
     assert 'out of order' in correction.add_localization(1.9, (3.0, 1.0, 0.0), 2.1)
     assert 'stale' in correction.add_localization(2.2, (3.0, 1.0, 0.0), 4.0)
-    old = MapOdomCorrection(load_localization_settings())
-    old.add_odometry(10.0, (0.0, 0.0, 0.0))
-    assert 'no odometry' in old.add_localization(9.5, (0.0, 0.0, 0.0), 10.0)
     assert correction.refused == 3 and correction.applied == pytest.approx((1.0, 1.0, 0.0))
+    late = correction_with_odometry(until=10.0)     # 3 s of odometry kept: from 7.0 s on
+    assert 'no odometry' in late.add_localization(6.5, (0.0, 0.0, 0.0), 7.0)
+    assert late.refused == 1 and not late.available
+
+
+def test_localisation_before_the_first_odometry_is_skipped_without_a_reason():
+    """Start-up order: a localiser's fix that reaches the tracker before any odometry, or
+    stamped before the first odometry, is no fault of the localiser's; it is skipped, not
+    refused (tracker_node warns on a refusal), and the next fix is used."""
+    correction = MapOdomCorrection(load_localization_settings())
+    assert correction.add_localization(9.4, (1.0, 0.0, 0.0), 9.4) is None
+    correction.add_odometry(10.0, (0.0, 0.0, 0.0))
+    assert correction.add_localization(9.95, (1.0, 0.0, 0.0), 10.0) is None
+    assert (correction.skipped, correction.refused, correction.available) == (2, 0, False)
+    correction.add_odometry(10.05, (0.05, 0.0, 0.0))
+    assert correction.add_localization(10.05, (1.05, 0.0, 0.0), 10.1) is None
+    assert correction.available and correction.applied == pytest.approx((1.0, 0.0, 0.0))
 
 
 def test_localisation_ahead_of_the_odometry_waits_for_it():

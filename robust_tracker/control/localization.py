@@ -8,7 +8,9 @@ Their difference C = L * O^-1 is the map -> odom transform (what a localiser pub
 robot's map pose C * O), so that a heading change far from the odom origin is no large move:
 
 * a measurement that is not finite, not newer than the last one, older than ``timeout`` or
-  outside the odometry kept (``history``) is refused with the reason, and changes nothing;
+  outside the odometry kept (``history``) is refused with the reason, and changes nothing; one
+  stamped before the first odometry is skipped without a reason (start-up order: the localiser's
+  topic arrived first, nothing is wrong with it);
 * the measurements are low-passed (time constant ``filter_time``) into a *target*, against the
   localiser's noise; one that puts the robot more than ``jump_distance`` / ``jump_angle`` from
   the target is held back, and taken at once as a relocalisation when ``jump_confirm`` in a row
@@ -80,6 +82,8 @@ class MapOdomCorrection:
         self.jumps = 0            # relocalisations taken at once
         self.relocalising = False # the applied correction is on its way to a relocalisation's
         self.last_refusal = None  # the reason of the newest refused localisation
+        self.skipped = 0          # localisations stamped before the first odometry
+        self._first_odometry = None   # stamp [s] of the first odometry pose kept
         self.last_stamp = None    # stamp [s] of the newest accepted localisation
         self._pending = None      # (stamp, pose, now): a localisation ahead of the odometry
         self._held = 0            # measurements in a row beyond the jump thresholds
@@ -106,7 +110,8 @@ class MapOdomCorrection:
     def add_odometry(self, stamp, pose):
         """Keep an odometry pose; a localisation waiting for odometry at its stamp is used now
         (returns why it was refused, or None)."""
-        self.odometry.add(stamp, pose)
+        if self.odometry.add(stamp, pose) and self._first_odometry is None:
+            self._first_odometry = float(stamp)
         if self._pending is not None and self.odometry.newest >= self._pending[0]:
             pending, self._pending = self._pending, None
             return self.add_localization(*pending)
@@ -114,8 +119,9 @@ class MapOdomCorrection:
 
     def add_localization(self, stamp, pose, now):
         """Use the localiser's map pose ``pose`` at ``stamp`` [s], received at node time ``now``;
-        returns None when used (or kept until the odometry reaches its stamp, or held back as a
-        possible jump), else the reason it was refused."""
+        returns None when used (or kept until the odometry reaches its stamp, held back as a
+        possible jump, or skipped as stamped before the first odometry), else the reason it was
+        refused."""
         settings = self.settings
         stamp = float(stamp)
         if not (math.isfinite(stamp) and is_finite_pose(pose)):
@@ -127,6 +133,9 @@ class MapOdomCorrection:
             return self._refuse('stale: stamped %.2f s ago (localization timeout %g s)'
                                 % (now - stamp, settings.timeout))
         odom = self.odometry.at(stamp)
+        if odom is None and (self._first_odometry is None or stamp < self._first_odometry):
+            self.skipped += 1
+            return None
         if odom is None:
             newest, oldest = self.odometry.newest, self.odometry.oldest
             if newest is not None and stamp > newest:

@@ -1068,6 +1068,7 @@ class TrackerNode(LifecycleNode):
                 ('localization age [s]', correction.age(now)),
                 ('localizations used', correction.accepted),
                 ('localizations refused', correction.refused),
+                ('localizations skipped before the first odometry', correction.skipped),
                 ('relocalisations', correction.jumps),
                 ('last localization refused', self._localization_problem or 'none'),
                 ('map->odom x [m]', applied[0]), ('map->odom y [m]', applied[1]),
