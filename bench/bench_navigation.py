@@ -1,6 +1,6 @@
 """The navigation workflows (docs/navigation.md) offline: map frame, relocalisation, parking, safety.
 
-    python bench/bench_navigation.py [--seeds 5] [--no-limit]
+    python bench/bench_navigation.py [--seeds 5] [--no-limit] [--robot YAML] [--parking]
 
 Every figure comes from robust_tracker.evaluate.navigation.run_navigation: tracker_node's loop
 (NavigationTracker with its NavigationInputs) on the Pioneer simulator with its laser, the
@@ -21,8 +21,9 @@ Prints one table per workflow:
    timed and untimed, with goal_heading_tolerance 0.02 rad: the largest distance from the path,
    the RMS against the physical limit (robust_tracker.evaluate.limit, the optimiser free to
    command V < 0; untimed: both against the timing its reference drew,
-   evaluate.navigation.retimed_reference; the ablation: the virtual-time reference with the
-   'lag' feed-forward instead of the preview along the path's own timing), final heading error,
+   evaluate.navigation.retimed_reference; the ablations: the plan's heading left free where
+   the path has ended (end_heading_weight 0), and the virtual-time reference with the 'lag'
+   feed-forward instead of the preview along the path's own timing), final heading error,
    the largest heading deviation from the path (a spin at a cusp would show here);
 4. safety stop: a 0.3 m box on a line path (timed and untimed), removed at 30 s, and a 0.4 m
    person crossing the path at 0.2 m/s: the smallest gap between the footprint and the obstacle,
@@ -39,6 +40,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 import numpy as np  # noqa: E402
 
+from robust_tracker.config import config_path, load_yaml  # noqa: E402
 from robust_tracker.control.hinf import make_hinf_tracker  # noqa: E402
 from robust_tracker.control.navigation import NavigationTracker, load_navigation_settings  # noqa: E402
 from robust_tracker.evaluate.closed_loop import evaluate, run_closed_loop, run_metrics  # noqa: E402
@@ -176,10 +178,14 @@ def parking(limits, with_limit):
           'ratio | final position error [mm] | final heading error [rad] | largest heading '
           'deviation within 0.3 m of a cusp [rad] | goal [s] |')
     print('|---|---|---|---|---|---|---|---|---|')
-    for label, path, feedforward in (('timed', timed, None), ('untimed', untimed, None),
-                                     ('untimed, feedforward lag (ablation)', untimed, 'lag')):
+    preview = load_yaml(config_path('tracker.yaml'))['tracker']['preview']
+    free_heading = {'preview': dict(preview, end_heading_weight=0.0)}
+    for label, path, settings in (
+            ('timed', timed, None), ('untimed', untimed, None),
+            ('untimed, end heading free (ablation)', untimed, free_heading),
+            ('untimed, feedforward lag (ablation)', untimed, {'feedforward': 'lag'})):
         run = run_navigation(path, limits, path.initial_pose(),
-                             goal_heading_tolerance=TURN_TOLERANCE, feedforward=feedforward)
+                             goal_heading_tolerance=TURN_TOLERANCE, tracker_settings=settings)
         _, distance, segment, _, _ = path.project(run.poses[:, 0], run.poses[:, 1])
         deviation = np.abs(np.angle(np.exp(1j * (run.poses[:, 2] - path.headings[segment]))))
         near = np.zeros(len(run.times), dtype=bool)
@@ -255,8 +261,17 @@ def main(argv=None):
     parser.add_argument('--seeds', type=int, default=5, help='noise seeds per figure (default 5)')
     parser.add_argument('--no-limit', action='store_true',
                         help='skip the physical limit of the parking paths (~30 s)')
+    parser.add_argument('--robot', metavar='YAML', default=None,
+                        help='robot file (a path, or a name in config/; default: the Pioneer 2DX)')
+    parser.add_argument('--parking', action='store_true', help='the parking table alone')
     options = parser.parse_args(argv)
-    limits = load_robot_limits()
+    robot = options.robot
+    if robot and not os.path.exists(robot):
+        robot = config_path(robot)
+    limits = load_robot_limits(robot)
+    if options.parking:
+        parking(limits, not options.no_limit)
+        return
     map_frame(limits, options.seeds)
     relocalisation(limits, max(1, options.seeds // 2 + 1))
     parking(limits, not options.no_limit)

@@ -36,6 +36,10 @@ tracker:
     # [-] the position error across the reference's heading counts 1 + this times the error
     # along it: corners cut less (max cross-track), for a little more lag along the path
     cross_weight: 1.5
+    # [m/rad] weight of the heading error, once the reference rests at the path's end, against a
+    # metre of position error (the positions alone leave the heading there free: a plan turned
+    # to correct the last millimetres would stop turned by 0.2-0.5 rad; docs/navigation.md)
+    end_heading_weight: 0.2
   # How the error is put in the model frame of eq. (7) (theta0 = 45 deg):
   #   robot      the world error in the frame of the robot's own heading, rotated so that heading
   #              lies at theta0: the point eq. (3) is linearised at, whatever the heading error.

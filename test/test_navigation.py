@@ -173,7 +173,8 @@ def test_the_untimed_parking_reference_ramps_at_the_cusps_and_is_scored_on_its_t
     the robot keeps up: within 5 mm of the path (22.7 mm when the virtual-time reference ran at
     path_speed from the cusp with the 'lag' feed-forward; 11.8 mm with that reference ramped)
     and, against the timing its reference drew (retimed_reference, the physical limit's
-    reference for an untimed path), an RMS of 10 mm or less (47.0 and 15.0 mm)."""
+    reference for an untimed path), an RMS of 5 mm or less (47.0 and 15.0 mm; 6.4 mm with a
+    plan that neither braked nor held the end's heading, measured 3.5 mm)."""
     from robust_tracker.evaluate.limit import window_rms
     from robust_tracker.evaluate.navigation import retimed_reference
     parking = builtin_trajectory('parking')
@@ -185,7 +186,30 @@ def test_the_untimed_parking_reference_ramps_at_the_cusps_and_is_scored_on_its_t
     assert path.project(retimed.x, retimed.y)[1].max() < 1e-6          # on the path
     assert retimed.x[-1] == pytest.approx(path.x[-1]) and retimed.y[-1] == pytest.approx(path.y[-1])
     record = run.as_closed_loop()
-    assert window_rms(record, retimed) <= 0.010
+    assert window_rms(record, retimed) <= 0.005
+
+
+@pytest.mark.parametrize('robot', ['pioneer2dx.yaml', 'pioneer3dx_p2os.yaml'])
+def test_the_untimed_parking_rests_on_its_end_facing_the_path(robot):
+    """The untimed parking's last stretch is 0.2 m. Its plan brakes (V < 0 while the base
+    still moves forward: the lagging base coasted 5.6 mm past the end on zero commands, 2DX) and
+    holds the path's heading once its timing has ended (on the positions alone the plan turned
+    the robot 0.21 rad (2DX) and 0.47 rad (3-DX) off it to take the last millimetres). So the robot
+    stops within goal_tolerance of the end, at most 0.07 rad off the heading of the path where it
+    is within 0.3 m of the end, and the goal comes within 17 s (19.8 and 24.8 s without either)."""
+    limits = load_robot_limits(config_path(robot))
+    parking = builtin_trajectory('parking')
+    path = Trajectory.from_path('p', parking.x, parking.y, parking.theta)
+    run = run_navigation(path, limits, path.initial_pose(), goal_heading_tolerance=0.02)
+    x, y, heading = path.final_pose()
+    tolerance = make_hinf_tracker(limits).settings.goal_tolerance
+    assert math.hypot(run.poses[-1, 0] - x, run.poses[-1, 1] - y) < tolerance
+    near = np.hypot(run.poses[:, 0] - x, run.poses[:, 1] - y) < 0.3
+    segment = path.project(run.poses[:, 0], run.poses[:, 1])[2]
+    off = np.abs(np.remainder(run.poses[:, 2] - path.headings[segment] + math.pi, 2 * math.pi)
+                 - math.pi)[near]
+    assert off.max() <= 0.07, off.max()
+    assert run.goal_time <= 17.0
 
 
 def test_a_path_taken_over_in_the_other_direction_plans_on_its_own_clock():

@@ -121,10 +121,12 @@ def test_a_plan_at_the_band_s_edge_keeps_the_nominal_base_the_simulated_base(lim
     assert ramping >= 3
 
 
+@pytest.mark.parametrize('held', [False, True], ids=['positions', 'held-headings'])
 @pytest.mark.parametrize('blocking', [{}, dict(fine=0.4, block=0.3)], ids=['free', 'blocked'])
-def test_position_jacobian_matches_finite_differences(blocking):
+def test_position_jacobian_matches_finite_differences(blocking, held):
     """d position / d unknowns, every command free or held over blocks (u = B z), with a
-    fractional delay, gains and the cross-track weight."""
+    fractional delay, gains and the cross-track weight; and with the headings held at the last
+    samples (the path's end), d heading / d unknowns below the positions' rows."""
     limits = dataclasses.replace(PIONEER, command_delay=0.189, linear_gain=0.9, angular_gain=1.1)
     planner = PreviewPlanner(limits, 0.1, 1.0, cross_weight=1.5, **blocking)
     planner.reset((0.3, 0.2, 0.5), velocity=(0.2, 0.3), in_flight=[[0.25, 0.1], [0.3, 0.2]])
@@ -136,11 +138,14 @@ def test_position_jacobian_matches_finite_differences(blocking):
     planner._reference = ref_x + 1j * ref_y
     planner._frame = np.exp(-1j * np.linspace(0.0, 1.0, n))
     planner._free_now = planner._free()
+    if held:
+        planner._held = np.arange(n) >= n - 3
+        planner._hold = np.full(n, 0.7)
 
     def commands(flat):
         return np.stack([planner._blocking @ flat[:m], planner._blocking @ flat[m:]], axis=1)
     _, (position, jacobian, _, _) = planner._cost(commands(z), True)
-    assert jacobian.shape == (2 * n, 2 * m)
+    assert jacobian.shape == (2 * n + (3 if held else 0), 2 * m)
     for column in (0, 3, m + 1, 2 * m - 1):
         bumped = z.copy()
         bumped[column] += 1e-6
@@ -197,6 +202,53 @@ def test_allow_reverse_switches_the_speed_bound_both_ways():
     assert v >= 0.0 and (planner.commands[:, 0] >= 0.0).all()
 
 
+@pytest.mark.parametrize('limits', [PIONEER, P2OS], ids=['pioneer2dx', 'pioneer3dx_p2os'])
+def test_a_braking_plan_stops_the_lagging_base_sooner_and_never_reverses_it(limits):
+    """At 0.2 m/s, a stop 8 cm ahead: on zero commands the lagging base coasts on past it (to
+    10.9 cm on the Pioneer 2DX, 21.3 cm on the 3-DX with its longer lag and delay). A braking plan
+    commands V < 0 while the base still moves forward, so it stops within 1.5 cm of the stop, and
+    the base's V stays at or above 0 (to 1 mm/s: the rows are a penalty) all the way."""
+    def stop(braking):
+        planner = PreviewPlanner(limits, 0.1, 2.0)
+        planner.allow_reverse(False, braking=braking)
+        planner.reset((0.0, 0.0, 0.0), (0.2, 0.0))
+        ahead = np.full(planner.steps, 0.08)
+        slowest, lowest = math.inf, math.inf
+        for _ in range(50):
+            planner.plan(ahead, 0.0 * ahead, ended=True)
+            lowest = min(lowest, planner.commands[0, 0])
+            planner.advance()
+            slowest = min(slowest, planner.velocity[0])
+        return planner.pose[0], slowest, lowest
+    coasted, _, lowest = stop(False)
+    assert coasted > 0.1 and lowest >= 0.0
+    braked, slowest, lowest = stop(True)
+    assert abs(braked - 0.08) < 0.015 and lowest < -0.05 and slowest > -1e-3
+
+
+@pytest.mark.parametrize('limits', [PIONEER, P2OS], ids=['pioneer2dx', 'pioneer3dx_p2os'])
+def test_the_plan_holds_the_heading_given_where_the_reference_has_ended(limits):
+    """A robot 4 mm beside a reference that brakes to its end 10 cm ahead, heading 0.05 rad
+    off it: on the positions alone the plan turns across to take the last millimetres and stops
+    turned by 0.13-0.19 rad; with the end's heading held it never turns further off than it
+    started and stops within 0.025 rad of it."""
+    def settle(held):
+        planner = PreviewPlanner(limits, 0.1, 2.0)
+        planner.reset((0.0, 0.004, 0.05), (0.1, 0.0))
+        ahead = np.minimum(0.1, 0.01 * np.arange(1, planner.steps + 1))
+        largest = 0.0
+        for _ in range(50):
+            hold = np.where(ahead >= 0.1, 0.0, np.nan) if held else None
+            planner.plan(ahead, 0.0 * ahead, ended=bool((ahead >= 0.1).all()), hold=hold)
+            planner.advance()
+            ahead = np.minimum(0.1, ahead + 0.01)
+            largest = max(largest, abs(planner.pose[2]))
+        return planner.pose[2], largest
+    assert abs(settle(False)[0]) > 0.1
+    heading, largest = settle(True)
+    assert abs(heading) < 0.025 and largest <= 0.05 + 1e-3
+
+
 def test_at_rest_at_the_path_s_end_the_plan_does_not_turn():
     """A plan at rest on a reference that has ended: W moves nothing, so only ``ended`` stops the
     command-change penalty holding a W it had (the nominal base turned on the spot for ever,
@@ -226,6 +278,8 @@ def test_bad_input_is_refused_with_a_clear_error():
     x[3] = math.nan
     with pytest.raises(PreviewError, match='not finite'):
         planner.plan(x, np.zeros(10))
+    with pytest.raises(PreviewError, match='needs 10 held headings'):
+        planner.plan(np.zeros(10), np.zeros(10), hold=np.zeros(3))
 
 
 def test_the_tracker_with_the_preview_meets_the_abrupt_paths_targets():
@@ -273,6 +327,8 @@ def test_the_cost_of_several_plans_at_once_is_each_plan_s_cost():
     planner._reference = np.linspace(0.4, 1.0, n) + 1j * np.linspace(0.3, 0.8, n)
     planner._frame = np.exp(-1j * np.linspace(0.0, 1.0, n))
     planner._free_now = planner._free()
+    planner._held, planner._hold = np.arange(n) >= n - 2, np.full(n, 0.4)
+    planner.allow_reverse(False, braking=True)
     rng = np.random.default_rng(2)
     plans = np.stack([np.column_stack([0.4 * rng.random(n), rng.standard_normal(n)])
                       for _ in range(3)])

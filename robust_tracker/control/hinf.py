@@ -70,6 +70,7 @@ class PreviewSettings:
     smoothness: tuple               # (V, W) weights of a command change
     acceleration_weight: float      # weight of the acceleration-limit penalty
     cross_weight: float             # extra weight of the error across the reference heading
+    end_heading_weight: float       # m/rad, weight of the heading held at the path's end
 
 
 _PREVIEW_SETTINGS = {
@@ -80,6 +81,7 @@ _PREVIEW_SETTINGS = {
     'substeps': dict(kind=int, minimum=1, maximum=20),
     'acceleration_weight': dict(positive=True),
     'cross_weight': dict(minimum=0.0),
+    'end_heading_weight': dict(minimum=0.0),
 }
 
 
@@ -272,6 +274,7 @@ class HinfTracker(TrackingController):
                                         iterations=preview.iterations,
                                         acceleration_weight=preview.acceleration_weight,
                                         cross_weight=preview.cross_weight,
+                                        hold_weight=preview.end_heading_weight,
                                         fine=preview.fine, block=preview.block)
                          if settings.feedforward == 'preview' else None)
         self._planning = False
@@ -368,7 +371,7 @@ class HinfTracker(TrackingController):
         self._time_origin = float(time)
         self._corner_times = []
         self._planning, self._preview_path = True, None
-        self._planner.allow_reverse(False)
+        self._planner.allow_reverse(False, braking=True)
         self._start_plan(pose, True, self.last_command, self._base_velocity)
         if approach:
             self._start_approach()
@@ -578,8 +581,13 @@ class HinfTracker(TrackingController):
         x0, y0 = x[0], y[0]
         on_path = math.hypot(xn - x0, yn - y0) <= self.settings.max_cross_error
         end = self._times[-1]
+        # where the path it plans along has ended, the plan holds the final heading (the
+        # positions alone leave it free there: a plan that turns to take the last millimetres
+        # would stop turned)
+        hold = np.where(times[1:] >= self._plan_path.t[-1], ref_heading, np.nan)
         vr, wr = planner.plan(ref_x, ref_y, ref_heading if on_path else None,
-                              np.stack([ff_v, ff_w], axis=1), ended=self._plan_time >= end)
+                              np.stack([ff_v, ff_w], axis=1), ended=self._plan_time >= end,
+                              hold=hold)
         xr, yr, thr = planner.pose
         aim = planner.poses[min(self.settings.aim_samples, planner.steps) - 1]
         resting = max(abs(planner.velocity[0]), abs(planner.velocity[1]), abs(vr), abs(wr)) < \

@@ -22,7 +22,12 @@ The nominal base is the simulator's plant with the robot file's figures:
   takes effect (:func:`robust_tracker.sim.simulator.band_time`: the most the base can gain in a
   period; inside the band it may ramp for part of the period, which the nominal base's own step
   (:meth:`PreviewPlanner.advance`) integrates exactly, the plan's linear model not), and a small
-  penalty on the command change keeps the plan smooth. While
+  penalty on the command change keeps the plan smooth. A braking plan
+  (:meth:`PreviewPlanner.allow_reverse`: an untimed path's timing) may command V below
+  ``min_speed`` while the base's V, when each command takes effect, stays at or above it
+  (penalty rows as the band's): a base lagging its commands coasts on, at a zero command, by
+  V tau past a stop it has not braked for. Where the reference has ended, the heading the
+  caller holds (``plan(hold=)``) is a residual too, weighted against the positions. While
   :meth:`PreviewPlanner.limit_changes` bounds them (the approach after a relocalisation), the
   command changes are band rows of their own, as the acceleration band.
 
@@ -67,12 +72,13 @@ class PreviewPlanner:
     of position error; ``iterations``: Gauss-Newton steps per period; ``min_speed`` [m/s]: lower
     bound of the planned V (0: forward only); ``fine`` [s]: the first stretch of the horizon
     where every period's command is free (default: all of it), beyond which a command is held
-    ``block`` [s] (move blocking: fewer unknowns for a long horizon).
+    ``block`` [s] (move blocking: fewer unknowns for a long horizon); ``hold_weight`` [m/rad]:
+    weight of a held heading's error (:meth:`plan`).
     """
 
     def __init__(self, limits, period, horizon, substeps=5, smoothness=(0.05, 0.02),
                  iterations=2, min_speed=0.0, acceleration_weight=10.0, cross_weight=0.0,
-                 fine=None, block=None):
+                 fine=None, block=None, hold_weight=0.2):
         if not (period > 0.0 and math.isfinite(horizon) and horizon >= period):
             raise PreviewError('the preview horizon must be at least one period (%g s), got %r'
                                % (period, horizon))
@@ -104,7 +110,10 @@ class PreviewPlanner:
         self.cross_scale = math.sqrt(1.0 + float(cross_weight))
         self._frame = None
         self._reference = None      # the reference positions of the plan (x + i y, (N,))
+        self._held = self._hold = None   # the samples whose heading is held, and to what
+        self.hold_weight = float(hold_weight)
         self._free_now = None
+        self._reverse_mode = None   # (reversing allowed, braking) in force (:meth:`allow_reverse`)
         # columns: [v now, c_-past .. c_-1, u_0 .. u_{N-1}]; rows: the mean velocity of each
         # substep, the velocity when each u_k takes effect
         ends = h * np.arange(1, n * s + 1)
@@ -173,12 +182,19 @@ class PreviewPlanner:
         # :meth:`limit_changes` says so (an approach after a relocalisation)
         change_map = np.zeros((2 * n, 2 * m))
         change_map[:n, :m] = change_map[n:, m:] = self._difference_z
-        self._rows_map = np.vstack([self._band_map, change_map])
+        # a braking plan (:meth:`allow_reverse`) keeps the base's V when each command takes
+        # effect at or above min_speed, as band rows |V - min_speed - V_max| <= V_max
+        forward_map = np.zeros((n, 2 * m))
+        forward_map[:, :m] = self.gains[0] * self._active_u @ blocking
+        self._rows_map = np.vstack([self._band_map, change_map, forward_map])
+        self._change_rows = np.full(2 * n, np.inf)
+        self._forward_rows = np.full(n, np.inf)
         self._change_step = None
-        self._rows_band = np.concatenate([self._band_flat, np.full(2 * n, np.inf)])
-        self._low_flat = np.repeat(self.low, m)
         self._high_flat = np.repeat(self.high, m)
+        self._low_flat = np.repeat(self.low, m)
+        self._rows_band = None
         self.reset((0.0, 0.0, 0.0))
+        self.allow_reverse(False)
 
     # -- state -------------------------------------------------------------------------------
     def reset(self, pose, velocity=(0.0, 0.0), in_flight=None, commands=None):
@@ -200,14 +216,23 @@ class PreviewPlanner:
         self._damping = 1e-3
         self.poses = None
 
-    def allow_reverse(self, allowed):
+    def allow_reverse(self, allowed, braking=False):
         """Let the planned V go down to minus the speed limit (a plan through a cusp, where the
-        reference reverses) or only to ``min_speed``."""
-        low = -self.high[0] if allowed else self._min_speed
-        if low == self.low[0]:
+        reference reverses) or only to ``min_speed``; with ``braking`` (not reversing) the
+        commands may go below it, while the base's V they give stays at or above it (a base
+        that lags its commands stops sooner on a braking command than on a zero one), but the
+        last, held beyond the horizon."""
+        mode = (bool(allowed), bool(braking) and not allowed)
+        if self._reverse_mode == mode:
             return                  # every reset of the tracker asks (each scan while following)
-        self.low[0] = low
+        self._reverse_mode = mode
+        self.low[0] = -self.high[0] if allowed else self._min_speed
         self._low_flat = np.repeat(self.low, self.blocks)
+        self._forward_rows[:] = self.high[0] if mode[1] else np.inf
+        if mode[1]:
+            self._low_flat[:self.blocks - 1] = -self.high[0]
+        self._rows_band = np.concatenate([self._band_flat, self._change_rows,
+                                          self._forward_rows])
         self.commands = np.clip(self.commands, self.low, self.high)
 
     @property
@@ -221,9 +246,11 @@ class PreviewPlanner:
         or lift the bound (None)."""
         n = self.steps
         self._change_step = None if step is None else np.array(step, dtype=float)
-        change = (np.full(2 * n, np.inf) if step is None else
-                  np.concatenate([np.full(n, float(step[0])), np.full(n, float(step[1]))]))
-        self._rows_band = np.concatenate([self._band_flat, change])
+        self._change_rows = (np.full(2 * n, np.inf) if step is None else
+                             np.concatenate([np.full(n, float(step[0])),
+                                             np.full(n, float(step[1]))]))
+        self._rows_band = np.concatenate([self._band_flat, self._change_rows,
+                                          self._forward_rows])
 
     @property
     def last_issued(self):
@@ -264,12 +291,13 @@ class PreviewPlanner:
 
     def _cost(self, commands, jacobian):
         """The plan's cost for ``commands`` (..., N, 2) (position error at the samples against
-        :attr:`_reference`, command changes, acceleration band excess) and, with ``jacobian``
-        (one plan), the position residuals (2N,) and their Jacobian (2N, 2M) with respect to the
-        flat unknowns z, the gradient of the command-change term and the band's argument (2N,)."""
+        :attr:`_reference`, heading error at the held samples, command changes, excess over the
+        band rows) and, with ``jacobian`` (one plan), the residuals (2N positions, then the H held
+        headings) and their Jacobian (2N + H, 2M) with respect to the flat unknowns z, the
+        gradient of the command-change term and the band rows' argument (5N)."""
         applied = commands * self.gains
         mean, active = self._velocities(commands, self._free_now)
-        position, _, along, displacement = self._poses(mean)
+        position, theta, along, displacement = self._poses(mean)
         ends = self._ends
         residual = position[..., ends] - self._reference
         frame, scale = self._frame, 1.0
@@ -277,15 +305,22 @@ class PreviewPlanner:
             # along and across the reference heading, the cross-track error weighted
             residual = residual * frame
             scale = self.cross_scale
-        residuals = np.concatenate([residual.real, scale * residual.imag], axis=-1)
+        residuals = [residual.real, scale * residual.imag]
+        held = self._held
+        if held is not None:
+            residuals.append(self.hold_weight * (theta[..., ends[held]] - self._hold[held]))
+        residuals = np.concatenate(residuals, axis=-1)
         change = self._difference @ commands
         change[..., 0, :] -= self.last_issued
         # the band rows: gain u_k - v(when u_k acts), then the command changes, per channel
         excess_value = np.concatenate([np.swapaxes(applied - active, -1, -2),
                                        np.swapaxes(change, -1, -2)], axis=-2)
-        excess_value = excess_value.reshape(residuals.shape[:-1] + (2 * residuals.shape[-1],))
+        batch = residuals.shape[:-1]
+        excess_value = np.concatenate([
+            excess_value.reshape(batch + (4 * self.steps,)),
+            active[..., 0] - self._min_speed - self.high[0]], axis=-1)
         excess = np.maximum(np.abs(excess_value) - self._rows_band, 0.0)
-        terms = np.concatenate([residuals, (change * self.smooth).reshape(residuals.shape),
+        terms = np.concatenate([residuals, (change * self.smooth).reshape(batch + (-1,)),
                                 self.acceleration_weight * excess], axis=-1)
         cost = (terms * terms).sum(-1)
         if not jacobian:
@@ -303,7 +338,13 @@ class PreviewPlanner:
         jac = np.concatenate([by_v, by_w], axis=1)
         if frame is not None:
             jac *= frame[:, None]
-        jac = np.concatenate([jac.real, scale * jac.imag])
+        jac = [jac.real, scale * jac.imag]
+        if held is not None:
+            by_heading = np.zeros((int(held.sum()), jac[0].shape[1]))
+            by_heading[:, self.blocks:] = (self.hold_weight * h * self.gains[1]) * \
+                self._mean_z_summed[held]
+            jac.append(by_heading)
+        jac = np.concatenate(jac)
         smooth_gradient = ((self._difference_z.T @ change) * self.smooth ** 2).T.ravel()
         return cost, (residuals, jac, smooth_gradient, excess_value)
 
@@ -426,12 +467,15 @@ class PreviewPlanner:
         """Does the plan ``commands`` (N, 2) keep V within 1 % of the speed limit (either way)?"""
         return bool((np.abs(commands[:, 0]) < 0.01 * self.high[0]).all())
 
-    def plan(self, ref_x, ref_y, ref_heading=None, alternative=None, ended=False):
+    def plan(self, ref_x, ref_y, ref_heading=None, alternative=None, ended=False, hold=None):
         """Plan against the reference positions of the next N samples (``ref_x``, ``ref_y``
         (N,), the k-th one period k after now; ``ref_heading`` their headings, for the
         cross-track weight), refined from the better of the shifted previous plan and
         ``alternative`` ((N, 2) commands); ``ended``: the reference has come to its end (a plan
-        at rest there does not turn); returns the first command (V, W). Afterwards
+        at rest there does not turn); ``hold`` (N,): the heading the nominal base should have at
+        each sample (NaN: free), weighted ``hold_weight`` [m/rad] against the position error (the
+        path's final heading where the reference has ended: the positions alone leave it free
+        there); returns the first command (V, W). Afterwards
         :attr:`commands` (N, 2) is the plan and :attr:`poses` (N, 3) its nominal poses at the
         samples 1 .. N."""
         ref_x = np.asarray(ref_x, dtype=float)
@@ -442,6 +486,18 @@ class PreviewPlanner:
         if not np.isfinite(ref_x + ref_y).all():
             raise PreviewError('the preview reference is not finite')
         self._reference = ref_x + 1j * ref_y
+        self._held = None
+        if hold is not None:
+            hold = np.asarray(hold, dtype=float)
+            if hold.shape != (self.steps,):
+                raise PreviewError('the preview needs %d held headings, got %s' % (
+                    self.steps, hold.shape))
+            held = np.isfinite(hold)
+            if held.any():
+                # each held heading the turn nearest to the plan's own (unwrapped) heading
+                theta0 = self.pose[2]
+                self._hold = theta0 + np.angle(np.exp(1j * (np.where(held, hold, 0.0) - theta0)))
+                self._held = held
         self._frame = None
         if ref_heading is not None and self.cross_scale != 1.0:
             # the error rotated into the frame of each sample's reference heading

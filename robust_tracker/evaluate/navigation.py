@@ -57,7 +57,7 @@ def run_navigation(trajectory, limits, start_pose, offset=None, noise=(0.0, 0.0,
                    jumps=(), obstacles=None, safety=False, goal_heading_tolerance=0.0,
                    slowdown_time=2.0, stop_distance=0.2, duration=None, seed=0,
                    lead_time=0.0, substeps=5, hold_time=3.0, navigation_file=None,
-                   absorb_at_rate=False, feedforward=None):
+                   absorb_at_rate=False, tracker_settings=None):
     """Track ``trajectory`` from the world pose ``start_pose`` as tracker_node would.
 
     ``offset``: the map->odom transform of a simulated localiser (10 Hz, ``noise`` std of x, y,
@@ -67,11 +67,10 @@ def run_navigation(trajectory, limits, start_pose, offset=None, noise=(0.0, 0.0,
     Runs until ``hold_time`` after the goal, or ``duration`` [s] (default: the reference's
     duration, or its length at the virtual-time speed, plus 30 s). ``absorb_at_rate``: the
     ablation of :meth:`.control.navigation.NavigationInputs.advance`, a relocalisation absorbed at
-    the correction's bounded rate even while the tracker plans. ``feedforward``: the tracker's
-    setting of that name instead of config/tracker.yaml's (an ablation).
+    the correction's bounded rate even while the tracker plans. ``tracker_settings``: settings
+    of config/tracker.yaml replaced (a dict; an ablation).
     """
-    overrides = {} if feedforward is None else {'feedforward': feedforward}
-    tracker = NavigationTracker(make_hinf_tracker(limits, **overrides),
+    tracker = NavigationTracker(make_hinf_tracker(limits, **(tracker_settings or {})),
                                 load_navigation_settings(navigation_file), goal_heading_tolerance)
     period = tracker.sample_time
     inputs = NavigationInputs(load_localization_settings(navigation_file),
