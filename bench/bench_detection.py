@@ -9,7 +9,7 @@ Prints
      laser mounting off by +-3 cm / +-1 deg; the real lidar recordings with motion-capture ground
      truth of ../shared/data/leader_real scored by leader_replay --truth-topic (issue 20), and the same
      with the scan timing (+-40/80 ms) and the laser yaw (+-0.03 rad) perturbed, 15 runs each, forwards
-     and played backwards; each
+     and played backwards, and with another 15/30/45 % of the returns lost (4 seeds each); each
      recording's scan stamp latency measured from its static scene (leader_replay --scan-latency auto);
   2b. the crossing suite (issue 25): a person crossing in front of, through and behind a walking
      leader (leader 0.3, 0.5, 0.8 m/s; crosser 0.5, 0.8, 1.2 m/s; 4 noise seeds): runs and
@@ -137,6 +137,46 @@ def perturbed_table():
                      '%.3f' % min(held) if held else '-',
                      sum(1 for s in scores if not s.time_to_acquire <= 1.0),
                      1000 * max(errors) if errors else float('nan')))
+    print()
+
+
+# another share of the returns lost at random on top of the recordings' own dropouts
+DROPOUT_SHARES = (0.15, 0.3, 0.45)
+DROPOUT_SEEDS = (0, 1, 2, 3)
+
+
+def dropout_table():
+    """The recordings with truth replayed with more of their returns lost
+    (:func:`robust_tracker.bags.leader_replay.dropout_runs`), forwards and played backwards."""
+    from robust_tracker.bags.leader_replay import dropout_runs
+    if not os.path.isdir(LEADER_REAL):
+        return
+    print('The same recordings with another %s of the returns lost at random (%d seeds each; '
+          'leader_replay.dropout_runs), forwards and played backwards:'
+          % ('/'.join('%g' % v for v in DROPOUT_SHARES), len(DROPOUT_SEEDS)))
+    print('| recording | lost | runs with a static lock | static-lock scans | longest static run s '
+          '| locked elsewhere | locked on the truth | held, worst run | runs not acquired within 1 s '
+          '| mean error mm, worst run |')
+    print('|---|---|---|---|---|---|---|---|---|---|')
+    for name, offset, truths in REAL_RECORDINGS:
+        if not truths:
+            continue
+        for reverse in (False, True):
+            runs = dropout_runs(os.path.join(LEADER_REAL, name), tuple(float(v) for v in offset.split(',')),
+                                truths, DROPOUT_SHARES, DROPOUT_SEEDS, reverse=reverse)
+            for share in DROPOUT_SHARES:
+                mine = [run for run in runs if run[0] == share]
+                scores = [run[2] for run in mine]
+                errors = [s.mean_error for s in scores if math.isfinite(s.mean_error)]
+                held = [s.held for s in scores if math.isfinite(s.held)]
+                print('| %s%s | %g | %d of %d | %d | %.2f | %d | %d | %s | %d | %s |'
+                      % (name, ', reversed' if reverse else '', share,
+                         sum(1 for s in scores if s.static_locks), len(mine),
+                         sum(s.static_locks for s in scores), max(run[3] for run in mine),
+                         sum(s.locked_elsewhere for s in scores), sum(s.locked_on_truth for s in scores),
+                         '%.3f' % min(held) if held else '-',
+                         sum(1 for s in scores if not s.time_to_acquire <= 1.0),
+                         '%.0f' % (1000 * max(errors)) if errors else '-'))
     print()
 
 
@@ -471,6 +511,7 @@ def main():
             print('Neato person_follower: skipped, %s not present\n' % NEATO)
         real_recordings()
         perturbed_table()
+        dropout_table()
         latency_table()
         crossing_table()
         vehicle_table()

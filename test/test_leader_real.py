@@ -204,6 +204,40 @@ def test_perturbed_timing_and_mounting_never_hold_static_structure_past_the_swit
         assert min(score.held for _, _, score, _ in runs) >= 0.9, [(lat, yaw, s.held) for lat, yaw, s, _ in runs]
 
 
+def dropouts(name, shares, seeds, reverse=False):
+    from robust_tracker.bags.leader_replay import dropout_runs
+    path = os.path.join(DATA, name)
+    if not os.path.isdir(path):
+        pytest.skip('real recording %s not present' % path)
+    return dropout_runs(path, laser_mount(name), BAGS[name][1], shares, seeds, reverse=reverse)
+
+
+def test_robot_1_lost_in_more_dropouts_hands_its_object_to_no_box_face():
+    """two_robots with another 30 % of the returns lost (seed 1): robot_1 returns nothing from scan
+    103 to 105. At scan 106 the object association handed its object, seen moving, to the central
+    box's face coming into view 0.68 m away, and the track sat on the box until scan 142 (34 scans on
+    static structure): the stopped-leader reach test exempted the object under the track, and any
+    object once seen moving, even across the scans it was not seen in. Now those exemptions hold
+    only for an object seen in the last scan; the track waits and re-finds robot_1 at scan 108."""
+    [(_, _, score, _)] = dropouts('datmo_two_robots', (0.3,), (1,))
+    rows = score.rows[100:150]
+    assert not any(row[2] for row in rows), [k + 100 for k, row in enumerate(rows) if row[2]]
+    assert score.rows[108][0] == '/ground_truth/robot_1', score.rows[108]
+
+
+def test_more_dropouts_lose_no_target_to_static_structure_at_15_percent():
+    """Another 15 % of the returns lost (4 seeds; the RPLIDAR already loses 58-66 %): no scan on
+    static structure forwards, at most 2 played backwards, and two_robots holds its targets in at
+    least 0.9 of the scans they are visible in (bench/bench_detection.py prints the 30 and 45 %
+    rows, where static locks remain: docs/leader_following.md)."""
+    for reverse, most in ((False, 0), (True, 2)):
+        runs = dropouts('datmo_two_robots', (0.15,), (0, 1, 2, 3), reverse)
+        assert sum(score.static_locks for _, _, score, _ in runs) <= most, reverse
+        assert min(score.held for _, _, score, _ in runs) >= 0.9, reverse
+    runs = dropouts('datmo_intersection', (0.15,), (0, 1, 2, 3))
+    assert all(score.static_locks == 0 for _, _, score, _ in runs)
+
+
 @pytest.mark.parametrize('name', ['datmo_two_robots', 'datmo_intersection'])
 def test_played_backwards_no_static_structure_is_held(name):
     """Each recording played backwards (every vehicle drives its path backwards through the same

@@ -255,3 +255,22 @@ def test_replay_auto_scan_latency_says_what_it_found_and_uses_it(neato_bag, tmp_
     assert abs(latency - printed) <= 0.0005
     replay(path, '/scan', '/odom', str(given), scan_latency=latency)
     assert read_csv(auto) == read_csv(given)
+
+
+def test_dropped_records_lose_the_share_asked_for_and_nothing_else():
+    """leader_replay.dropped_records: about ``share`` of the returns become +inf (a lidar's
+    dropout), the same ones for the same seed, other seeds others; stamps, poses and the scans
+    given are left as they were."""
+    from robust_tracker.bags.leader_replay import dropped_records
+    from robust_tracker.bags.scan_replay import ScanRecord
+    records = [ScanRecord(0.1 * k, (0.1 * k, 0.0, 0.0), np.full(360, 2.0), -math.pi, math.radians(1.0),
+                          0.15, 8.0, math.pi) for k in range(20)]
+    dropped = dropped_records(records, 0.3, seed=1)
+    lost = np.array([np.isinf(r.ranges) for r in dropped])
+    assert 0.27 < lost.mean() < 0.33
+    assert all(np.all(r.ranges[~gone] == 2.0) for r, gone in zip(dropped, lost))
+    assert all(np.all(r.ranges == 2.0) for r in records)                     # the originals kept
+    assert [(r.stamp, r.ego_pose) for r in dropped] == [(r.stamp, r.ego_pose) for r in records]
+    again = np.array([np.isinf(r.ranges) for r in dropped_records(records, 0.3, seed=1)])
+    other = np.array([np.isinf(r.ranges) for r in dropped_records(records, 0.3, seed=2)])
+    assert (again == lost).all() and not (other == lost).all()

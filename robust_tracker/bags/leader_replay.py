@@ -124,6 +124,43 @@ def mirrored_records(records, truths, laser_offset):
             (laser_offset[0], -laser_offset[1], -laser_offset[2]))
 
 
+def dropped_records(records, share, seed):
+    """The recording with another ``share`` of each scan's returns lost at random (seeded by
+    ``seed``): read as no return (+inf), as a lidar reports its dropouts. A laser of another make,
+    or the same one on darker or shinier surfaces, returns fewer of its beams; the datmo RPLIDAR
+    already loses 58-66 % of them."""
+    rng = np.random.default_rng(seed)
+    dropped = []
+    for r in records:
+        ranges = np.array(r.ranges, dtype=float)
+        ranges[rng.random(ranges.size) < share] = math.inf
+        dropped.append(dataclasses.replace(r, ranges=ranges))
+    return dropped
+
+
+def dropout_runs(bag, laser_offset, truth_topics, shares, seeds, config=None, scan_topic='/scan',
+                 pose_topic='/odom', reverse=False):
+    """The tracker over ``bag`` scored against ``truth_topics`` with another share of the returns
+    lost (:func:`dropped_records`), per ``(share, seed)`` of ``shares`` x ``seeds``; with
+    ``reverse``, played backwards (:func:`reversed_records`). Returns a list of ``(share, seed,
+    TruthScore, longest static run [s])``, as :func:`perturbed_runs`."""
+    config = config or load_leader_follower_config()
+    records, _, frame = read_scan_bag(bag, scan_topic, pose_topic)
+    truths = [TruthTrack(topic, rows[:, 0], rows[:, 1:3])
+              for topic, rows in read_truth_topics(bag, truth_topics, frame)]
+    if reverse:
+        records, truths = reversed_records(records, truths)
+    runs = []
+    for share in shares:
+        for seed in seeds:
+            dropped = dropped_records(records, share, seed)
+            tracker = LeaderTracker(config, laser_mount=laser_offset)
+            estimates = [tracker.update(*record.tracker_args()) for record in dropped]
+            score = score_records(dropped, estimates, laser_offset, truths, config)
+            runs.append((share, seed, score, longest_static_run(score, [r.stamp for r in dropped])))
+    return runs
+
+
 def perturbed_runs(bag, laser_offset, truth_topics, latencies, yaw_offsets, config=None,
                    scan_topic='/scan', pose_topic='/odom', reverse=False):
     """The tracker over ``bag`` scored against ``truth_topics`` with the scan's timing and the laser's

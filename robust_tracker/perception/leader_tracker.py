@@ -875,7 +875,10 @@ class LeaderTracker:
         leader cannot be, when nothing says it moves? That is: ``obj`` is not the object under the
         track and has never been seen moving (``moved``, as judged where another decision needed
         it: judged here, before this scan is added to it, a drifting box face could be latched as a
-        mover), and ``m`` lies farther than ``association_distance``
+        mover), or it is but was not seen in the last scan (across scans unseen the nearest-neighbour
+        association may hand it to anything near its prediction: two_robots with 30 % more dropouts,
+        scan 106, robot_1's object handed to a box face 0.68 m away), and ``m`` lies farther than
+        ``association_distance``
         off the path a leader that stopped since it was last seen can have taken: from where it was
         last seen along its velocity, as far as that velocity (plus twice its std, at most
         ``max_speed``) carries it in the time unseen. Such a return is static structure, or one not
@@ -884,7 +887,10 @@ class LeaderTracker:
         0.72 m sideways onto furniture and sat there for 1.1 s.) A person seen leg by leg is not
         judged so: its legs are new objects that take turns standing still."""
         leader = self._leader_obj
-        if leader is None or not self._shape.single_body or obj is self._owner or (obj is not None and obj.moved):
+        if leader is None or not self._shape.single_body:
+            return False
+        if (obj is not None and (obj is self._owner or obj.moved) and self._previous_stamp is not None
+                and obj.stamp >= self._previous_stamp):
             return False
         vx, vy = self._x[2], self._x[3]
         speed = math.hypot(vx, vy)
