@@ -19,9 +19,12 @@ def _arc(duration=6.0, speed=0.25, radius=1.0, period=0.05):
     return Trajectory('arc', t, radius * np.sin(angle), radius * (1.0 - np.cos(angle)))
 
 
+@pytest.mark.parametrize('accel', [(math.inf, math.inf), (0.3, 1.75)], ids=['lag', 'rate-limited'])
 @pytest.mark.parametrize('delay', [0.0, 0.04, 0.13])   # 0.13 s: 2.6 substeps (a fractional delay)
-def test_forward_sensitivities_match_finite_differences(delay):
-    model = _Model(0.1, 2, 0.46, delay, 0.9, 1.1, (0.1, -0.2, 0.3))
+def test_forward_sensitivities_match_finite_differences(delay, accel):
+    """d pose / d u and d velocity / d u against finite differences, the lag alone and rate
+    limited (commands of +-0.5 ask up to 1 m/s of change: ramping part of a substep or all of it)."""
+    model = _Model(0.1, 2, 0.46, delay, 0.9, 1.1, (0.1, -0.2, 0.3), accel=accel)
     rng = np.random.default_rng(1)
     commands = rng.uniform(-0.5, 0.5, (12, 2))
     poses, velocities, jac_pose, jac_vel = model.simulate(commands, sensitivities=True)
@@ -46,6 +49,25 @@ def test_model_matches_the_simulator_below_the_rate_limit():
     _, real = _replay(LIMITS, commands, (0.0, 0.0, 0.0), times, np.zeros(n), np.zeros(n), 0.1, 5,
                       LIMITS.velocity_time_constant, 0.0, 1.0, 1.0)
     np.testing.assert_allclose(poses, real, atol=1e-3)
+
+
+def test_model_with_the_rate_limit_matches_the_simulator_beyond_it():
+    """Commands that ask far more than a_max tau of the base (steps of 0.5 m/s and 1.5 rad/s):
+    with the acceleration limits the model (one substep a period: the ramp is exact within it)
+    gives the real simulator's poses to within a millimetre; the lag alone does not."""
+    n = 40
+    commands = np.zeros((n, 2))
+    commands[5:20] = (0.5, 1.5)
+    commands[20:30] = (-0.2, -1.5)
+    times = 0.1 * np.arange(n)
+    tau = LIMITS.velocity_time_constant
+    _, real = _replay(LIMITS, commands, (0.0, 0.0, 0.0), times, np.zeros(n), np.zeros(n), 0.1, 5,
+                      tau, 0.0, 1.0, 1.0)
+    limited = _Model(0.1, 1, tau, 0.0, 1.0, 1.0, (0.0, 0.0, 0.0),
+                     accel=(LIMITS.max_linear_acceleration, LIMITS.max_angular_acceleration))
+    np.testing.assert_allclose(limited.simulate(commands)[0], real, atol=1e-3)
+    lag_only = _Model(0.1, 1, tau, 0.0, 1.0, 1.0, (0.0, 0.0, 0.0))
+    assert np.abs(lag_only.simulate(commands)[0] - real).max() > 0.05
 
 
 def test_limit_is_no_worse_than_its_warm_starts_and_respects_the_speed_limits():

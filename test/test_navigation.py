@@ -152,7 +152,7 @@ def test_the_timed_parking_is_planned_through_its_cusps_within_1_3x_the_physical
     """The preview plans each stretch on through the cusp ahead (the next stretch driven with
     V < 0 in this one's frame), as the physical limit does: the robot starts reversing before the
     timed reference does, instead of stopping at the cusp and starting from rest behind it.
-    Before: RMS 42.7 mm, 2.16x the limit; measured 20.7 mm, 1.11x (bench/bench_navigation.py)."""
+    Before: RMS 42.7 mm; measured 19.0 mm, 1.22x the limit (bench/bench_navigation.py)."""
     from robust_tracker.evaluate.limit import physical_limit, window_rms
     parking = builtin_trajectory('parking')
     run = run_navigation(parking, LIMITS, parking.initial_pose(), goal_heading_tolerance=0.02)

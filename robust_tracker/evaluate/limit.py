@@ -12,10 +12,12 @@ varied plant (lag, delay, V and W gain errors).
 The method is single shooting with exact forward sensitivities, solved by
 ``scipy.optimize.least_squares`` (trust region with bounds).
 - **Speed limits** are bounds on the commands.
-- **The acceleration limit** |k u - v| <= k a T0 / (1 - exp(-T0/tau)) (where the lag model
-  promises a T0 over the sample, the most the base can gain, as the tracker limits its commands:
-  :func:`robust_tracker.sim.simulator.band_time`; v the base's velocity when the command takes
-  effect, the delay rounded to samples; k the gain) is a penalty residual.
+- **The acceleration limit** is the base's own, in the model: the lag whose rate the simulator
+  limits (:func:`_lag_coefficients`, exact over a sample, derivatives included), so a command
+  beyond what the base can follow is allowed and does what it does on the base (it ramps at its
+  limit). Before, the model was the lag alone and the commands were held, by a penalty, within
+  the band of the H-infinity tracker's own limit (``band_time``): the limit then could do no
+  more than the tracker was allowed to, and on the Pioneer 2DX found nothing better than its run.
 - **Warm start:** the commands of a controller's run (the H-infinity tracker's by default).
 - **The figure reported** is the RMS of those commands replayed in the real
   :class:`PioneerSimulator`: an achievable run of the true plant, so an upper bound on the true
@@ -33,7 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..sim.simulator import PioneerSimulator, band_time
+from ..sim.simulator import PioneerSimulator
 
 
 @dataclass
@@ -52,20 +54,50 @@ class LimitResult:
     seconds: float
 
 
+def _lag_coefficients(v, u, h, tau, accel):
+    """One substep of the rate-limited lag v' = clip((u - v) / tau, -a, a) from ``v`` under the
+    target ``u`` (:func:`robust_tracker.sim.simulator.lag_step`), with its derivatives: ``(end,
+    mean, d end / d v, d end / d u, d mean / d v, d mean / d u)``. Below a tau of error it is the
+    lag, end = u + (v - u) E with E = e^(-h / tau). Beyond, the base first ramps at a for ``ramp``
+    = (|u - v| - a tau) / a, then lags over the rest: end = u - s a tau E' with E' = e^(-(h -
+    ramp) / tau), so d end / d u = 1 - E' and d end / d v = E'; ramping all substep, the end does
+    not depend on u."""
+    error = u - v
+    if accel == math.inf or abs(error) <= accel * tau:
+        if not tau > 0.0:
+            return u, u, 0.0, 1.0, 0.0, 1.0
+        decay = math.exp(-h / tau)
+        factor = tau * (1.0 - decay) / h
+        return (u - error * decay, u - error * factor, decay, 1.0 - decay, factor, 1.0 - factor)
+    sign = 1.0 if error > 0.0 else -1.0
+    ramp = abs(error) / accel - tau
+    if h <= ramp:
+        end = v + sign * accel * h
+        return end, 0.5 * (v + end), 1.0, 0.0, 1.0, 0.0
+    rest = h - ramp
+    decay = math.exp(-rest / tau) if tau > 0.0 else 0.0
+    lagged = tau * (1.0 - decay)
+    end = u - sign * accel * tau * decay
+    integral = 0.5 * (v + u - sign * accel * tau) * ramp + u * rest - sign * accel * tau * lagged
+    # d integral / d u = rest - tau (1 - E'), d integral / d v = ramp + tau (1 - E') (they sum to h)
+    return end, integral / h, decay, 1.0 - decay, (ramp + lagged) / h, (rest - lagged) / h
+
+
 class _Model:
     """The plant as a differentiable map from the command sequence to the poses at the samples.
 
-    Per substep h = T0 / substeps: v <- u + (v - u) e^(-h / tau) (the lag below its rate limit),
-    the mean velocity over the substep moves the pose along the exact arc of eq. (1). Commands
-    act ``delay_substeps`` substeps late, scaled by (k_V, k_W)."""
+    Per substep h = T0 / substeps the base's velocity follows the simulator's rate-limited lag
+    (:func:`_lag_coefficients`: the lag of time constant tau, its rate limited to the
+    acceleration limits ``accel``, (a_V, a_W); inf: the lag alone), and the mean velocity over the
+    substep moves the pose along the exact arc of eq. (1). Commands act ``delay_substeps``
+    substeps late, scaled by (k_V, k_W)."""
 
-    def __init__(self, period, substeps, lag, delay, v_scale, w_scale, start_pose):
+    def __init__(self, period, substeps, lag, delay, v_scale, w_scale, start_pose,
+                 accel=(math.inf, math.inf)):
         self.period, self.substeps = period, substeps
         self.h = period / substeps
         self.lag = lag
-        self.decay = math.exp(-self.h / lag) if lag > 0.0 else 0.0
-        # mean of v over a substep: u + (v0 - u) * mean_factor
-        self.mean_factor = (lag * (1.0 - self.decay) / self.h) if lag > 0.0 else 0.0
+        self.accel = tuple(float(a) for a in accel)
         # a delay of (D + f) substeps: each substep follows (1 - f) of the command D substeps
         # back and f of the one before (exact for f = 0, first order in h otherwise)
         whole = math.floor(delay / self.h + 1e-9)
@@ -87,7 +119,7 @@ class _Model:
             applied = (1.0 - fraction) * applied + fraction * np.vstack([np.zeros((1, 2)),
                                                                          applied[:-1]])
         x, y, theta = self.start
-        v = np.zeros(2)
+        v = [0.0, 0.0]
         poses = np.empty((n, 3))
         velocities = np.empty((n, 2))
         if sensitivities:
@@ -96,7 +128,7 @@ class _Model:
             dvel = np.zeros((2, 2 * n))
             jac_pose = np.empty((n, 3, 2 * n))
             jac_vel = np.empty((n, 2, 2 * n))
-        decay, mean_factor, h = self.decay, self.mean_factor, self.h
+        h, lag = self.h, self.lag
         for j in range(n * self.substeps):
             if j % self.substeps == 0:
                 k = j // self.substeps
@@ -105,8 +137,9 @@ class _Model:
                 if sensitivities:
                     jac_pose[k] = dpose
                     jac_vel[k] = dvel
-            u = applied[j]
-            mean = u + (v - u) * mean_factor
+            steps = [_lag_coefficients(v[c], float(applied[j, c]), h, lag, self.accel[c])
+                     for c in range(2)]
+            mean = (steps[0][1], steps[1][1])
             distance, rotation = mean[0] * h, mean[1] * h
             half = 0.5 * rotation
             sinc = 1.0 - half * half / 6.0 if abs(half) < 1e-4 else math.sin(half) / half
@@ -120,11 +153,16 @@ class _Model:
                     sources.append((source // self.substeps, 1.0 - fraction))
                 if fraction and source - 1 >= 0:
                     sources.append(((source - 1) // self.substeps, fraction))
-                # d mean / d v = mean_factor; d mean / d u (this substep's command) = 1 - mean_factor
-                dmean = mean_factor * dvel
-                for column, weight in sources:
-                    dmean[0, 2 * column] += weight * (1.0 - mean_factor) * self.scale[0]
-                    dmean[1, 2 * column + 1] += weight * (1.0 - mean_factor) * self.scale[1]
+                dmean = np.empty((2, 2 * n))
+                dnew = np.empty((2, 2 * n))
+                for channel in range(2):
+                    _, _, end_v, end_u, mean_v, mean_u = steps[channel]
+                    dmean[channel] = mean_v * dvel[channel]
+                    dnew[channel] = end_v * dvel[channel]
+                    for column, weight in sources:
+                        gain = weight * self.scale[channel]
+                        dmean[channel, 2 * column + channel] += gain * mean_u
+                        dnew[channel, 2 * column + channel] += gain * end_u
                 # d sinc / d half
                 if abs(half) < 1e-4:
                     dsinc = -half / 3.0
@@ -136,14 +174,10 @@ class _Model:
                 dpose[0] += c * dchord - chord * s * dheading
                 dpose[1] += s * dchord + chord * c * dheading
                 dpose[2] += h * dmean[1]
-                dnew = decay * dvel
-                for column, weight in sources:
-                    dnew[0, 2 * column] += weight * (1.0 - decay) * self.scale[0]
-                    dnew[1, 2 * column + 1] += weight * (1.0 - decay) * self.scale[1]
                 dvel = dnew
             chord = distance * sinc
             x, y, theta = x + chord * c, y + chord * s, theta + rotation
-            v = u + (v - u) * decay
+            v = [steps[0][0], steps[1][0]]
         if sensitivities:
             return poses, velocities, jac_pose, jac_vel
         return poses, velocities
@@ -151,8 +185,7 @@ class _Model:
 
 def physical_limit(trajectory, limits, warm_starts, variation=None, start_pose=None,
                    hold_time=5.0, period=0.1, substeps=5, model_substeps=1, max_evaluations=200,
-                   acceleration_weight=100.0, lsmr_iterations=60, max_restarts=6,
-                   converged=0.01):
+                   lsmr_iterations=60, max_restarts=6, converged=0.01):
     """The best RMS position error found for ``trajectory`` on the (varied) plant.
 
     ``warm_starts``: (N, 2) command sequences at ``period`` (controllers' runs), each cut or
@@ -180,8 +213,11 @@ def physical_limit(trajectory, limits, warm_starts, variation=None, start_pose=N
     ref_x, ref_y, _, _, _ = trajectory.sample(times)
     pose0 = start_pose or trajectory.initial_pose()
     # the robot file's gains act in the model as in the simulator (the replay applies them itself)
-    model = _Model(period, model_substeps, lag, delay, v_scale * limits.linear_gain,
-                   w_scale * limits.angular_gain, pose0)
+    # the base's acceleration limits scale with the wheels, as in the simulator
+    scales = (v_scale * limits.linear_gain, w_scale * limits.angular_gain)
+    model = _Model(period, model_substeps, lag, delay, scales[0], scales[1], pose0,
+                   accel=(limits.max_linear_acceleration * scales[0],
+                          limits.max_angular_acceleration * scales[1]))
     low = np.tile([-limits.max_linear_velocity, -limits.max_angular_velocity], n)
     high = -low
 
@@ -201,40 +237,18 @@ def physical_limit(trajectory, limits, warm_starts, variation=None, start_pose=N
     best_start_rms, best_start = min(starts, key=lambda item: item[0])
     initial = best_start.ravel()
     scale = 1.0 / math.sqrt(n)
-    band = np.array([limits.max_linear_acceleration, limits.max_angular_acceleration]) * \
-        band_time(lag, period)
-    # the band binds when a command takes effect: delay (rounded to samples) after it is issued
-    act_shift = int(round(delay / period))
 
     def residuals_and_jacobian(flat):
-        commands = flat.reshape(n, 2)
-        poses, velocities, jac_pose, jac_vel = model.simulate(commands, sensitivities=True)
-        if act_shift:
-            # the base's velocity when each command takes effect (the delay rounded to samples)
-            index = np.minimum(np.arange(n) + act_shift, n - 1)
-            velocities, jac_vel = velocities[index], jac_vel[index]
+        poses, _, jac_pose, _ = model.simulate(flat.reshape(n, 2), sensitivities=True)
         position = np.concatenate([(poses[:, 0] - ref_x), (poses[:, 1] - ref_y)]) * scale
-        jac_position = np.concatenate([jac_pose[:, 0, :], jac_pose[:, 1, :]]) * scale
-        # the applied command (gain x command) within gain x the band of the base's velocity
-        applied = commands * model.scale
-        excess = np.abs(applied - velocities) - band * model.scale     # (n, 2)
-        active = excess > 0.0
-        penalty = np.where(active, excess, 0.0).ravel() * acceleration_weight * scale
-        sign = np.sign(applied - velocities)
-        jac_penalty = -(sign[:, :, None] * jac_vel)              # d|k u - v| / du, -dv part
-        rows = np.arange(n)
-        jac_penalty[rows, 0, 2 * rows] += sign[:, 0] * model.scale[0]
-        jac_penalty[rows, 1, 2 * rows + 1] += sign[:, 1] * model.scale[1]
-        jac_penalty = (jac_penalty * active[:, :, None]).reshape(2 * n, 2 * n) * \
-            acceleration_weight * scale
-        return np.concatenate([position, penalty]), np.vstack([jac_position, jac_penalty])
+        return position, np.concatenate([jac_pose[:, 0, :], jac_pose[:, 1, :]]) * scale
 
     cache = {}
 
     def fun(flat):
         residuals, jacobian = residuals_and_jacobian(flat)
-        # the position block is lower-triangular in time and the penalty block mostly empty:
-        # sparse, the trust-region solver's products cost a fraction of the dense ones
+        # lower-triangular in time: sparse, the trust-region solver's products cost a fraction
+        # of the dense ones
         cache['r'], cache['j'] = residuals, csr_matrix(jacobian)
         cache['x'] = flat.copy()
         return cache['r']
