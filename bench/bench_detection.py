@@ -121,23 +121,36 @@ def perturbed_table():
     print('| recording | runs with a static lock | static-lock scans | longest static run s | locked elsewhere '
           '| locked on the truth | held, worst run | runs not acquired within 1 s | mean error mm, worst run |')
     print('|---|---|---|---|---|---|---|---|---|')
-    for name, offset, truths in REAL_RECORDINGS:
-        if not truths:
-            continue
-        for reverse in (False, True):
-            runs = perturbed_runs(os.path.join(LEADER_REAL, name), tuple(float(v) for v in offset.split(',')),
-                                  truths, PERTURBED_LATENCIES, PERTURBED_YAWS, reverse=reverse)
-            scores = [run[2] for run in runs]
-            errors = [s.mean_error for s in scores if math.isfinite(s.mean_error)]
-            held = [s.held for s in scores if math.isfinite(s.held)]
-            print('| %s%s | %d of %d | %d | %.2f | %d | %d | %s | %d | %.0f |'
-                  % (name, ', reversed' if reverse else '', sum(1 for s in scores if s.static_locks), len(runs),
-                     sum(s.static_locks for s in scores), max(run[3] for run in runs),
-                     sum(s.locked_elsewhere for s in scores), sum(s.locked_on_truth for s in scores),
-                     '%.3f' % min(held) if held else '-',
-                     sum(1 for s in scores if not s.time_to_acquire <= 1.0),
-                     1000 * max(errors) if errors else float('nan')))
+    for label, path, mount, truths, reverse in _recordings_both_ways():
+        runs = perturbed_runs(path, mount, truths, PERTURBED_LATENCIES, PERTURBED_YAWS, reverse=reverse)
+        print('| %s | %s |' % (label, _replay_cells(runs)))
     print()
+
+
+def _recordings_both_ways():
+    """(label, bag path, laser mounting, truth topics, reverse) of each real recording with truth,
+    forwards and played backwards."""
+    for name, offset, truths in REAL_RECORDINGS:
+        if truths:
+            for reverse in (False, True):
+                yield (name + (', reversed' if reverse else ''), os.path.join(LEADER_REAL, name),
+                       tuple(float(v) for v in offset.split(',')), truths, reverse)
+
+
+def _replay_cells(runs):
+    """The table cells of a set of scored replays ((_, _, TruthScore, longest static run) each):
+    runs with a static lock, static-lock scans, the longest static run, scans locked elsewhere and
+    on the truth, the worst run's held share, runs not acquired within 1 s, the worst run's mean
+    error [mm]."""
+    scores = [run[2] for run in runs]
+    errors = [s.mean_error for s in scores if math.isfinite(s.mean_error)]
+    held = [s.held for s in scores if math.isfinite(s.held)]
+    return '%d of %d | %d | %.2f | %d | %d | %s | %d | %s' % (
+        sum(1 for s in scores if s.static_locks), len(runs), sum(s.static_locks for s in scores),
+        max(run[3] for run in runs), sum(s.locked_elsewhere for s in scores),
+        sum(s.locked_on_truth for s in scores), '%.3f' % min(held) if held else '-',
+        sum(1 for s in scores if not s.time_to_acquire <= 1.0),
+        '%.0f' % (1000 * max(errors)) if errors else '-')
 
 
 # another share of the returns lost at random on top of the recordings' own dropouts
@@ -158,25 +171,10 @@ def dropout_table():
           '| locked elsewhere | locked on the truth | held, worst run | runs not acquired within 1 s '
           '| mean error mm, worst run |')
     print('|---|---|---|---|---|---|---|---|---|---|')
-    for name, offset, truths in REAL_RECORDINGS:
-        if not truths:
-            continue
-        for reverse in (False, True):
-            runs = dropout_runs(os.path.join(LEADER_REAL, name), tuple(float(v) for v in offset.split(',')),
-                                truths, DROPOUT_SHARES, DROPOUT_SEEDS, reverse=reverse)
-            for share in DROPOUT_SHARES:
-                mine = [run for run in runs if run[0] == share]
-                scores = [run[2] for run in mine]
-                errors = [s.mean_error for s in scores if math.isfinite(s.mean_error)]
-                held = [s.held for s in scores if math.isfinite(s.held)]
-                print('| %s%s | %g | %d of %d | %d | %.2f | %d | %d | %s | %d | %s |'
-                      % (name, ', reversed' if reverse else '', share,
-                         sum(1 for s in scores if s.static_locks), len(mine),
-                         sum(s.static_locks for s in scores), max(run[3] for run in mine),
-                         sum(s.locked_elsewhere for s in scores), sum(s.locked_on_truth for s in scores),
-                         '%.3f' % min(held) if held else '-',
-                         sum(1 for s in scores if not s.time_to_acquire <= 1.0),
-                         '%.0f' % (1000 * max(errors)) if errors else '-'))
+    for label, path, mount, truths, reverse in _recordings_both_ways():
+        runs = dropout_runs(path, mount, truths, DROPOUT_SHARES, DROPOUT_SEEDS, reverse=reverse)
+        for share in DROPOUT_SHARES:
+            print('| %s | %g | %s |' % (label, share, _replay_cells([run for run in runs if run[0] == share])))
     print()
 
 
