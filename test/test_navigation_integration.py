@@ -314,6 +314,9 @@ def test_parking_timed_and_untimed_stays_on_the_path_and_ends_on_the_heading(par
         assert distance.max() <= 0.03, (label, distance.max(), text)
         x, y, heading = path.final_pose()
         last = rows[-1]
+        print('parking %s over DDS: at most %.1f mm off the path, ends %.1f mm and %.3f rad from '
+              'its end' % (label, 1e3 * distance.max(), 1e3 * math.hypot(last[1] - x, last[2] - y),
+                           abs(math.remainder(last[3] - heading, 2.0 * math.pi))))
         assert math.hypot(last[1] - x, last[2] - y) <= 0.02, (label, last, text)
         assert abs(math.remainder(last[3] - heading, 2.0 * math.pi)) <= 0.05, (label, last, text)
         # no spin at a cusp: within 0.3 m of one the heading stays near the path's
