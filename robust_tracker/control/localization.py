@@ -133,10 +133,10 @@ class MapOdomCorrection:
             return self._refuse('stale: stamped %.2f s ago (localization timeout %g s)'
                                 % (now - stamp, settings.timeout))
         odom = self.odometry.at(stamp)
-        if odom is None and (self._first_odometry is None or stamp < self._first_odometry):
-            self.skipped += 1
-            return None
         if odom is None:
+            if self._first_odometry is None or stamp < self._first_odometry:
+                self.skipped += 1
+                return None
             newest, oldest = self.odometry.newest, self.odometry.oldest
             if newest is not None and stamp > newest:
                 self._pending = (stamp, tuple(pose), now)   # the odometry of its stamp is due

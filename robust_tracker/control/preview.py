@@ -191,10 +191,8 @@ class PreviewPlanner:
         self._forward_rows = np.full(n, np.inf)
         self._change_step = None
         self._high_flat = np.repeat(self.high, m)
-        self._low_flat = np.repeat(self.low, m)
-        self._rows_band = None
         self.reset((0.0, 0.0, 0.0))
-        self.allow_reverse(False)
+        self.allow_reverse(False)       # the V bounds and the band rows in force
 
     # -- state -------------------------------------------------------------------------------
     def reset(self, pose, velocity=(0.0, 0.0), in_flight=None, commands=None):
@@ -231,9 +229,13 @@ class PreviewPlanner:
         self._forward_rows[:] = self.high[0] if mode[1] else np.inf
         if mode[1]:
             self._low_flat[:self.blocks - 1] = -self.high[0]
-        self._rows_band = np.concatenate([self._band_flat, self._change_rows,
-                                          self._forward_rows])
+        self._join_rows()
         self.commands = np.clip(self.commands, self.low, self.high)
+
+    def _join_rows(self):
+        """The bounds of every band row: the acceleration band, the command changes (while
+        :meth:`limit_changes` bounds them) and the braking rows (:meth:`allow_reverse`)."""
+        self._rows_band = np.concatenate([self._band_flat, self._change_rows, self._forward_rows])
 
     @property
     def change_step(self):
@@ -249,8 +251,7 @@ class PreviewPlanner:
         self._change_rows = (np.full(2 * n, np.inf) if step is None else
                              np.concatenate([np.full(n, float(step[0])),
                                              np.full(n, float(step[1]))]))
-        self._rows_band = np.concatenate([self._band_flat, self._change_rows,
-                                          self._forward_rows])
+        self._join_rows()
 
     @property
     def last_issued(self):

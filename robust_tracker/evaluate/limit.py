@@ -35,7 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..sim.simulator import PioneerSimulator
+from ..sim.simulator import PioneerSimulator, lag_step
 
 
 @dataclass
@@ -56,31 +56,27 @@ class LimitResult:
 
 def _lag_coefficients(v, u, h, tau, accel):
     """One substep of the rate-limited lag v' = clip((u - v) / tau, -a, a) from ``v`` under the
-    target ``u`` (:func:`robust_tracker.sim.simulator.lag_step`), with its derivatives: ``(end,
+    target ``u``, :func:`robust_tracker.sim.simulator.lag_step`, with its derivatives: ``(end,
     mean, d end / d v, d end / d u, d mean / d v, d mean / d u)``. Below a tau of error it is the
     lag, end = u + (v - u) E with E = e^(-h / tau). Beyond, the base first ramps at a for ``ramp``
     = (|u - v| - a tau) / a, then lags over the rest: end = u - s a tau E' with E' = e^(-(h -
-    ramp) / tau), so d end / d u = 1 - E' and d end / d v = E'; ramping all substep, the end does
-    not depend on u."""
+    ramp) / tau), so d end / d u = 1 - E' and d end / d v = E', and h times the mean has
+    d / d u = (h - ramp) - tau (1 - E'), d / d v = ramp + tau (1 - E'); ramping all substep,
+    neither depends on u."""
+    end, mean = lag_step(v, u, h, tau, accel)
     error = u - v
     if accel == math.inf or abs(error) <= accel * tau:
         if not tau > 0.0:
-            return u, u, 0.0, 1.0, 0.0, 1.0
+            return end, mean, 0.0, 1.0, 0.0, 1.0
         decay = math.exp(-h / tau)
         factor = tau * (1.0 - decay) / h
-        return (u - error * decay, u - error * factor, decay, 1.0 - decay, factor, 1.0 - factor)
-    sign = 1.0 if error > 0.0 else -1.0
+        return end, mean, decay, 1.0 - decay, factor, 1.0 - factor
     ramp = abs(error) / accel - tau
     if h <= ramp:
-        end = v + sign * accel * h
-        return end, 0.5 * (v + end), 1.0, 0.0, 1.0, 0.0
-    rest = h - ramp
-    decay = math.exp(-rest / tau) if tau > 0.0 else 0.0
+        return end, mean, 1.0, 0.0, 1.0, 0.0
+    decay = math.exp(-(h - ramp) / tau) if tau > 0.0 else 0.0
     lagged = tau * (1.0 - decay)
-    end = u - sign * accel * tau * decay
-    integral = 0.5 * (v + u - sign * accel * tau) * ramp + u * rest - sign * accel * tau * lagged
-    # d integral / d u = rest - tau (1 - E'), d integral / d v = ramp + tau (1 - E') (they sum to h)
-    return end, integral / h, decay, 1.0 - decay, (ramp + lagged) / h, (rest - lagged) / h
+    return end, mean, decay, 1.0 - decay, (ramp + lagged) / h, (h - ramp - lagged) / h
 
 
 class _Model:
