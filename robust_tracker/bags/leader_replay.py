@@ -153,12 +153,18 @@ def dropout_runs(bag, laser_offset, truth_topics, shares, seeds, config=None, sc
     runs = []
     for share in shares:
         for seed in seeds:
-            dropped = dropped_records(records, share, seed)
-            tracker = LeaderTracker(config, laser_mount=laser_offset)
-            estimates = [tracker.update(*record.tracker_args()) for record in dropped]
-            score = score_records(dropped, estimates, laser_offset, truths, config)
-            runs.append((share, seed, score, longest_static_run(score, [r.stamp for r in dropped])))
+            runs.append((share, seed) + _scored_replay(dropped_records(records, share, seed),
+                                                       truths, laser_offset, config))
     return runs
+
+
+def _scored_replay(records, truths, laser_offset, config):
+    """A fresh tracker over ``records`` with the laser at ``laser_offset``, scored against
+    ``truths``: ``(TruthScore, longest static run [s])``."""
+    tracker = LeaderTracker(config, laser_mount=laser_offset)
+    estimates = [tracker.update(*record.tracker_args()) for record in records]
+    score = score_records(records, estimates, laser_offset, truths, config)
+    return score, longest_static_run(score, [r.stamp for r in records])
 
 
 def perturbed_runs(bag, laser_offset, truth_topics, latencies, yaw_offsets, config=None,
@@ -183,10 +189,7 @@ def perturbed_runs(bag, laser_offset, truth_topics, latencies, yaw_offsets, conf
             records, truths = reversed_records(records, truths)
         for dyaw in yaw_offsets:
             mount = (laser_offset[0], laser_offset[1], laser_offset[2] + dyaw)
-            tracker = LeaderTracker(config, laser_mount=mount)
-            estimates = [tracker.update(*record.tracker_args()) for record in records]
-            score = score_records(records, estimates, mount, truths, config)
-            runs.append((latency, dyaw, score, longest_static_run(score, [r.stamp for r in records])))
+            runs.append((latency, dyaw) + _scored_replay(records, truths, mount, config))
     return runs
 
 
