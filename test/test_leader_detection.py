@@ -863,3 +863,60 @@ def test_a_person_with_one_leg_hidden_is_placed_behind_it(config):
                                 (0.0, 0.0), (2.0, 0.0), (0.4, 0.0))
     assert (x, y) == (2.0, 0.11)
     assert noise[0] == pytest.approx((cfg.cut_std_factor * cfg.measurement_std) ** 2)
+
+
+def _face_split(config, between):
+    """The leader's view of a 0.42 m face 2 m ahead whose 5 middle beams return nothing but
+    ``between`` ({beam offset: range}); returns the tracker's measurements as views."""
+    from robust_tracker.perception.leader_tracker import LeaderTracker
+    n, inc, amin = 360, math.radians(1.0), -math.pi
+    ang = amin + inc * np.arange(n)
+    r = np.full(n, np.inf)
+    face = np.abs(ang) <= math.radians(6.0)
+    r[face] = 2.0 / np.cos(ang[face])
+    gap = np.flatnonzero(np.abs(ang) <= math.radians(2.5))
+    r[gap] = np.inf
+    for k, rk in between.items():
+        r[gap[k]] = rk
+    tracker = LeaderTracker(config)
+    tracker.update(0.0, (0.0, 0.0, 0.0), r, amin, inc, 0.15, 8.0)
+    meas, _, _ = tracker._measurements(r, amin, inc, 0.15, 8.0, (0.0, 0.0, 0.0), 0.1)
+    return [tracker._view(m) for m in meas]
+
+
+def test_a_group_is_seen_apart_only_through_a_farther_return(config):
+    """Two pieces of one face that dropouts separate are a group not seen apart (a real lidar's
+    dropouts on one body); a return from beyond them in between parts them (a person's legs)."""
+    [dropouts] = _face_split(config, {})
+    assert len(dropouts.legs) == 2 and not dropouts.parted
+    [through] = _face_split(config, {2: 4.0})
+    assert len(through.legs) == 2 and through.parted
+    [out_of_range] = _face_split(config, {2: 9.0})         # beyond range_max: no return either
+    assert not out_of_range.parted
+
+
+def test_a_body_broken_up_by_dropouts_stays_a_single_body(config):
+    """A rigid leader whose face the dropouts split in a quarter of its scans is no longer a
+    single_body (groups in more than shape.rigid_multi of them) but is one through the dropouts;
+    groups seen apart (legs) are not, and neither is a person whatever lies behind its legs."""
+    from robust_tracker.perception.leader_shape import LeaderShape, LeaderView
+    empty = (np.zeros(2), np.zeros(2))
+    centre = (2.0, 0.0)
+    for parted in (False, True):
+        shape = LeaderShape(config.tracker, config.shape, config.gate.max_width, heading=0.0)
+        for k in range(12):
+            if k % 4:
+                view = _rectangle_view(centre, 0.0, 0.44, 0.38, (0.0, 0.0))
+            else:
+                view = LeaderView(2.0, 0.0, ((2.0, 0.1), (2.0, -0.1)), empty, True, True, 0.0, 0.0, True,
+                                  parted=parted)
+            shape.measure(view, (0.0, 0.0), centre, (0.4, 0.0))
+        assert not shape.single_body and not shape.is_person
+        assert shape.single_body_through_dropouts is not parted
+    person = LeaderShape(config.tracker, config.shape, config.gate.max_width, heading=0.0)
+    for _ in range(6):
+        person.measure(LeaderView(2.0, 0.0, ((2.0, 0.11), (2.0, -0.11)), empty, True, True, 0.0, 0.0, True,
+                                  parted=False), (0.0, 0.0), centre, (0.4, 0.0))
+        person.measure(LeaderView(2.0, 0.11, ((2.0, 0.11),), empty, True, True, 0.12, 1.94, True),
+                       (0.0, 0.0), centre, (0.4, 0.0))
+    assert person.is_person and not person.single_body_through_dropouts

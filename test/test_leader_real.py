@@ -225,6 +225,18 @@ def test_robot_1_lost_in_more_dropouts_hands_its_object_to_no_box_face():
     assert score.rows[108][0] == '/ground_truth/robot_1', score.rows[108]
 
 
+def test_robot_1_broken_up_by_dropouts_is_still_kept_off_box_faces():
+    """two_robots with another 30 % lost (seed 1), and 45 % played backwards (seed 0): robot_1,
+    split by dropouts into two clusters in more than shape.rigid_multi of its scans, no longer
+    counted as a single body, so the stopped-leader reach test was off and the track slid onto a box
+    face (scans 284-296; 251-263 backwards, held 0.59). A group that only beams without a return
+    separate no longer counts against a single body (LeaderView.parted)."""
+    for reverse, share, seed, scans in ((False, 0.3, 1, range(280, 300)), (True, 0.45, 0, range(245, 270))):
+        [(_, _, score, _)] = dropouts('datmo_two_robots', (share,), (seed,), reverse)
+        assert not any(score.rows[k][2] for k in scans), [k for k in scans if score.rows[k][2]]
+        assert score.held >= 0.85, (reverse, score.held)
+
+
 def test_more_dropouts_lose_no_target_to_static_structure_at_15_percent():
     """Another 15 % of the returns lost (4 seeds; the RPLIDAR already loses 58-66 %): no scan on
     static structure forwards, at most 2 played backwards, and two_robots holds its targets in at

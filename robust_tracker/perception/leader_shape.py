@@ -87,6 +87,8 @@ class LeaderShape:
         self.heading = heading
         self._multi = deque(maxlen=shape.history)   # detections were groups of clusters
         self._multi_count = 0                        # ... how many of them
+        self._parted = deque(maxlen=shape.history)  # ... groups of clusters seen apart (LeaderView.parted)
+        self._parted_count = 0
         self._legs = _Window(shape.history)        # extents of uncut single leg-sized clusters
         self._separation = _Window(shape.history)  # centre distance of the legs of two-leg views
         self._extents = _Window(shape.history)     # visible extents of uncut single-cluster views
@@ -108,6 +110,16 @@ class LeaderShape:
         recent detections (a robot, a car; a person's legs are groups in a fifth or more)."""
         n = len(self._multi)
         return n >= self.shape.min_samples and self._multi_count <= self.shape.rigid_multi * n
+
+    @property
+    def single_body_through_dropouts(self):
+        """:attr:`single_body`, where a group whose clusters only beams without a return separate
+        (not :attr:`LeaderView.parted`) does not count as a group, unless the leader :attr:`is_person`:
+        a car on an RPLIDAR that loses 60 % of its returns and more is broken up so in a tenth of its
+        scans, a person's legs with nothing behind them within range too."""
+        n = len(self._parted)
+        return (n >= self.shape.min_samples and self._parted_count <= self.shape.rigid_multi * n
+                and not self.is_person)
 
     @property
     def rigid(self):
@@ -304,6 +316,11 @@ class LeaderShape:
             self._multi_count -= multi[0]
         multi.append(len(legs) >= 2)
         self._multi_count += multi[-1]
+        parted = self._parted
+        if len(parted) == parted.maxlen:
+            self._parted_count -= parted[0]
+        parted.append(len(legs) >= 2 and view.parted)
+        self._parted_count += parted[-1]
         self._rigid_cache = None
         uncut_single = len(legs) == 1 and view.own_first and view.own_last
         if uncut_single:
@@ -448,19 +465,22 @@ class LeaderView:
     the points as complex numbers x + i y, if at hand (made from ``points`` otherwise);
     ``bounded``: both its own edges are proven by a farther return on the next beam, not by a beam
     that returned nothing (a real lidar's dropout on a dark surface looks the same as open space);
-    ``spacing``: the scan's beam spacing [rad], if known."""
+    ``spacing``: the scan's beam spacing [rad], if known; ``parted``: of a group of clusters, whether a
+    beam between two of them returned from farther (seen apart, as a person's legs), not only beams
+    that returned nothing (one body broken up by a real lidar's dropouts looks the same)."""
 
     __slots__ = ('x', 'y', 'legs', 'points', 'own_first', 'own_last', 'extent', 'near', 'leg_sized', '_projections',
-                 'faces', 'z', 'bounded', 'spacing')
+                 'faces', 'z', 'bounded', 'spacing', 'parted')
 
     def __init__(self, x, y, legs, points, own_first, own_last, extent, near, leg_sized, z=None, bounded=True,
-                 spacing=None):
+                 spacing=None, parted=True):
         self.x, self.y, self.legs, self.points = x, y, legs, points
         self.own_first, self.own_last, self.extent, self.near = own_first, own_last, extent, near
         self.leg_sized = leg_sized
         self.z = z
         self.bounded = bounded
         self.spacing = spacing
+        self.parted = parted
         self._projections = {}
         self.faces = {}        # LeaderShape._face_direction's results, by the heading it worked in
 

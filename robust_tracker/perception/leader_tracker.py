@@ -885,9 +885,11 @@ class LeaderTracker:
         known yet (a surface the leader itself hid); it becomes a candidate once its object is seen
         moving. (two_robots, scan 106: a car lost in its own dropouts for 0.25 s, the track jumped
         0.72 m sideways onto furniture and sat there for 1.1 s.) A person seen leg by leg is not
-        judged so: its legs are new objects that take turns standing still."""
+        judged so: its legs are new objects that take turns standing still. A single body broken up
+        by dropouts still is (:attr:`.leader_shape.LeaderShape.single_body_through_dropouts`: two_robots
+        with 30 % more lost, seed 1, scans 284-296 on a box face before)."""
         leader = self._leader_obj
-        if leader is None or not self._shape.single_body:
+        if leader is None or not self._shape.single_body_through_dropouts:
             return False
         if (obj is not None and (obj is self._owner or obj.moved) and self._previous_stamp is not None
                 and obj.stamp >= self._previous_stamp):
@@ -1377,7 +1379,20 @@ class LeaderTracker:
             own_first, own_last, extent, near, bounded = shape
         points, z = view_points(seg, ks)
         return LeaderView(m[0], m[1], m[5], points, own_first, own_last, extent, near, m[8], z, bounded,
-                          abs(self._scan_now[5]))
+                          abs(self._scan_now[5]), len(ks) < 2 or self._seen_apart(seg, ks))
+
+    def _seen_apart(self, seg, ks):
+        """Does a beam between two of the clusters ``ks`` of ``seg`` return from at least ``edge_margin``
+        beyond both their facing ends (something seen between them)?"""
+        r, margin = self._scan_now[2], self.config.segmentation.edge_margin
+        range_max = self._geometry[1][3]
+        for a, b in zip(ks, ks[1:]):
+            last, first = seg.last[a], seg.first[b]
+            if first - last > 1:
+                between = r[last + 1:first]
+                if np.any((between > max(r[last], r[first]) + margin) & (between <= range_max)):
+                    return True
+        return False
 
     def _shape_measure(self, m, view=None):
         """The leader's outline model (:class:`.leader_shape.LeaderShape`) learns from measurement
