@@ -195,7 +195,7 @@ def test_the_recording_at_its_measured_scan_latency_never_locks_the_box():
 def test_perturbed_timing_and_mounting_never_hold_static_structure_past_the_switch_demotion(name):
     """Over +-80 ms of scan timing and +-0.03 rad of laser yaw (15 runs): no stretch of locks on
     static structure outlasts tracker.switch_demote_time, and two_robots holds its targets in every
-    run (measured: static locks in 1 run, 4 scans, 0.09 s; held >= 0.919)."""
+    run (measured: static locks in 1 run, 3 scans, 0.09 s; held >= 0.903)."""
     from robust_tracker.perception.config import load_leader_follower_config
     bound = load_leader_follower_config().tracker.switch_demote_time
     runs = perturbed(name)
@@ -235,6 +235,18 @@ def test_robot_1_broken_up_by_dropouts_is_still_kept_off_box_faces():
         [(_, _, score, _)] = dropouts('datmo_two_robots', (share,), (seed,), reverse)
         assert not any(score.rows[k][2] for k in scans), [k for k in scans if score.rows[k][2]]
         assert score.held >= 0.85, (reverse, score.held)
+
+
+def test_the_object_under_an_occluded_track_is_not_handed_to_a_box_face():
+    """two_robots with another 45 % lost (seed 1): robot_1 returns nothing from scan 102; at scan
+    106 the reach test refused the central box's face 0.7 m off its path, but the association of
+    the other objects gave it the object under the track, which was then "seen in the last scan",
+    and the track took the face at scan 107 (35 scans on it, held 0.815). The object under the track
+    is exempt from the reach test only when the track itself was measured in the last scan."""
+    [(_, _, score, _)] = dropouts('datmo_two_robots', (0.45,), (1,))
+    rows = score.rows[100:160]
+    assert not any(row[2] for row in rows), [k + 100 for k, row in enumerate(rows) if row[2]]
+    assert score.held >= 0.85, score.held
 
 
 def test_more_dropouts_lose_no_target_to_static_structure_at_15_percent():

@@ -872,10 +872,12 @@ class LeaderTracker:
 
     def _out_of_reach_when_still(self, obj, m, stamp):
         """Is measurement ``m`` (of ``obj``; None: a return no object explains yet) where a single-body
-        leader cannot be, when nothing says it moves? That is: ``obj`` is not the object under the
-        track and has never been seen moving (``moved``, as judged where another decision needed
+        leader cannot be, when nothing says it moves? That is: ``obj`` is the object under the
+        track but the track was not measured in the last scan (the other objects' association may
+        then have handed it a box face: two_robots with 45 % more dropouts, seed 1, scan 106), or
+        it is another object, never seen moving (``moved``, as judged where another decision needed
         it: judged here, before this scan is added to it, a drifting box face could be latched as a
-        mover), or it is but was not seen in the last scan (across scans unseen the nearest-neighbour
+        mover) or not seen in the last scan (across scans unseen the nearest-neighbour
         association may hand it to anything near its prediction: two_robots with 30 % more dropouts,
         scan 106, robot_1's object handed to a box face 0.68 m away), and ``m`` lies farther than
         ``association_distance``
@@ -891,8 +893,9 @@ class LeaderTracker:
         leader = self._leader_obj
         if leader is None or not self._shape.single_body_through_dropouts:
             return False
-        if (obj is not None and (obj is self._owner or obj.moved) and self._previous_stamp is not None
-                and obj.stamp >= self._previous_stamp):
+        previous = self._previous_stamp
+        if obj is not None and previous is not None and (
+                self._last_seen >= previous if obj is self._owner else obj.moved and obj.stamp >= previous):
             return False
         vx, vy = self._x[2], self._x[3]
         speed = math.hypot(vx, vy)
@@ -1384,13 +1387,14 @@ class LeaderTracker:
     def _seen_apart(self, seg, ks):
         """Does a beam between two of the clusters ``ks`` of ``seg`` return from at least ``edge_margin``
         beyond both their facing ends (something seen between them)?"""
-        r, margin = self._scan_now[2], self.config.segmentation.edge_margin
+        rget, margin = self._scan_now[2].item, self.config.segmentation.edge_margin
         range_max = self._geometry[1][3]
+        lasts, firsts = seg.last, seg.first
         for a, b in zip(ks, ks[1:]):
-            last, first = seg.last[a], seg.first[b]
-            if first - last > 1:
-                between = r[last + 1:first]
-                if np.any((between > max(r[last], r[first]) + margin) & (between <= range_max)):
+            last, first = int(lasts[a]), int(firsts[b])
+            beyond = max(rget(last), rget(first)) + margin
+            for k in range(last + 1, first):          # a few beams
+                if beyond < rget(k) <= range_max:
                     return True
         return False
 
