@@ -217,7 +217,8 @@ def test_three_robot_figure_eight_is_string_stable_offline():
     seeds 0, 4, 17, 18): every follower in the band once caught up, never on another robot, and
     robot_2's string-stability ratio at most 1. Seeds 4, 17 and 18 were 1.01, 1.03 and 1.18 while
     the leader tracker's rectangle kept a stale heading on the lobes (issue 20; now 0.80, 0.71,
-    0.68). bench_convoy.py --seeds 24 gives ratio <= 1 in 23 of 24 (seed 3: 1.12, docs/convoy.md)."""
+    0.68). bench_convoy.py --seeds 24 gives ratio <= 1 in 20 of 24 (seeds 2, 5, 7 and 22: 1.03,
+    1.38, 1.19 and 1.09; these four: 0.94, 0.79, 0.73, 0.80; docs/convoy.md)."""
     bench_convoy = _bench_convoy()
     params = bench_convoy.node_parameters(cooperative=True)
     for seed in (0, 4, 17, 18):
@@ -373,9 +374,9 @@ def test_each_follower_keeps_the_spacing_band_once_caught_up(convoy_run, index):
 STRING_STABILITY_XFAIL = pytest.mark.xfail(
     reason='cooperative, every follower has the same transient of about 1 cm after the speed '
            'step (the feed-forward is 0.13-0.17 s late, and constant spacing needs it on time), '
-           'so the ratio of peak errors is 1 +- 0.2: bench_convoy.py --seeds 24 gives ratio <= 1 '
-           'in 23 of 24 runs on the figure-eight with 3 robots (max 1.12), 21 of 24 on the line '
-           '(max 1.09) and 19, 18 and 1 of 24 per follower with 5 robots on the line (max 1.53); '
+           'so the ratio of peak errors is near 1 (0.5-1.6): bench_convoy.py --seeds 24 gives ratio <= 1 '
+           'in 20 of 24 runs on the figure-eight with 3 robots (max 1.38), 19 of 24 on the line '
+           '(max 1.10) and 19, 21 and 2 of 24 per follower with 5 robots on the line (max 1.60); '
            'docs/convoy.md',
     strict=False)
 
@@ -404,7 +405,7 @@ def test_link_loss_falls_back_safely_and_recovers(link_loss_run):
 
 @pytest.mark.xfail(reason='laser-only with the time headway, each follower has a transient '
                           "of the same size as its predecessor's: offline (bench_convoy.py "
-                          '--link-loss) the ratio while the link is down is <= 1 in 2-9 of 24 '
+                          '--link-loss) the ratio while the link is down is <= 1 in 2-16 of 24 '
                           'runs per follower; docs/convoy.md',
                    strict=False)
 def test_link_loss_fallback_is_string_stable(link_loss_run):
