@@ -24,8 +24,8 @@ FOLLOW_DISTANCE = 1.0       # m, config/leader_follower.yaml reference.follow_di
 BAND = 0.15                 # m, settled |distance - FOLLOW_DISTANCE|
 LEADER = 'circle'           # config/trajectories.yaml: radius 1 m at 0.3 m/s, one lap in 21 s
 START_DELAY = 1.0           # s before the leader drives
-FOLLOW_TIME = 18.0          # s after the leader starts: it vanishes then, still driving
-SETTLE_TIME = 9.0           # s after the leader starts before the band is asserted
+FOLLOW_TIME = 18.0          # s after the follower starts: the leader vanishes then, still driving
+SETTLE_TIME = 9.0           # s after the follower starts before the band is asserted
 STOP_TIMEOUT = 6.0          # s from leader_visible=false to the follower standing still
 START_TIMEOUT = 25.0        # s, processes start + DDS discovery
 
@@ -143,18 +143,29 @@ def test_follower_keeps_the_distance_then_stops_when_the_leader_vanishes(system)
         'system did not come up\n' + system.logs()
     start = rec['leader'][0][0]           # the simulation's first stamp
     leader_starts = start + START_DELAY
-    system.spin_until(lambda: rec['truth'][-1][0] > leader_starts + FOLLOW_TIME, FOLLOW_TIME + 10.0)
-    assert rec['truth'][-1][0] > leader_starts + FOLLOW_TIME, 'simulation stalled\n' + system.logs()
+    # the follower's clock starts when it first moves: it waits for the gap to open (about 1 s), and
+    # on a loaded machine DDS discovery has given tracker_node its first odometry 2.6 s after the
+    # leader started
+    x0, y0 = rec['truth'][0][1:3]
+
+    def follower_moved():
+        return math.hypot(rec['truth'][-1][1] - x0, rec['truth'][-1][2] - y0) > 0.01
+
+    assert system.spin_until(follower_moved, START_DELAY + START_TIMEOUT), \
+        'the follower never moved\n' + system.logs()
+    follower_starts = max(leader_starts, rec['truth'][-1][0])
+    system.spin_until(lambda: rec['truth'][-1][0] > follower_starts + FOLLOW_TIME, FOLLOW_TIME + 10.0)
+    assert rec['truth'][-1][0] > follower_starts + FOLLOW_TIME, 'simulation stalled\n' + system.logs()
 
     stamps, distance = true_distances(rec)
     truth = np.array(rec['truth'])
-    window = truth[truth[:, 0] >= leader_starts + SETTLE_TIME]
+    window = truth[truth[:, 0] >= follower_starts + SETTLE_TIME]
     travelled = float(np.sum(np.hypot(np.diff(window[:, 1]), np.diff(window[:, 2]))))
-    settled = stamps >= leader_starts + SETTLE_TIME
+    settled = stamps >= follower_starts + SETTLE_TIME
     error = distance[settled] - FOLLOW_DISTANCE
-    print('\nfollower drove %.2f m while settled; settled (%d samples over %.1f s): distance %.3f..%.3f m, '
-          'mean error %+.3f m, RMS %.3f m, max |error| %.3f m'
-          % (travelled, error.size, stamps[settled][-1] - stamps[settled][0],
+    print('\nfollower started %.2f s after the leader, drove %.2f m while settled; settled (%d samples '
+          'over %.1f s): distance %.3f..%.3f m, mean error %+.3f m, RMS %.3f m, max |error| %.3f m'
+          % (follower_starts - leader_starts, travelled, error.size, stamps[settled][-1] - stamps[settled][0],
              distance[settled].min(), distance[settled].max(), error.mean(),
              math.sqrt(float(np.mean(error ** 2))), np.abs(error).max()))
     # the leader drives 0.3 m/s: so must the follower
