@@ -888,11 +888,11 @@ def test_a_group_is_seen_apart_only_through_a_farther_return(config):
     """Two pieces of one face that dropouts separate are a group not seen apart (a real lidar's
     dropouts on one body); a return from beyond them in between parts them (a person's legs)."""
     [dropouts] = _face_split(config, {})
-    assert len(dropouts.legs) == 2 and not dropouts.parted
+    assert len(dropouts.legs) == 2 and not dropouts.seen_apart
     [through] = _face_split(config, {2: 4.0})
-    assert len(through.legs) == 2 and through.parted
+    assert len(through.legs) == 2 and through.seen_apart
     [out_of_range] = _face_split(config, {2: 9.0})         # beyond range_max: no return either
-    assert not out_of_range.parted
+    assert not out_of_range.seen_apart
 
 
 def test_a_body_broken_up_by_dropouts_stays_a_single_body(config):
@@ -902,21 +902,21 @@ def test_a_body_broken_up_by_dropouts_stays_a_single_body(config):
     from robust_tracker.perception.leader_shape import LeaderShape, LeaderView
     empty = (np.zeros(2), np.zeros(2))
     centre = (2.0, 0.0)
-    for parted in (False, True):
+    for apart in (False, True):
         shape = LeaderShape(config.tracker, config.shape, config.gate.max_width, heading=0.0)
         for k in range(12):
             if k % 4:
                 view = _rectangle_view(centre, 0.0, 0.44, 0.38, (0.0, 0.0))
             else:
                 view = LeaderView(2.0, 0.0, ((2.0, 0.1), (2.0, -0.1)), empty, True, True, 0.0, 0.0, True,
-                                  parted=parted)
+                                  seen_apart=apart)
             shape.measure(view, (0.0, 0.0), centre, (0.4, 0.0))
         assert not shape.single_body and not shape.is_person
-        assert shape.single_body_through_dropouts is not parted
+        assert shape.single_body_through_dropouts is not apart
     person = LeaderShape(config.tracker, config.shape, config.gate.max_width, heading=0.0)
     for _ in range(6):
         person.measure(LeaderView(2.0, 0.0, ((2.0, 0.11), (2.0, -0.11)), empty, True, True, 0.0, 0.0, True,
-                                  parted=False), (0.0, 0.0), centre, (0.4, 0.0))
+                                  seen_apart=False), (0.0, 0.0), centre, (0.4, 0.0))
         person.measure(LeaderView(2.0, 0.11, ((2.0, 0.11),), empty, True, True, 0.12, 1.94, True),
                        (0.0, 0.0), centre, (0.4, 0.0))
     assert person.is_person and not person.single_body_through_dropouts

@@ -230,7 +230,7 @@ def test_robot_1_broken_up_by_dropouts_is_still_kept_off_box_faces():
     split by dropouts into two clusters in more than shape.rigid_multi of its scans, no longer
     counted as a single body, so the stopped-leader reach test was off and the track slid onto a box
     face (scans 284-296; 251-263 backwards, held 0.59). A group that only beams without a return
-    separate no longer counts against a single body (LeaderView.parted)."""
+    separate no longer counts against a single body (LeaderView.seen_apart)."""
     for reverse, share, seed, scans in ((False, 0.3, 1, range(280, 300)), (True, 0.45, 0, range(245, 270))):
         [(_, _, score, _)] = dropouts('datmo_two_robots', (share,), (seed,), reverse)
         assert not any(score.rows[k][2] for k in scans), [k for k in scans if score.rows[k][2]]

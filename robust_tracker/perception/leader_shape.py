@@ -68,6 +68,25 @@ class _Window:
         return self.ordered[len(self.ordered) // 2]
 
 
+class _Tally:
+    """The last ``size`` yes/no flags and how many of them are yes."""
+
+    __slots__ = ('recent', 'count')
+
+    def __init__(self, size):
+        self.recent = deque(maxlen=size)
+        self.count = 0
+
+    def append(self, flag):
+        if len(self.recent) == self.recent.maxlen:
+            self.count -= self.recent[0]
+        self.recent.append(bool(flag))
+        self.count += self.recent[-1]
+
+    def __len__(self):
+        return len(self.recent)
+
+
 class LeaderShape:
     """The current leader's outline (one per track: :meth:`LeaderTracker._start_track` makes a new
     one). ``tracker``: the :class:`.config.TrackerConfig` (``measurement_std``,
@@ -85,10 +104,8 @@ class LeaderShape:
         self.expected = expected
         self.face_band = shape.face_band
         self.heading = heading
-        self._multi = deque(maxlen=shape.history)   # detections were groups of clusters
-        self._multi_count = 0                        # ... how many of them
-        self._parted = deque(maxlen=shape.history)  # ... groups of clusters seen apart (LeaderView.parted)
-        self._parted_count = 0
+        self._groups = _Tally(shape.history)       # detections that were groups of clusters
+        self._apart = _Tally(shape.history)        # ... seen apart (LeaderView.seen_apart)
         self._legs = _Window(shape.history)        # extents of uncut single leg-sized clusters
         self._separation = _Window(shape.history)  # centre distance of the legs of two-leg views
         self._extents = _Window(shape.history)     # visible extents of uncut single-cluster views
@@ -101,24 +118,24 @@ class LeaderShape:
     @property
     def is_person(self):
         """Most recent detections were groups of leg-sized clusters (a person's legs)."""
-        n = len(self._multi)
-        return n >= self.shape.min_samples and self._multi_count >= self.shape.person_share * n
+        n = len(self._groups)
+        return n >= self.shape.min_samples and self._groups.count >= self.shape.person_share * n
 
     @property
     def single_body(self):
         """Hardly ever a group of clusters: at most ``rigid_multi`` of at least ``min_samples``
         recent detections (a robot, a car; a person's legs are groups in a fifth or more)."""
-        n = len(self._multi)
-        return n >= self.shape.min_samples and self._multi_count <= self.shape.rigid_multi * n
+        n = len(self._groups)
+        return n >= self.shape.min_samples and self._groups.count <= self.shape.rigid_multi * n
 
     @property
     def single_body_through_dropouts(self):
         """:attr:`single_body`, where a group whose clusters only beams without a return separate
-        (not :attr:`LeaderView.parted`) does not count as a group, unless the leader :attr:`is_person`:
+        (not :attr:`LeaderView.seen_apart`) does not count as a group, unless the leader :attr:`is_person`:
         a car on an RPLIDAR that loses 60 % of its returns and more is broken up so in a tenth of its
         scans, a person's legs with nothing behind them within range too."""
-        n = len(self._parted)
-        return (n >= self.shape.min_samples and self._parted_count <= self.shape.rigid_multi * n
+        n = len(self._apart)
+        return (n >= self.shape.min_samples and self._apart.count <= self.shape.rigid_multi * n
                 and not self.is_person)
 
     @property
@@ -131,7 +148,7 @@ class LeaderShape:
             widths = self._widths
             cfg = self.shape
             self._rigid_cache = (len(widths) >= cfg.rigid_samples
-                                 and self._multi_count <= cfg.rigid_multi * len(self._multi)
+                                 and self._groups.count <= cfg.rigid_multi * len(self._groups)
                                  and widths.quantile(0.75) - widths.quantile(0.25) <= cfg.rigid_spread)
         return self._rigid_cache
 
@@ -311,16 +328,8 @@ class LeaderShape:
         std = self.cfg.measurement_std
         cut = self.cfg.cut_std_factor * std
         legs = view.legs
-        multi = self._multi
-        if len(multi) == multi.maxlen:
-            self._multi_count -= multi[0]
-        multi.append(len(legs) >= 2)
-        self._multi_count += multi[-1]
-        parted = self._parted
-        if len(parted) == parted.maxlen:
-            self._parted_count -= parted[0]
-        parted.append(len(legs) >= 2 and view.parted)
-        self._parted_count += parted[-1]
+        self._groups.append(len(legs) >= 2)
+        self._apart.append(len(legs) >= 2 and view.seen_apart)
         self._rigid_cache = None
         uncut_single = len(legs) == 1 and view.own_first and view.own_last
         if uncut_single:
@@ -465,22 +474,22 @@ class LeaderView:
     the points as complex numbers x + i y, if at hand (made from ``points`` otherwise);
     ``bounded``: both its own edges are proven by a farther return on the next beam, not by a beam
     that returned nothing (a real lidar's dropout on a dark surface looks the same as open space);
-    ``spacing``: the scan's beam spacing [rad], if known; ``parted``: of a group of clusters, whether a
+    ``spacing``: the scan's beam spacing [rad], if known; ``seen_apart``: of a group of clusters, whether a
     beam between two of them returned from farther (seen apart, as a person's legs), not only beams
     that returned nothing (one body broken up by a real lidar's dropouts looks the same)."""
 
     __slots__ = ('x', 'y', 'legs', 'points', 'own_first', 'own_last', 'extent', 'near', 'leg_sized', '_projections',
-                 'faces', 'z', 'bounded', 'spacing', 'parted')
+                 'faces', 'z', 'bounded', 'spacing', 'seen_apart')
 
     def __init__(self, x, y, legs, points, own_first, own_last, extent, near, leg_sized, z=None, bounded=True,
-                 spacing=None, parted=True):
+                 spacing=None, seen_apart=True):
         self.x, self.y, self.legs, self.points = x, y, legs, points
         self.own_first, self.own_last, self.extent, self.near = own_first, own_last, extent, near
         self.leg_sized = leg_sized
         self.z = z
         self.bounded = bounded
         self.spacing = spacing
-        self.parted = parted
+        self.seen_apart = seen_apart
         self._projections = {}
         self.faces = {}        # LeaderShape._face_direction's results, by the heading it worked in
 
