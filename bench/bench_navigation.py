@@ -32,6 +32,7 @@ Prints one table per workflow:
    (no new parameter set): the RMS errors must be identical.
 """
 import argparse
+import dataclasses
 import math
 import os
 import sys
@@ -40,8 +41,8 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 import numpy as np  # noqa: E402
 
-from robust_tracker.config import config_path, load_yaml  # noqa: E402
-from robust_tracker.control.hinf import make_hinf_tracker  # noqa: E402
+from robust_tracker.config import config_path  # noqa: E402
+from robust_tracker.control.hinf import load_tracker_settings, make_hinf_tracker  # noqa: E402
 from robust_tracker.control.navigation import NavigationTracker, load_navigation_settings  # noqa: E402
 from robust_tracker.evaluate.closed_loop import evaluate, run_closed_loop, run_metrics  # noqa: E402
 from robust_tracker.evaluate.limit import physical_limit, window_rms  # noqa: E402
@@ -178,8 +179,7 @@ def parking(limits, with_limit):
           'ratio | final position error [mm] | final heading error [rad] | largest heading '
           'deviation within 0.3 m of a cusp [rad] | goal [s] |')
     print('|---|---|---|---|---|---|---|---|---|')
-    preview = load_yaml(config_path('tracker.yaml'))['tracker']['preview']
-    free_heading = {'preview': dict(preview, end_heading_weight=0.0)}
+    free_heading = {'preview': dataclasses.replace(load_tracker_settings().preview, end_heading_weight=0.0)}
     for label, path, settings in (
             ('timed', timed, None), ('untimed', untimed, None),
             ('untimed, end heading free (ablation)', untimed, free_heading),
