@@ -123,8 +123,10 @@ def test_burst_of_small_messages_is_recorded_complete(tmp_path, ros_env, procs, 
     recorder = _recorder(tmp_path, ros_env, bag, '/burst')
     procs.append(recorder)
     count = int(rate * seconds)
-    # the publisher keeps 1000 messages for reliable resends, so what is measured is the recorder
-    sent = _finish(_source(tmp_path, ros_env, 'float', '/burst', rate, count, depth=1000))
+    # the publisher keeps every message for reliable resends (a KEEP_LAST writer overwrites the
+    # ones not yet acknowledged once the recorder lags by its depth), so what is measured is the
+    # recorder
+    sent = _finish(_source(tmp_path, ros_env, 'float', '/burst', rate, count, depth=count))
     assert sent['sent'] == count
     assert recorder.stop(signal.SIGINT, timeout=20) == 0, recorder.stderr   # at once: no grace period
     assert 'wrote %d messages' % count in recorder.stdout, (recorder.stdout, sent['seconds'])
