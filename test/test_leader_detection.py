@@ -13,7 +13,7 @@ from robust_tracker.sim.laser import load_laser_config, simulate_scan
 from robust_tracker.bags.scan_replay import person_lock_share, replay_bag
 from robust_tracker.perception.config import DetectionInputError, load_leader_follower_config
 from robust_tracker.perception.follow_reference import BreadcrumbReference
-from robust_tracker.perception.leader_tracker import LeaderState, LeaderTracker
+from robust_tracker.perception.leader_tracker import LeaderState, LeaderTracker, _Object
 from robust_tracker.perception.segmentation import segment_scan
 
 DT = 0.1   # s, scan period of the packaged laser (10 Hz)
@@ -139,6 +139,27 @@ def test_segmentation_rejects_malformed_scans():
 # ---------------------------------------------------------------------------------------------
 # Tracking
 # ---------------------------------------------------------------------------------------------
+
+def test_a_surface_coming_into_view_is_told_from_a_mover_by_its_ends():
+    """LeaderTracker._an_end_stays_put: a face revealed at 0.6 m/s at one end while its other end
+    (a box's corner) stays put has its centroid drift at 0.3 m/s: no mover. A rigid mover at 0.3 m/s
+    moves both ends so; one extending at its front while it drives (a longer view of it coming in)
+    still has its rear end moving, and is a mover."""
+    stamps = np.arange(10) * 0.1
+
+    def ends_of(first, last):
+        obj = _Object(0.0, 0.0, 0.0)
+        obj.ends = [(t, complex(first(t), 2.0), complex(last(t), 2.0)) for t in stamps]
+        return obj
+
+    revealed = ends_of(lambda t: 1.0 - 0.6 * t, lambda t: 1.5)
+    assert LeaderTracker._an_end_stays_put(revealed, (-0.3, 0.0))
+    rigid = ends_of(lambda t: 1.0 + 0.3 * t, lambda t: 1.4 + 0.3 * t)
+    assert not LeaderTracker._an_end_stays_put(rigid, (0.3, 0.0))
+    growing = ends_of(lambda t: 1.0 + 0.2 * t, lambda t: 1.4 + 0.5 * t)
+    assert not LeaderTracker._an_end_stays_put(growing, (0.35, 0.0))
+    assert not LeaderTracker._an_end_stays_put(_Object(0.0, 0.0, 0.0), (0.3, 0.0))   # no ends yet
+
 
 def test_tracks_a_leader_on_a_circle_within_a_few_centimetres(config, laser):
     history = run(config, laser, 30.0, circle_leader)

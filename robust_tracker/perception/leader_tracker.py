@@ -94,7 +94,8 @@ class _Object:
     edges (see :meth:`LeaderTracker._measurements`), the last ``acquire_window`` seconds."""
 
     __slots__ = ('x', 'y', 'vx', 'vy', 'stamp', 'first_seen', 'hits', 'history', 'moving', 'moved',
-                 'leader_part', 'apart', 'judged', 'x0', 'y0', 'span', 'views', 'on_static', 'stays')
+                 'leader_part', 'apart', 'judged', 'x0', 'y0', 'span', 'views', 'on_static', 'stays',
+                 'ends')
 
     def __init__(self, stamp, x, y):
         self.x, self.y, self.vx, self.vy = x, y, 0.0, 0.0
@@ -102,6 +103,7 @@ class _Object:
         self.stamp = self.first_seen = stamp
         self.hits = 0
         self.history = []
+        self.ends = []           # (t, first end, last end) of its returns, with the history
         self.views = []          # (t, (segments, cluster indices)) of the scans it was measured in, acquire_window
         self.moving = False      # significant motion over the current window (see LeaderTracker._judge)
         self.moved = False       # ... whenever it was judged during its life
@@ -1075,11 +1077,7 @@ class LeaderTracker:
                 obj.span = d
             obj.stamp = stamp
             obj.hits += 1
-            hist = obj.history
-            if m[4]:
-                hist.append((stamp, x, y))
-            while hist and stamp - hist[0][0] > window:
-                hist.pop(0)
+            self._record_position(obj, stamp, m, window)
             self._add_view(obj, stamp, m)
         owner = identity = None
         if group:
@@ -1203,12 +1201,24 @@ class LeaderTracker:
         obj.span = max(obj.span, math.hypot(m[0] - obj.x0, m[1] - obj.y0))
         obj.stamp = stamp
         obj.hits += 1
-        hist = obj.history
+        self._record_position(obj, stamp, m, cfg.acquire_window)
+        self._add_view(obj, stamp, m)
+
+    @staticmethod
+    def _record_position(obj, stamp, m, window):
+        """Add measurement ``m``'s centre and end returns to ``obj``'s history when both its edges are
+        its own (an occluded or continued end would move the centre without the object), keeping
+        the last ``window`` s."""
+        hist, ends = obj.history, obj.ends
         if m[4]:
             hist.append((stamp, m[0], m[1]))
-        while hist and stamp - hist[0][0] > cfg.acquire_window:
+            seg, ks = m[7]
+            first, last = (ks[0], ks[0]) if len(ks) == 1 else (min(ks), max(ks))
+            ends.append((stamp, seg.z.item(seg.starts[first]), seg.z.item(seg.ends[last] - 1)))
+        while hist and stamp - hist[0][0] > window:
             hist.pop(0)
-        self._add_view(obj, stamp, m)
+        while ends and stamp - ends[0][0] > window:
+            ends.pop(0)
 
     def _add_view(self, obj, stamp, m):
         """Remember the returns of ``obj``'s measurement ``m`` of this scan (the last ``acquire_window``)."""
@@ -1309,7 +1319,9 @@ class LeaderTracker:
                 verdict = self._free_space_motion(obj, stamp, velocity)
                 if verdict is False:
                     obj.stays = stamp
-                if verdict is False or (verdict is None and stamp - obj.stays <= self.config.tracker.acquire_window):
+                if verdict is False or (verdict is None and (
+                        stamp - obj.stays <= self.config.tracker.acquire_window
+                        or self._an_end_stays_put(obj, velocity))):
                     velocity = None
             obj.moving = velocity is not None
             if velocity is not None:
@@ -1318,6 +1330,33 @@ class LeaderTracker:
             else:
                 obj.vx = obj.vy = 0.0
         return obj.moving
+
+    @staticmethod
+    def _an_end_stays_put(obj, velocity):
+        """Does one of ``obj``'s own edges stay put while its positions move at ``velocity``? Then
+        it is a surface coming into view (or going out of it), not a mover: a box face revealed as
+        the robot drives past keeps the box's corner where it is while its other end, cut by a
+        dropout or an occluder, extends, and its centroid drifts at half that end's rate. A mover's
+        ends go with its centre. An end stays put when its least-squares rate along the motion is
+        below half the centroid's: halfway between the fixed end of a revealed surface (0) and an
+        end of a rigid mover (1). The ends are those of the positions (``history``: both edges its
+        own, neither occluded nor continued by a surface). Only asked where free space cannot tell
+        (two_robots with 45 %
+        more returns lost, seed 2: a box face whose centroid drifted at 0.32 m/s took the track from
+        scan 105 to 154)."""
+        speed = math.hypot(*velocity)
+        ux, uy = velocity[0] / speed, velocity[1] / speed
+        for side in (1, 2):
+            rows = [(e[0], e[side].real * ux + e[side].imag * uy) for e in obj.ends]
+            n = len(rows)
+            if n < 3:
+                continue
+            mt = sum(t for t, _ in rows) / n
+            mp = sum(p for _, p in rows) / n
+            stt = sum((t - mt) ** 2 for t, _ in rows)
+            if stt > 0.0 and sum((t - mt) * (p - mp) for t, p in rows) / stt < 0.5 * speed:
+                return True
+        return False
 
     @staticmethod
     def _merge(meas, group):
