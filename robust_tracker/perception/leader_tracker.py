@@ -162,7 +162,8 @@ class LeaderTracker:
        fitted centre but is never seen through; a fit too slow to leave its place within the scans
        remembered (``2 * background.clear_margin`` in ``acquire_window``) could never be confirmed
        so and is no motion (a box's face drifting as the robot drives round it); where the beams
-       saw too little (open space, dropouts), the fit decides.
+       saw too little (open space, dropouts), the fit decides, unless one of the object's ends
+       stays put while its centre moves (:meth:`_an_end_stays_put`: a surface coming into view).
     4. **The leader.** SEARCHING or LOST: the object in the gate ahead (``gate.min_range``..
        ``gate.max_range``, ``|bearing| <= gate.bearing_half_width`` in the base frame), seen in at
        least ``acquire_scans`` scans, that moves now, becomes the leader (TRACKING); within
