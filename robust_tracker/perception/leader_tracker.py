@@ -21,6 +21,10 @@ from .leader_shape import LeaderShape, LeaderView, view_points
 from .segmentation import Cluster, beam_layout, check_scan, segment_points
 
 _TWO_PI = 2.0 * math.pi
+#: an end of an object that moves along its fitted motion at less than this share of its centroid's
+#: rate stays put (:meth:`LeaderTracker._an_end_stays_put`): halfway between the fixed end of a
+#: surface coming into view (0) and an end of a rigid mover (1); a geometric fact, not a tuning
+END_STAYS_SHARE = 0.5
 
 
 class LeaderState(str, enum.Enum):
@@ -1339,12 +1343,10 @@ class LeaderTracker:
         the robot drives past keeps the box's corner where it is while its other end, cut by a
         dropout or an occluder, extends, and its centroid drifts at half that end's rate. A mover's
         ends go with its centre. An end stays put when its least-squares rate along the motion is
-        below half the centroid's: halfway between the fixed end of a revealed surface (0) and an
-        end of a rigid mover (1). The ends are those of the positions (``history``: both edges its
-        own, neither occluded nor continued by a surface). Only asked where free space cannot tell
-        (two_robots with 45 %
-        more returns lost, seed 2: a box face whose centroid drifted at 0.32 m/s took the track from
-        scan 105 to 154)."""
+        below :data:`END_STAYS_SHARE` of the centroid's. The ends are those of the positions
+        (``history``: both edges its own, neither occluded nor continued by a surface). Only asked
+        where free space cannot tell (two_robots with 45 % more returns lost, seed 2: a box face
+        whose centroid drifted at 0.32 m/s took the track from scan 105 to 154)."""
         speed = math.hypot(*velocity)
         ux, uy = velocity[0] / speed, velocity[1] / speed
         for side in (1, 2):
@@ -1355,7 +1357,7 @@ class LeaderTracker:
             mt = sum(t for t, _ in rows) / n
             mp = sum(p for _, p in rows) / n
             stt = sum((t - mt) ** 2 for t, _ in rows)
-            if stt > 0.0 and sum((t - mt) * (p - mp) for t, p in rows) / stt < 0.5 * speed:
+            if stt > 0.0 and sum((t - mt) * (p - mp) for t, p in rows) / stt < END_STAYS_SHARE * speed:
                 return True
         return False
 
