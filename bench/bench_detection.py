@@ -9,7 +9,8 @@ Prints
      laser mounting off by +-3 cm / +-1 deg; the real lidar recordings with motion-capture ground
      truth of ../shared/data/leader_real scored by leader_replay --truth-topic (issue 20), and the same
      with the scan timing (+-40/80 ms) and the laser yaw (+-0.03 rad) perturbed, 15 runs each, forwards
-     and played backwards, and with another 15/30/45 % of the returns lost (4 seeds each); each
+     and played backwards, and with another 15/30/45 % of the returns lost (4 seeds each), and as a
+     coarser laser would see them (every second beam or scan); each
      recording's scan stamp latency measured from its static scene (leader_replay --scan-latency auto);
   2b. the crossing suite (issue 25): a person crossing in front of, through and behind a walking
      leader (leader 0.3, 0.5, 0.8 m/s; crosser 0.5, 0.8, 1.2 m/s; 4 noise seeds): runs and
@@ -175,6 +176,29 @@ def dropout_table():
         runs = dropout_runs(path, mount, truths, DROPOUT_SHARES, DROPOUT_SEEDS, reverse=reverse)
         for share in DROPOUT_SHARES:
             print('| %s | %g | %s |' % (label, share, _replay_cells([run for run in runs if run[0] == share])))
+    print()
+
+
+# a coarser laser on the same robot: every second beam (2 deg) or every second scan (6 Hz), both phases
+COARSER_VARIANTS = ((2, 1, 0), (2, 1, 1), (1, 2, 0), (1, 2, 1))   # (beam step, scan step, phase)
+
+
+def coarser_table():
+    """The recordings with truth replayed as a coarser laser would have seen them
+    (:func:`robust_tracker.bags.leader_replay.coarser_runs`), forwards and played backwards."""
+    from robust_tracker.bags.leader_replay import coarser_runs
+    if not os.path.isdir(LEADER_REAL):
+        return
+    print('The same recordings seen by a coarser laser: every second beam (2 deg) or every second scan '
+          '(6 Hz), both phases (leader_replay.coarser_runs), forwards and played backwards:')
+    print('| recording | laser | runs with a static lock | static-lock scans | longest static run s '
+          '| locked elsewhere | locked on the truth | held, worst run | runs not acquired within 1 s '
+          '| mean error mm, worst run |')
+    print('|---|---|---|---|---|---|---|---|---|---|')
+    for label, path, mount, truths, reverse in _recordings_both_ways():
+        runs = coarser_runs(path, mount, truths, COARSER_VARIANTS, reverse=reverse)
+        for what, beams in (('every second beam', 2), ('every second scan', 1)):
+            print('| %s | %s | %s |' % (label, what, _replay_cells([run for run in runs if run[0][0] == beams])))
     print()
 
 
@@ -510,6 +534,7 @@ def main():
         real_recordings()
         perturbed_table()
         dropout_table()
+        coarser_table()
         latency_table()
         crossing_table()
         vehicle_table()

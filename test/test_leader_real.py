@@ -265,6 +265,24 @@ def test_a_box_face_coming_into_view_is_no_mover():
         assert score.held >= 0.88, (seed, score.held)
 
 
+@pytest.mark.parametrize('name', ['datmo_two_robots', 'datmo_intersection'])
+def test_a_coarser_laser_locks_no_static_structure(name):
+    """Each recording as a coarser laser would have seen it, forwards and played backwards: every
+    second beam (2 degrees) or every second scan (6 Hz), both phases
+    (leader_replay.coarser_runs): no scan on static structure, and the targets held in at least
+    0.9 of the scans they are visible in (two_robots: 0.908-0.966)."""
+    from robust_tracker.bags.leader_replay import coarser_runs
+    path = os.path.join(DATA, name)
+    if not os.path.isdir(path):
+        pytest.skip('real recording %s not present' % path)
+    variants = ((2, 1, 0), (2, 1, 1), (1, 2, 0), (1, 2, 1))
+    for reverse in (False, True):
+        runs = coarser_runs(path, laser_mount(name), BAGS[name][1], variants, reverse=reverse)
+        for variant, _, score, _ in runs:
+            assert score.static_locks == 0, (variant, reverse, score.static_locks)
+            assert score.held >= 0.9, (variant, reverse, score.held)
+
+
 def test_more_dropouts_lose_no_target_to_static_structure_at_15_percent():
     """Another 15 % of the returns lost (4 seeds; the RPLIDAR already loses 58-66 %): no scan on
     static structure forwards, at most 2 played backwards, and two_robots holds its targets in at

@@ -274,3 +274,20 @@ def test_dropped_records_lose_the_share_asked_for_and_nothing_else():
     again = np.array([np.isinf(r.ranges) for r in dropped_records(records, 0.3, seed=1)])
     other = np.array([np.isinf(r.ranges) for r in dropped_records(records, 0.3, seed=2)])
     assert (again == lost).all() and not (other == lost).all()
+
+
+def test_coarser_records_keep_the_beam_geometry():
+    """leader_replay.coarser_records: every second beam keeps each kept beam's angle (so the
+    returns land where they did), every second scan keeps the scans' stamps."""
+    from robust_tracker.bags.leader_replay import coarser_records
+    from robust_tracker.bags.scan_replay import ScanRecord
+    ranges = np.arange(11, dtype=float) + 1.0
+    records = [ScanRecord(0.1 * k, (0.0, 0.0, 0.0), ranges, -0.5, 0.1, 0.05, 20.0, 0.5) for k in range(5)]
+    for phase in (0, 1):
+        first = coarser_records(records, beam_step=2, phase=phase)[0]
+        angles = first.angle_min + first.angle_increment * np.arange(first.ranges.size)
+        np.testing.assert_allclose(angles, (-0.5 + 0.1 * np.arange(11))[phase::2])
+        np.testing.assert_array_equal(first.ranges, ranges[phase::2])
+        assert first.angle_max == pytest.approx(angles[-1])
+    assert [r.stamp for r in coarser_records(records, scan_step=2, phase=1)] == pytest.approx([0.1, 0.3])
+    assert [r.stamp for r in coarser_records(records)] == [r.stamp for r in records]

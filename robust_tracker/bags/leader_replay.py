@@ -138,6 +138,41 @@ def dropped_records(records, share, seed):
     return dropped
 
 
+def coarser_records(records, beam_step=1, scan_step=1, phase=0):
+    """The recording as a coarser laser would have taken it: every ``beam_step``-th beam of each
+    scan and every ``scan_step``-th scan, starting at ``phase`` (a 2-degree laser instead of a
+    1-degree one, a 6 Hz scan instead of 12 Hz). Fewer returns per object and larger steps between
+    scans: another make of laser on the same robot."""
+    chosen = records[phase % scan_step::scan_step] if scan_step > 1 else records
+    if beam_step <= 1:
+        return list(chosen)
+    first = phase % beam_step
+    coarser = []
+    for r in chosen:
+        ranges = np.asarray(r.ranges)[first::beam_step].copy()
+        angle_min = r.angle_min + first * r.angle_increment
+        increment = beam_step * r.angle_increment
+        coarser.append(dataclasses.replace(r, ranges=ranges, angle_min=angle_min, angle_increment=increment,
+                                           angle_max=angle_min + increment * (ranges.size - 1)))
+    return coarser
+
+
+def coarser_runs(bag, laser_offset, truth_topics, variants, config=None, scan_topic='/scan',
+                 pose_topic='/odom', reverse=False):
+    """The tracker over ``bag`` scored against ``truth_topics`` as a coarser laser would have seen it
+    (:func:`coarser_records`), per ``(beam_step, scan_step, phase)`` of ``variants``; with
+    ``reverse``, played backwards. Returns a list of ``(variant, None, TruthScore, longest static
+    run [s])``, as :func:`dropout_runs`."""
+    config = config or load_leader_follower_config()
+    records, _, frame = read_scan_bag(bag, scan_topic, pose_topic)
+    truths = [TruthTrack(topic, rows[:, 0], rows[:, 1:3])
+              for topic, rows in read_truth_topics(bag, truth_topics, frame)]
+    if reverse:
+        records, truths = reversed_records(records, truths)
+    return [(variant, None) + _scored_replay(coarser_records(records, *variant), truths, laser_offset, config)
+            for variant in variants]
+
+
 def dropout_runs(bag, laser_offset, truth_topics, shares, seeds, config=None, scan_topic='/scan',
                  pose_topic='/odom', reverse=False):
     """The tracker over ``bag`` scored against ``truth_topics`` with another share of the returns
