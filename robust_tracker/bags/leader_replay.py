@@ -138,6 +138,15 @@ def dropped_records(records, share, seed):
     return dropped
 
 
+def _records_with_truth(bag, truth_topics, scan_topic, pose_topic, reverse):
+    """``bag``'s scan records and the :class:`TruthTrack` of each of ``truth_topics`` (in the pose
+    topic's frame); with ``reverse``, played backwards (:func:`reversed_records`)."""
+    records, _, frame = read_scan_bag(bag, scan_topic, pose_topic)
+    truths = [TruthTrack(topic, rows[:, 0], rows[:, 1:3])
+              for topic, rows in read_truth_topics(bag, truth_topics, frame)]
+    return reversed_records(records, truths) if reverse else (records, truths)
+
+
 def coarser_records(records, beam_step=1, scan_step=1, phase=0):
     """The recording as a coarser laser would have taken it: every ``beam_step``-th beam of each
     scan and every ``scan_step``-th scan, starting at ``phase`` (a 2-degree laser instead of a
@@ -164,11 +173,7 @@ def coarser_runs(bag, laser_offset, truth_topics, variants, config=None, scan_to
     ``reverse``, played backwards. Returns a list of ``(variant, None, TruthScore, longest static
     run [s])``, as :func:`dropout_runs`."""
     config = config or load_leader_follower_config()
-    records, _, frame = read_scan_bag(bag, scan_topic, pose_topic)
-    truths = [TruthTrack(topic, rows[:, 0], rows[:, 1:3])
-              for topic, rows in read_truth_topics(bag, truth_topics, frame)]
-    if reverse:
-        records, truths = reversed_records(records, truths)
+    records, truths = _records_with_truth(bag, truth_topics, scan_topic, pose_topic, reverse)
     return [(variant, None) + _scored_replay(coarser_records(records, *variant), truths, laser_offset, config)
             for variant in variants]
 
@@ -180,11 +185,7 @@ def dropout_runs(bag, laser_offset, truth_topics, shares, seeds, config=None, sc
     ``reverse``, played backwards (:func:`reversed_records`). Returns a list of ``(share, seed,
     TruthScore, longest static run [s])``, as :func:`perturbed_runs`."""
     config = config or load_leader_follower_config()
-    records, _, frame = read_scan_bag(bag, scan_topic, pose_topic)
-    truths = [TruthTrack(topic, rows[:, 0], rows[:, 1:3])
-              for topic, rows in read_truth_topics(bag, truth_topics, frame)]
-    if reverse:
-        records, truths = reversed_records(records, truths)
+    records, truths = _records_with_truth(bag, truth_topics, scan_topic, pose_topic, reverse)
     runs = []
     for share in shares:
         for seed in seeds:
