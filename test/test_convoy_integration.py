@@ -212,7 +212,7 @@ def test_fallback_time_headway_is_string_stable_for_this_base():
         assert convoy.error_gain(0.0, gain, lag, max(delays), preview, omega).max() > 1.001
 
 
-def test_three_robot_figure_eight_is_string_stable_offline():
+def test_three_robot_figure_eight_offline_keeps_the_band_and_the_ratio_on_four_seeds():
     """The cooperative 3-robot convoy on the figure-eight step, offline (bench_convoy's run_convoy,
     seeds 0, 4, 17, 18): every follower in the band once caught up, never on another robot, and
     robot_2's string-stability ratio at most 1. Seeds 4, 17 and 18 were 1.01, 1.03 and 1.18 while
