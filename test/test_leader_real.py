@@ -475,8 +475,8 @@ def drive_square_locks(path, scan_latency):
 
 
 @pytest.mark.xfail(strict=True, reason='with the pose at each scan stamp, 9 of its 185 scans are locked on '
-                   'furniture (40 before a fragment one of whose ends stays put was no mover): the driver stamps its scans ~0.29 s after they were taken (the static scene '
-                   'agrees best so), so while the Neato turns at 0.3 rad/s its surroundings appear to rotate, '
+                   'furniture (40 before a fragment one of whose ends stays put was no mover): the driver '
+                   'stamps its scans ~0.29 s after they were taken (the static scene agrees best so), so while the Neato turns at 0.3 rad/s its surroundings appear to rotate, '
                    'and furniture 4 m away, half hidden by dropouts, passes the motion fit; '
                    'docs/leader_following.md')
 def test_neato_drive_square_never_locks_what_stood_there_from_the_start(neato_bag):

@@ -152,9 +152,9 @@ def coarser_records(records, beam_step=1, scan_step=1, phase=0):
     scan and every ``scan_step``-th scan, starting at ``phase`` (a 2-degree laser instead of a
     1-degree one, a 6 Hz scan instead of 12 Hz). Fewer returns per object and larger steps between
     scans: another make of laser on the same robot."""
-    chosen = records[phase % scan_step::scan_step] if scan_step > 1 else records
+    chosen = records[phase % scan_step::scan_step]
     if beam_step <= 1:
-        return list(chosen)
+        return chosen
     first = phase % beam_step
     coarser = []
     for r in chosen:

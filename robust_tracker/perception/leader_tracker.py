@@ -14,6 +14,7 @@ from typing import Optional
 import numpy as np
 
 from .background import BackgroundMap
+from .follow_reference import speed_slope
 from .free_space import ScanMemory, free_ranges
 from .config import (DetectionInputError, LeaderFollowerConfig, check_pose, finite_number,
                      load_leader_follower_config)
@@ -1214,15 +1215,13 @@ class LeaderTracker:
         """Add measurement ``m``'s centre and end returns to ``obj``'s history when both its edges are
         its own (an occluded or continued end would move the centre without the object), keeping
         the last ``window`` s."""
-        hist, ends = obj.history, obj.ends
+        hist, ends = obj.history, obj.ends          # in step: one entry of each per position
         if m[4]:
             hist.append((stamp, m[0], m[1]))
             seg, ks = m[7]
-            first, last = (ks[0], ks[0]) if len(ks) == 1 else (min(ks), max(ks))
-            ends.append((stamp, seg.z.item(seg.starts[first]), seg.z.item(seg.ends[last] - 1)))
+            ends.append((stamp, seg.z.item(seg.starts[min(ks)]), seg.z.item(seg.ends[max(ks)] - 1)))
         while hist and stamp - hist[0][0] > window:
             hist.pop(0)
-        while ends and stamp - ends[0][0] > window:
             ends.pop(0)
 
     def _add_view(self, obj, stamp, m):
@@ -1347,19 +1346,14 @@ class LeaderTracker:
         (``history``: both edges its own, neither occluded nor continued by a surface). Only asked
         where free space cannot tell (two_robots with 45 % more returns lost, seed 2: a box face
         whose centroid drifted at 0.32 m/s took the track from scan 105 to 154)."""
+        ends = obj.ends
+        if len(ends) < 3:
+            return False
         speed = math.hypot(*velocity)
         ux, uy = velocity[0] / speed, velocity[1] / speed
-        for side in (1, 2):
-            rows = [(e[0], e[side].real * ux + e[side].imag * uy) for e in obj.ends]
-            n = len(rows)
-            if n < 3:
-                continue
-            mt = sum(t for t, _ in rows) / n
-            mp = sum(p for _, p in rows) / n
-            stt = sum((t - mt) ** 2 for t, _ in rows)
-            if stt > 0.0 and sum((t - mt) * (p - mp) for t, p in rows) / stt < END_STAYS_SHARE * speed:
-                return True
-        return False
+        stamps = [e[0] for e in ends]
+        return any(speed_slope(stamps, [e[side].real * ux + e[side].imag * uy for e in ends])
+                   < END_STAYS_SHARE * speed for side in (1, 2))
 
     @staticmethod
     def _merge(meas, group):
