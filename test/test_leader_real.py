@@ -364,18 +364,14 @@ def test_a_box_whose_visible_face_drifts_as_the_car_circles_it_is_not_acquired()
     assert score.time_to_acquire <= 1.0 and score.held >= 0.9, score.summary()
 
 
-DRIFTING_FACE_XFAIL = pytest.mark.xfail(strict=True, reason=(
-    'with the pose 80 ms late the central box\'s face, drifting at 0.16 m/s as the car circles it, is acquired '
-    'as a mover and followed: 35 scans on robot_1. Demoting a single-body track that goes nowhere while free '
-    'space says "stays put" fixed it (264) but is not shipped: a genuine leader at 0.15-0.25 m/s draws "stays '
-    'put" too, and it cost 10 % per scan; docs/leader_following.md'))
-
-
-@pytest.mark.parametrize('latency', [0.04, pytest.param(0.08, marks=DRIFTING_FACE_XFAIL)])
+@pytest.mark.parametrize('latency', [0.04, 0.08])
 def test_a_track_held_on_a_drifting_box_face_is_demoted(latency):
     """two_robots played backwards, the pose 40 or 80 ms late and the laser yaw -0.03 rad. With 40 ms
     the face took the track for 15 s (176-184 scans on robot_1) before the acquisition's changes of
-    the vehicle suite (docs/leader_following.md; taking out any one of them alone keeps it): 311."""
+    the vehicle suite (docs/leader_following.md; taking out any one of them alone keeps it): 311.
+    With 80 ms the central box's face, drifting at 0.16 m/s as the car circled it, was acquired as
+    a mover and followed for 250 scans (35 on robot_1) until its drift was told for what the stamp
+    error shows while the car turns (LeaderTracker._stamp_error_explains): 311."""
     [(_, _, score, _)] = perturbed('datmo_two_robots', (latency,), (-0.03,), reverse=True)
     assert score.locked_on_truth >= 250 and score.held >= 0.95, score.summary()
 

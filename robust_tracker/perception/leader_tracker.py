@@ -26,6 +26,10 @@ _TWO_PI = 2.0 * math.pi
 #: rate stays put (:meth:`LeaderTracker._an_end_stays_put`): halfway between the fixed end of a
 #: surface coming into view (0) and an end of a rigid mover (1); a geometric fact, not a tuning
 END_STAYS_SHARE = 0.5
+#: the stamp error a scan may carry, in scan periods (:meth:`LeaderTracker._stamp_error_explains`):
+#: its beams lie within a sweep after the stamp (the ROS convention: the first beam's time) or
+#: before it (a driver that stamps the sweep once read), and reading it takes up to one more
+STAMP_ERROR_SWEEPS = 2.0
 
 
 class LeaderState(str, enum.Enum):
@@ -248,6 +252,7 @@ class LeaderTracker:
         self._scan_now = None     # this scan as ScanMemory remembers scans
         self._tf = None           # sensor -> odom of the last scan (cos, sin, tx, ty)
         self._previous_sensor = None   # odom position of the previous scan's sensor (complex)
+        self._laser_path = ([], [])    # stamps, (odom position (complex), unwrapped heading) of the laser
         self._prev_points, self._prev_stamp = None, -math.inf   # the last scan's learnt returns
         self._centred = False
         self._leader_obj = None   # the leader's _Object
@@ -1054,6 +1059,7 @@ class LeaderTracker:
         self._previous_sensor = None if self._tf is None else complex(self._tf[2], self._tf[3])
         meas, points, valid_idx = self._measurements(r, angle_min, angle_increment, range_min, range_max,
                                                      ego, stamp)
+        self._record_laser_pose(stamp)
         tracking = self._state in (LeaderState.TRACKING, LeaderState.OCCLUDED)
         if tracking:
             self._predict(stamp, dt)
@@ -1325,7 +1331,7 @@ class LeaderTracker:
                     obj.stays = stamp
                 if verdict is False or (verdict is None and (
                         stamp - obj.stays <= self.config.tracker.acquire_window
-                        or self._an_end_stays_put(obj, velocity))):
+                        or self._an_end_stays_put(obj, velocity))) or self._stamp_error_explains(hist):
                     velocity = None
             obj.moving = velocity is not None
             if velocity is not None:
@@ -1334,6 +1340,72 @@ class LeaderTracker:
             else:
                 obj.vx = obj.vy = 0.0
         return obj.moving
+
+    def _record_laser_pose(self, stamp):
+        """Keep this scan's laser pose (:attr:`_tf`) for :meth:`_stamp_error_explains`, over the last
+        ``acquire_window`` s and one scan more."""
+        stamps, poses = self._laser_path
+        c, s, tx, ty = self._tf
+        heading = math.atan2(s, c)
+        if poses:
+            if stamp <= stamps[-1]:
+                return
+            heading = poses[-1][1] + math.remainder(heading - poses[-1][1], 2.0 * math.pi)
+        stamps.append(stamp)
+        poses.append((complex(tx, ty), heading))
+        while len(stamps) > 2 and stamp - stamps[1] > self.config.tracker.acquire_window:
+            stamps.pop(0)
+            poses.pop(0)
+
+    def _stamp_error_explains(self, hist):
+        """Do the positions ``hist`` ((t, x, y), odom) fit a static point seen with the robot pose
+        of a wrong time at least as well as a constant velocity? A rotating laser takes its beams
+        over a sweep, and its stamp is off by up to :data:`STAMP_ERROR_SWEEPS` scan periods ``T``
+        for any of them (:mod:`.scan_timing`). A scan taken ``L`` before its stamp places a static
+        point ``z`` at about ``z + L u``, ``u = v + i w (z - s)`` for the laser at ``s`` moving at
+        ``v`` and turning at ``w`` (complex positions): while the robot speeds up, slows or turns,
+        walls and furniture seem to move. The fit is the least-squares ``z0 + L u_k`` with
+        ``|L| <= STAMP_ERROR_SWEEPS T`` (``T`` the mean interval of the scans kept; one parameter
+        fewer than a velocity), the laser's velocity and turn rate at each scan the central
+        differences of its poses. Where it fits no worse, the motion is no evidence (two_robots
+        played backwards with the pose 80 ms late, 120 ms with the recording's own: a box face
+        drifting at 0.16 m/s as the car circled it took the track for 250 scans). A driver's
+        latency beyond that is the leader follower's ``scan_latency``."""
+        stamps, poses = self._laser_path
+        n = len(hist)
+        if n < 3 or len(stamps) < 2:
+            return False
+        rows = []
+        last = len(stamps) - 1
+        k = bisect_left(stamps, hist[0][0])
+        for t, x, y in hist:
+            while k < last and stamps[k] < t:
+                k += 1
+            if stamps[k] != t:
+                return False              # a position of a scan whose laser pose is not kept
+            a, b = max(k - 1, 0), min(k + 1, last)
+            z = complex(x, y)
+            moved, turned = poses[b][0] - poses[a][0], poses[b][1] - poses[a][1]
+            rows.append((t, z, (moved + 1j * turned * (z - poses[k][0])) / (stamps[b] - stamps[a])))
+        mt = sum(r[0] for r in rows) / n
+        mz = sum(r[1] for r in rows) / n
+        mu = sum(r[2] for r in rows) / n
+        suu = suz = stt = szz = 0.0
+        stz = 0j
+        for t, z, u in rows:
+            dz, du, dt = z - mz, u - mu, t - mt
+            suu += du.real * du.real + du.imag * du.imag
+            suz += du.real * dz.real + du.imag * dz.imag
+            stt += dt * dt
+            stz += dt * dz
+            szz += dz.real * dz.real + dz.imag * dz.imag
+        if suu <= 0.0 or stt <= 0.0:
+            return False                  # the laser kept its motion: a stamp error moves nothing
+        bound = STAMP_ERROR_SWEEPS * (stamps[-1] - stamps[0]) / (len(stamps) - 1)
+        latency = min(max(suz / suu, -bound), bound)
+        static = szz - 2.0 * latency * suz + latency * latency * suu     # residuals of z0 + L u
+        moving = szz - abs(stz) ** 2 / stt                               # ... of z0 + v t
+        return static <= moving
 
     @staticmethod
     def _an_end_stays_put(obj, velocity):
