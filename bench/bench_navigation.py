@@ -8,7 +8,9 @@ localiser simulated as pioneer_sim_node does it, all on one clock (deterministic
 Prints one table per workflow:
 
 1. map frame: the abrupt path in a map frame offset by (1 m, 0, 0.3 rad) from odom, AMCL-like
-   localisation noise (2 cm, 2 cm, 0.01 rad at 10 Hz), against the same path in the odom frame;
+   localisation noise (2 cm, 2 cm, 0.01 rad at 10 Hz), against the same path in the odom frame:
+   the path given with the localiser's first fix, and 1 s after it (as a planner gives a path from a
+   localised pose);
 2. relocalisation: a 0.2 m jump of the map->odom transform 12 s into a 0.2 m/s line (across,
    along and diagonal to it), timed and untimed (planned along a timing of its own from where
    its virtual-time reference is): the correction taken at once with the plan moved (shipped)
@@ -57,6 +59,7 @@ from robust_tracker.sim.robot import load_robot_limits  # noqa: E402
 
 OFFSET = (1.0, 0.0, 0.3)            # m, m, rad: map->odom of the map-frame workflow
 NOISE = (0.02, 0.02, 0.01)          # m, m, rad: AMCL-like localisation noise
+LOCALISED = 1.0                     # s the localiser runs before the path of table 1's last rows
 JUMP = 0.2                          # m
 JUMP_TIME = 12.0                    # s into the line
 SETTLE = 0.02                       # m
@@ -99,12 +102,13 @@ def map_frame(limits, seeds):
     odom = run_navigation(trajectory, limits, trajectory.initial_pose(), hold_time=5.0)
     base = window_metrics(odom, trajectory)
     start = compose(inverse(OFFSET), trajectory.initial_pose())
-    rows = []
+    rows, later = [], []
     for seed in range(seeds):
-        run = run_navigation(trajectory, limits, start, offset=OFFSET, noise=NOISE, seed=seed,
-                             hold_time=5.0)
-        rows.append(window_metrics(run, trajectory))
-        rows[-1]['goal'] = run.goal_time
+        for lead, kept in ((0.0, rows), (LOCALISED, later)):
+            run = run_navigation(trajectory, limits, start, offset=OFFSET, noise=NOISE, seed=seed,
+                                 hold_time=5.0, lead_time=lead)
+            kept.append(window_metrics(run, trajectory))
+            kept[-1]['goal'] = run.goal_time
     print('\n1. map frame: abrupt path, map->odom (1 m, 0, 0.3 rad), noise 2 cm / 0.01 rad, '
           '%d seeds' % seeds)
     print('(RMS over the reference + 5 s)')
@@ -113,12 +117,14 @@ def map_frame(limits, seeds):
     print('| odom frame | %.1f | 1 | %.1f | 1 | %.1f |' % (
         1e3 * base['rms_position_error_m'], 1e3 * base['rms_cross_track_error_m'],
         odom.goal_time))
-    for label, pick in (('map frame, mean', np.mean), ('map frame, worst', np.max)):
-        pos = pick([r['rms_position_error_m'] for r in rows])
-        cross = pick([r['rms_cross_track_error_m'] for r in rows])
-        print('| %s | %.1f | %.3f | %.1f | %.3f | %.1f |' % (
-            label, 1e3 * pos, pos / base['rms_position_error_m'], 1e3 * cross,
-            cross / base['rms_cross_track_error_m'], pick([r['goal'] for r in rows])))
+    for label, kept in (('map frame', rows), ('map frame, the path %g s after the localiser started' % LOCALISED,
+                                                later)):
+        for name, pick in (('mean', np.mean), ('worst', np.max)):
+            pos = pick([r['rms_position_error_m'] for r in kept])
+            cross = pick([r['rms_cross_track_error_m'] for r in kept])
+            print('| %s, %s | %.1f | %.3f | %.1f | %.3f | %.1f |' % (
+                label, name, 1e3 * pos, pos / base['rms_position_error_m'], 1e3 * cross,
+                cross / base['rms_cross_track_error_m'], pick([r['goal'] for r in kept])))
 
 
 def relocalisation(limits, seeds):

@@ -303,6 +303,25 @@ def correction_with_odometry(settings=None, until=2.5):
     return correction
 
 
+def test_a_map_frame_path_given_after_the_localiser_started_does_not_steer_on_one_fix():
+    """run_navigation's lead_time: the localiser runs 1 s before the path is given, the robot
+    standing, and the run starts with the path. Given with the localiser's first fix, the robot
+    steers on that fix's noise (2 cm, 0.01 rad) until more are averaged: up to 0.59 rad/s in the
+    first second on a straight line (seed 3). Given a second later, on the mean of ten fixes, at
+    most a tenth of that in every seed."""
+    offset, noise = (1.0, 0.0, 0.3), (0.02, 0.02, 0.01)
+    path = straight(length=1.0)
+    start = compose(inverse(offset), path.initial_pose())
+    first_fix, later = [], []
+    for seed in range(4):
+        for lead, turns in ((0.0, first_fix), (1.0, later)):
+            run = run_navigation(path, LIMITS, start, offset=offset, noise=noise, seed=seed, lead_time=lead)
+            assert run.times[0] == pytest.approx(float(path.t[0]))
+            assert np.allclose(run.poses[0], start)                 # it stood until the path came
+            turns.append(np.abs(run.commands[run.times <= run.times[0] + 1.0, 1]).max())
+    assert max(first_fix) > 0.3 and max(later) < 0.1 * max(first_fix), (first_fix, later)
+
+
 def test_correction_is_the_localisation_against_the_odometry_at_its_stamp():
     offset = (1.0, 0.0, 0.3)
     correction = correction_with_odometry()

@@ -68,7 +68,9 @@ def run_navigation(trajectory, limits, start_pose, offset=None, noise=(0.0, 0.0,
     duration, or its length at the virtual-time speed, plus 30 s). ``absorb_at_rate``: the
     ablation of :meth:`.control.navigation.NavigationInputs.advance`, a relocalisation absorbed at
     the correction's bounded rate even while the tracker plans. ``tracker_settings``: settings
-    of config/tracker.yaml replaced (a dict; an ablation).
+    of config/tracker.yaml replaced (a dict; an ablation). ``lead_time`` [s]: the odometry and the
+    localiser run this long before the path is given, the robot standing (a navigation stack plans
+    from a localised pose); those samples are not in the run.
     """
     tracker = NavigationTracker(make_hinf_tracker(limits, **(tracker_settings or {})),
                                 load_navigation_settings(navigation_file), goal_heading_tolerance)
@@ -111,6 +113,11 @@ def run_navigation(trajectory, limits, start_pose, offset=None, noise=(0.0, 0.0,
             inputs.advance(period, odom, None if absorb_at_rate else tracker)
         if safety:
             inputs.add_scan(now, points)
+        if now < float(trajectory.t[0]) - 1e-9:
+            world.command(0, 0.0, 0.0)         # no path yet
+            for _ in range(substeps):
+                world.step(period / substeps)
+            continue
         pose = inputs.control_pose(odom, in_map, tracker)
         if not started:
             tracker.reset(trajectory, pose, float(trajectory.t[0]))
