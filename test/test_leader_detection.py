@@ -164,22 +164,30 @@ def test_a_surface_coming_into_view_is_told_from_a_mover_by_its_ends():
 def test_motion_a_late_stamp_shows_while_the_robot_turns_is_no_mover(config):
     """LeaderTracker._stamp_error_explains: the laser starts to turn on the spot (rate 0.6 sin(pi t / 4)
     rad/s over 2 s, 10 Hz scans) with each scan's pose 0.1 s late (a sweep). A wall point 4 m away
-    then seems to slide by 0.24 m, which the motion fit takes for a mover: explained by the stamp. A
-    mover crossing at 0.3 m/s seen so is not, nor is the slide a stamp 0.5 s late would show (more
-    than STAMP_ERROR_SWEEPS: scan_latency's), nor anything while the laser keeps its motion."""
+    then seems to slide by 0.24 m, which the motion fit takes for a mover: explained by the stamp. So
+    is a point beside a laser that speeds up (1 m/s^2) as it turns. A mover crossing at 0.3 m/s seen
+    so is not, nor is the slide a stamp 0.3 s late shows (more than STAMP_ERROR_SWEEPS, 0.2 s at
+    10 Hz, though a stamp error fits it better than a velocity), nor anything while the laser keeps
+    its motion. (Nor can it be told while the laser only speeds up at a constant rate: the slide is
+    then a constant velocity, which fits as well.)"""
     stamps = np.arange(21) * 0.1
 
     def heading(t):
         return 2.4 / math.pi * (1.0 - math.cos(0.25 * math.pi * t))
 
-    def seen(truth, late, turn=heading):
-        """Positions of ``truth(t)`` placed with the pose ``late`` s after the scan was taken."""
+    def at_rest(t):
+        return 0j
+
+    def seen(truth, late, turn=heading, where=at_rest):
+        """Positions of ``truth(t)`` measured from the laser's pose at ``t - late`` (at ``where(t)``,
+        heading ``turn(t)``) and placed with its pose at ``t``."""
         tracker = LeaderTracker(config)
         hist = []
         for t in stamps:
-            tracker._tf = (math.cos(turn(t)), math.sin(turn(t)), 0.0, 0.0)
+            s = where(t)
+            tracker._tf = (math.cos(turn(t)), math.sin(turn(t)), s.real, s.imag)
             tracker._record_laser_pose(t)
-            z = truth(t) * np.exp(1j * (turn(t) - turn(t - late)))   # the laser at the origin
+            z = s + (truth(t) - where(t - late)) * np.exp(1j * (turn(t) - turn(t - late)))
             hist.append((t, z.real, z.imag))
         return tracker, hist
 
@@ -187,9 +195,14 @@ def test_motion_a_late_stamp_shows_while_the_robot_turns_is_no_mover(config):
     slide = abs(complex(*hist[-1][1:]) - complex(*hist[0][1:]))
     assert 0.2 < slide < 0.3 and tracker._significant_motion(hist) is not None
     assert tracker._stamp_error_explains(hist)
+    speeding_up = dict(where=lambda t: complex(0.5 * t * t, 0.0))
+    tracker, hist = seen(lambda t: complex(4.0, -1.5), 0.1, **speeding_up)
+    assert tracker._significant_motion(hist) is not None and tracker._stamp_error_explains(hist)
+    tracker, hist = seen(lambda t: complex(4.0, -1.5 + 0.3 * t), 0.1, **speeding_up)
+    assert tracker._significant_motion(hist) is not None and not tracker._stamp_error_explains(hist)
     tracker, hist = seen(lambda t: complex(4.0, -0.3 + 0.3 * t), 0.1)
     assert tracker._significant_motion(hist) is not None and not tracker._stamp_error_explains(hist)
-    tracker, hist = seen(lambda t: 4.0 + 0j, 0.5)
+    tracker, hist = seen(lambda t: 4.0 + 0j, 0.3)
     assert tracker._significant_motion(hist) is not None and not tracker._stamp_error_explains(hist)
     tracker, hist = seen(lambda t: complex(4.0, 0.3 * t), 0.1, turn=lambda t: 0.5 * t)
     assert not tracker._stamp_error_explains(hist)

@@ -1318,9 +1318,10 @@ class LeaderTracker:
         return np.count_nonzero(static) >= cfg.min_share * z.shape[0]
 
     def _judge(self, obj, stamp):
-        """Does ``obj`` move now (:meth:`_significant_motion` over its history)? Sets its fitted
-        velocity (zero when it does not move) and ``moved``; evaluated only where a decision needs
-        it (acquisition, the crossing test, demotion), once per scan."""
+        """Does ``obj`` move now (:meth:`_significant_motion` over its history, confirmed by free
+        space where it can tell, and not what a stamp error shows: :meth:`_stamp_error_explains`)?
+        Sets its fitted velocity (zero when it does not move) and ``moved``; evaluated only where a
+        decision needs it (acquisition, the crossing test, demotion), once per scan."""
         if obj.judged != stamp:
             obj.judged = stamp
             hist = obj.history
@@ -1342,8 +1343,9 @@ class LeaderTracker:
         return obj.moving
 
     def _record_laser_pose(self, stamp):
-        """Keep this scan's laser pose (:attr:`_tf`) for :meth:`_stamp_error_explains`, over the last
-        ``acquire_window`` s and one scan more."""
+        """Keep this scan's laser pose (:attr:`_tf`) for :meth:`_stamp_error_explains`, as long as
+        an object's history reaches back (``acquire_window`` before its last sighting, at most
+        ``object_timeout`` ago) and one scan more."""
         stamps, poses = self._laser_path
         c, s, tx, ty = self._tf
         heading = math.atan2(s, c)
@@ -1353,7 +1355,8 @@ class LeaderTracker:
             heading = poses[-1][1] + math.remainder(heading - poses[-1][1], 2.0 * math.pi)
         stamps.append(stamp)
         poses.append((complex(tx, ty), heading))
-        while len(stamps) > 2 and stamp - stamps[1] > self.config.tracker.acquire_window:
+        cfg = self.config.tracker
+        while len(stamps) > 2 and stamp - stamps[1] > cfg.acquire_window + cfg.object_timeout:
             stamps.pop(0)
             poses.pop(0)
 
@@ -1365,25 +1368,35 @@ class LeaderTracker:
         point ``z`` at about ``z + L u``, ``u = v + i w (z - s)`` for the laser at ``s`` moving at
         ``v`` and turning at ``w`` (complex positions): while the robot speeds up, slows or turns,
         walls and furniture seem to move. The fit is the least-squares ``z0 + L u_k`` with
-        ``|L| <= STAMP_ERROR_SWEEPS T`` (``T`` the mean interval of the scans kept; one parameter
-        fewer than a velocity), the laser's velocity and turn rate at each scan the central
-        differences of its poses. Where it fits no worse, the motion is no evidence (two_robots
-        played backwards with the pose 80 ms late, 120 ms with the recording's own: a box face
-        drifting at 0.16 m/s as the car circled it took the track for 250 scans). A driver's
+        ``|L| <= STAMP_ERROR_SWEEPS T`` (``T`` the median interval of the scans kept; one parameter
+        fewer than a velocity), the laser's velocity and turn rate at each scan the differences of
+        its poses to the neighbouring scans (central; one-sided beside a gap longer than two
+        ``T``). Where it fits no worse, the motion is no evidence, whatever free space says (a wall
+        placed with the wrong pose lies where earlier beams saw through too): two_robots played
+        backwards with the pose 80 ms late, 120 ms with the recording's own, had a box face
+        drifting at 0.16 m/s as the car circled it take the track for 250 scans. A driver's
         latency beyond that is the leader follower's ``scan_latency``."""
         stamps, poses = self._laser_path
         n = len(hist)
         if n < 3 or len(stamps) < 2:
             return False
+        intervals = sorted(b - a for a, b in zip(stamps, stamps[1:]))
+        period = intervals[(len(intervals) - 1) // 2]
         rows = []
         last = len(stamps) - 1
-        k = bisect_left(stamps, hist[0][0])
+        k = min(bisect_left(stamps, hist[0][0]), last)
         for t, x, y in hist:
             while k < last and stamps[k] < t:
                 k += 1
             if stamps[k] != t:
                 return False              # a position of a scan whose laser pose is not kept
             a, b = max(k - 1, 0), min(k + 1, last)
+            if stamps[k] - stamps[a] > 2.0 * period:
+                a = k                     # a gap in the scans: the difference on the other side
+            if stamps[b] - stamps[k] > 2.0 * period:
+                b = k
+            if a == b:
+                return False
             z = complex(x, y)
             moved, turned = poses[b][0] - poses[a][0], poses[b][1] - poses[a][1]
             rows.append((t, z, (moved + 1j * turned * (z - poses[k][0])) / (stamps[b] - stamps[a])))
@@ -1401,7 +1414,7 @@ class LeaderTracker:
             szz += dz.real * dz.real + dz.imag * dz.imag
         if suu <= 0.0 or stt <= 0.0:
             return False                  # the laser kept its motion: a stamp error moves nothing
-        bound = STAMP_ERROR_SWEEPS * (stamps[-1] - stamps[0]) / (len(stamps) - 1)
+        bound = STAMP_ERROR_SWEEPS * period
         latency = min(max(suz / suu, -bound), bound)
         static = szz - 2.0 * latency * suz + latency * latency * suu     # residuals of z0 + L u
         moving = szz - abs(stz) ** 2 / stt                               # ... of z0 + v t
