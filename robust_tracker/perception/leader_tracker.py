@@ -1352,7 +1352,7 @@ class LeaderTracker:
         if poses:
             if stamp <= stamps[-1]:
                 return
-            heading = poses[-1][1] + math.remainder(heading - poses[-1][1], 2.0 * math.pi)
+            heading = poses[-1][1] + math.remainder(heading - poses[-1][1], _TWO_PI)
         stamps.append(stamp)
         poses.append((complex(tx, ty), heading))
         cfg = self.config.tracker
